@@ -1,0 +1,27 @@
+# The optimal (or, for the leader, the reference) horizon of one UAV at one tick.
+# Element l of positions/velocities is the predicted state x(l|k), l = 0..Np,
+# so element 0 is the UAV's current state; accelerations are the Np inputs u(l|k).
+
+uint8 STATUS_OK=0          # the local MPC converged; inputs are its optimum
+uint8 STATUS_FALLBACK=1    # the solve failed; the shifted previous plan is flown (eq. 8)
+uint8 STATUS_REFERENCE=2   # not an MPC solution: the tracked UAV's own motion
+
+std_msgs/Header header     # stamp = the tick's time, frame_id = world
+uint32 uav_id              # 0 = the tracked (leader) UAV
+uint32 tick                # k
+float64 dt                 # sampling period, s
+geometry_msgs/Point[] positions       # m, Np+1 entries
+geometry_msgs/Vector3[] velocities    # m/s, Np+1 entries
+geometry_msgs/Vector3[] accelerations # m/s^2, Np entries
+
+uint8 status
+string solver_status       # the solver's own return status text
+float64 solve_time         # s, wall time of this tick's solve
+float64 cost               # J_i(k) of eq. (10) at the returned plan
+uint32 iterations          # solver iterations of this tick
+uint32 fallback_count      # ticks so far (this one included) flown on a fallback plan
+
+# Neighbour plans of tick k-1 that had not arrived by the deadline and were
+# replaced by extrapolating the last plan received (eq. 8 applied again).
+uint32[] late_neighbours
+uint32 late_count          # such replacements so far, this tick included

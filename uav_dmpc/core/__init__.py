@@ -1,0 +1,1 @@
+"""The pure DMPC core: it imports numpy, casadi and yaml, never rclpy."""

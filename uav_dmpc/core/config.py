@@ -1,0 +1,379 @@
+"""Loading and validating a run's configuration (YAML) into typed, immutable objects.
+
+A file may ``include:`` another (a path relative to itself): the including file's
+mappings are merged over the included one key by key, lists and scalars replace.
+Every error names the file that set the offending key and the key's dotted path.
+"""
+import math
+import re
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .errors import ConfigError
+from .graph import Graph
+
+BACKENDS = ('ipopt', 'sqp')
+
+
+@dataclass(frozen=True)
+class Limits:
+    speed_min: float      # V_min, eq. (2)
+    speed_max: float      # V_max
+    height_min: float     # Xi_min, eq. (3)
+    height_max: float     # Xi_max
+    input_min: float      # U_min, eq. (4)
+    input_max: float      # U_max
+
+
+@dataclass(frozen=True)
+class Safety:
+    inter_uav_distance: float   # d_c,saf, eq. (5)
+    obstacle_distance: float    # d_o,saf, eq. (9)
+    detection_range: float      # d_i,det, eq. (9)
+
+
+@dataclass(frozen=True)
+class Communication:
+    transmit_power_dbm: float   # P
+    noise_power_dbm: float      # sigma_ij^2
+    channel_gain_db: float      # rho, at 1 m
+    bandwidth_hz: float         # B_ij
+
+    @property
+    def snr_at_1m(self):
+        """alpha_ij * d^2 = P rho / sigma^2 (linear), from eq. (20)'s definitions."""
+        p_w = 10.0 ** (self.transmit_power_dbm / 10.0) * 1e-3
+        noise_w = 10.0 ** (self.noise_power_dbm / 10.0) * 1e-3
+        rho = 10.0 ** (self.channel_gain_db / 10.0)
+        return p_w * rho / noise_w
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    backend: str = 'ipopt'
+    tolerance: float = 1e-8
+    max_iterations: int = 200
+
+
+@dataclass(frozen=True)
+class Uav:
+    id: int
+    initial_state: np.ndarray = field(compare=False)   # x_i(0) = [p, v]
+    offset: np.ndarray = field(compare=False)          # p_ir: x_ir = [p_ir, 0, 0, 0]
+
+
+@dataclass(frozen=True)
+class SwarmConfig:
+    source: str
+    dt: float
+    horizon: int
+    obstacle_weight: float          # lambda_{i,1}, eq. (10)
+    terminal_weight: np.ndarray = field(compare=False)   # P_i (6x6), eq. (11)
+    limits: Limits = None
+    safety: Safety = None
+    communication: Communication = None
+    solver: SolverOptions = None
+    leader_initial_state: np.ndarray = field(default=None, compare=False)
+    uavs: tuple = ()
+    graph: Graph = None
+    obstacles: np.ndarray = field(default=None, compare=False)   # (No, 2)
+    ticks: int = 0                  # the run flies ticks 0..ticks
+    deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
+    raw: dict = field(default=None, compare=False, repr=False)    # the merged YAML
+
+    @property
+    def ids(self):
+        return tuple(u.id for u in self.uavs)
+
+    def uav(self, uav_id):
+        for u in self.uavs:
+            if u.id == uav_id:
+                return u
+        raise KeyError(f'no UAV {uav_id} in {self.source}')
+
+    def with_overrides(self, *, obstacle_weight=None, ticks=None):
+        """A copy with the run-time overrides of the command-line tools."""
+        out = self
+        if obstacle_weight is not None:
+            if not (math.isfinite(obstacle_weight) and obstacle_weight >= 0):
+                raise ConfigError('--lambda', 'mpc.obstacle_weight', f'must be a finite number >= 0, got {obstacle_weight}')
+            out = replace(out, obstacle_weight=float(obstacle_weight))
+        if ticks is not None:
+            if ticks < 0:
+                raise ConfigError('--ticks', 'run.ticks', f'must be >= 0, got {ticks}')
+            out = replace(out, ticks=int(ticks))
+        return out
+
+
+def _read_yaml(path):
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(path, None, f'cannot read: {exc.strerror or exc}') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(path, None, f'not valid YAML: {exc}') from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(path, None, 'the top level must be a mapping')
+    return data
+
+
+def _merge(base, over, origins, source, prefix=''):
+    """Merge ``over`` into ``base`` in place; record which file set each key."""
+    for key, value in over.items():
+        dotted = f'{prefix}{key}'
+        if isinstance(value, dict) and isinstance(base.get(key), dict):
+            _merge(base[key], value, origins, source, dotted + '.')
+        else:
+            base[key] = value
+            for k in [k for k in origins if k.startswith(dotted + '.')]:
+                del origins[k]
+            origins[dotted] = source
+
+
+def load_raw(path, _stack=()):
+    """The merged mapping of ``path`` and its includes, and which file set each key."""
+    path = Path(path).resolve()
+    if path in _stack:
+        chain = ' -> '.join(str(p) for p in (*_stack, path))
+        raise ConfigError(path, 'include', f'include cycle: {chain}')
+    data = _read_yaml(path)
+    merged, origins = {}, {}
+    include = data.pop('include', None)
+    if include is not None:
+        if not isinstance(include, str):
+            raise ConfigError(path, 'include', 'must be a path (string)')
+        target = (path.parent / include)
+        if not target.exists():
+            raise ConfigError(path, 'include', f'included file {target} does not exist')
+        merged, origins = load_raw(target, (*_stack, path))
+    _merge(merged, data, origins, str(path))
+    return merged, origins
+
+
+_EXPONENT_FLOAT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$')
+
+
+def _yaml11_float(value):
+    """'1.0e6' is a string to YAML 1.1 (PyYAML wants '1.0e+6'); read it as the number meant."""
+    if isinstance(value, str) and _EXPONENT_FLOAT.match(value.strip()):
+        return float(value)
+    return value
+
+
+class _Reader:
+    """Typed access to the merged mapping, with errors that name file and key."""
+
+    def __init__(self, data, origins, default_source):
+        self.data = data
+        self.origins = origins
+        self.default_source = default_source
+
+    def source(self, key):
+        parts = key.split('.')
+        for n in range(len(parts), 0, -1):
+            k = '.'.join(parts[:n])
+            if k in self.origins:
+                return self.origins[k]
+        return self.default_source
+
+    def fail(self, key, message):
+        raise ConfigError(self.source(key), key, message)
+
+    def get(self, key, default=...):
+        node = self.data
+        for part in key.split('.'):
+            if not isinstance(node, dict) or part not in node:
+                if default is ...:
+                    self.fail(key, 'is missing')
+                return default
+            node = node[part]
+        return node
+
+    def number(self, key, default=..., *, minimum=None, positive=False, integer=False):
+        value = _yaml11_float(self.get(key, default))
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f'must be a number, got {value!r}')
+        if not math.isfinite(value):
+            self.fail(key, f'must be finite, got {value!r}')
+        if integer and float(value) != int(value):
+            self.fail(key, f'must be a whole number, got {value!r}')
+        if positive and value <= 0:
+            self.fail(key, f'must be > 0, got {value!r}')
+        if minimum is not None and value < minimum:
+            self.fail(key, f'must be >= {minimum}, got {value!r}')
+        return int(value) if integer else float(value)
+
+    def vector(self, key, length, value=...):
+        if value is ...:
+            value = self.get(key)
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            self.fail(key, f'must be a list of {length} numbers, got {value!r}')
+        value = [_yaml11_float(x) for x in value]
+        for x in value:
+            if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                self.fail(key, f'must be a list of {length} finite numbers, got {value!r}')
+        return np.array(value, dtype=float)
+
+    def interval(self, key):
+        lo, hi = self.vector(key, 2)
+        if lo > hi:
+            self.fail(key, f'must be [min, max] with min <= max, got {[lo, hi]}')
+        return lo, hi
+
+
+def _terminal_weight(r):
+    value = r.get('mpc.terminal_weight', 1.0)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        p = r.number('mpc.terminal_weight', positive=True) * np.eye(6)
+    elif isinstance(value, list) and len(value) == 6 and not any(isinstance(x, list) for x in value):
+        diag = r.vector('mpc.terminal_weight', 6)
+        p = np.diag(diag)
+    elif isinstance(value, list) and len(value) == 6:
+        p = np.array([r.vector(f'mpc.terminal_weight[{n}]', 6, row) for n, row in enumerate(value)])
+    else:
+        r.fail('mpc.terminal_weight', 'must be a number (times I6), 6 diagonal entries or a 6x6 matrix')
+    if not np.allclose(p, p.T) or np.linalg.eigvalsh(0.5 * (p + p.T)).min() <= 0:
+        r.fail('mpc.terminal_weight', 'P_i must be symmetric positive definite (eq. 11)')
+    return p
+
+
+def _uavs(r):
+    items = r.get('uavs')
+    if not isinstance(items, list) or not items:
+        r.fail('uavs', 'must be a non-empty list of tracking UAVs')
+    uavs = []
+    for n, item in enumerate(items):
+        key = f'uavs[{n}]'
+        if not isinstance(item, dict):
+            r.fail(key, 'must be a mapping with id, initial_state and offset')
+        unknown = set(item) - {'id', 'initial_state', 'offset'}
+        if unknown:
+            r.fail(f'{key}.{sorted(unknown)[0]}', 'unknown key (expected id, initial_state, offset)')
+        uav_id = item.get('id')
+        if isinstance(uav_id, bool) or not isinstance(uav_id, int) or uav_id < 1:
+            r.fail(f'{key}.id', f'must be an integer >= 1 (0 is the tracked UAV), got {uav_id!r}')
+        for k in ('initial_state', 'offset'):
+            if k not in item:
+                r.fail(f'{key}.{k}', 'is missing')
+        uavs.append(Uav(uav_id, r.vector(f'{key}.initial_state', 6, item['initial_state']),
+                        r.vector(f'{key}.offset', 3, item['offset'])))
+    ids = [u.id for u in uavs]
+    if sorted(ids) != list(range(1, len(ids) + 1)):
+        r.fail('uavs', f'ids must be 1..M without gaps or repeats, got {ids}')
+    return tuple(sorted(uavs, key=lambda u: u.id))
+
+
+def _graph(r, ids):
+    links = r.get('topology.leader_links')
+    if not isinstance(links, list) or not links:
+        r.fail('topology.leader_links', 'must be a non-empty list of UAV ids (b_i = 1)')
+    for x in links:
+        if x not in ids or isinstance(x, bool):
+            r.fail('topology.leader_links', f'{x!r} is not a tracking UAV id')
+    edges = r.get('topology.edges')
+    if not isinstance(edges, list):
+        r.fail('topology.edges', 'must be a list of [i, j] pairs')
+    clean = set()
+    for n, e in enumerate(edges):
+        key = f'topology.edges[{n}]'
+        if not isinstance(e, list) or len(e) != 2 or any(x not in ids or isinstance(x, bool) for x in e):
+            r.fail(key, f'must be [i, j] with both tracking UAV ids, got {e!r}')
+        if e[0] == e[1]:
+            r.fail(key, f'self loop {e!r} (the graph has i != j)')
+        pair = tuple(sorted(e))
+        if pair in clean:
+            r.fail(key, f'edge {e!r} is listed twice (the graph is undirected)')
+        clean.add(pair)
+    graph = Graph(tuple(ids), tuple(sorted(clean)), tuple(sorted(set(links))))
+    lost = graph.unreachable_from_leader()
+    if lost:
+        r.fail('topology', f'UAVs {list(lost)} have no path to a leader-linked UAV')
+    return graph
+
+
+def _obstacles(r):
+    items = r.get('obstacles', [])
+    if items is None:
+        items = []
+    if not isinstance(items, list):
+        r.fail('obstacles', 'must be a list of [x, y] positions')
+    rows = [r.vector(f'obstacles[{n}]', 2, o) for n, o in enumerate(items)]
+    return np.array(rows, dtype=float).reshape(-1, 2)
+
+
+def _solver(r):
+    backend = r.get('mpc.solver.backend', 'ipopt')
+    if backend not in BACKENDS:
+        r.fail('mpc.solver.backend', f'must be one of {", ".join(BACKENDS)}, got {backend!r}')
+    return SolverOptions(backend=backend,
+                         tolerance=r.number('mpc.solver.tolerance', 1e-8, positive=True),
+                         max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1))
+
+
+KNOWN_TOP = {'run', 'dynamics', 'mpc', 'limits', 'safety', 'communication', 'leader', 'uavs',
+             'topology', 'obstacles'}
+
+
+def build_config(data, origins, source):
+    """Validate a merged mapping into a SwarmConfig."""
+    r = _Reader(data, origins, source)
+    for key in data:
+        if key not in KNOWN_TOP:
+            r.fail(key, f'unknown key (expected one of {", ".join(sorted(KNOWN_TOP))})')
+    dt = r.number('dynamics.dt', positive=True)
+    horizon = r.number('mpc.horizon', integer=True, minimum=1)
+    speed = r.interval('limits.speed')
+    height = r.interval('limits.height')
+    inputs = r.interval('limits.input')
+    if speed[0] < 0:
+        r.fail('limits.speed', 'V_min must be >= 0')
+    if inputs[0] > 0 or inputs[1] < 0:
+        r.fail('limits.input', 'must contain 0 (the leader and the fallback fly u = 0)')
+    safety = Safety(r.number('safety.inter_uav_distance', minimum=0.0),
+                    r.number('safety.obstacle_distance', minimum=0.0),
+                    r.number('safety.detection_range', positive=True))
+    if safety.detection_range <= safety.obstacle_distance:
+        r.fail('safety.detection_range', 'd_i,det must exceed d_o,saf (eqs. 9, 22 divide by their difference)')
+    comm = Communication(r.number('communication.transmit_power_dbm'),
+                         r.number('communication.noise_power_dbm'),
+                         r.number('communication.channel_gain_db'),
+                         r.number('communication.bandwidth_hz', positive=True))
+    uavs = _uavs(r)
+    graph = _graph(r, [u.id for u in uavs])
+    duration = r.get('run.duration', None)
+    if duration is not None:
+        duration = r.number('run.duration', positive=True)
+        ticks = round(duration / dt)
+        if abs(ticks * dt - duration) > 1e-9 * max(1.0, duration):
+            r.fail('run.duration', f'must be a whole number of sampling periods ({dt} s)')
+    else:
+        ticks = r.number('run.ticks', integer=True, minimum=0)
+    deadline = r.number('run.deadline', 0.5, positive=True)
+    if deadline >= 1.0:
+        r.fail('run.deadline', 'must be a fraction of dt in (0, 1)')
+    for u in uavs:
+        for name, lo, hi, value in (('height', *height, u.initial_state[2]),
+                                    ('speed', *speed, float(np.linalg.norm(u.initial_state[3:])))):
+            if not lo <= value <= hi:
+                r.fail(f'uavs[{u.id - 1}].initial_state', f'initial {name} {value:g} is outside limits.{name} {[lo, hi]}')
+    return SwarmConfig(
+        source=str(source), dt=dt, horizon=horizon,
+        obstacle_weight=r.number('mpc.obstacle_weight', minimum=0.0),
+        terminal_weight=_terminal_weight(r),
+        limits=Limits(*speed, *height, *inputs), safety=safety, communication=comm,
+        solver=_solver(r),
+        leader_initial_state=r.vector('leader.initial_state', 6),
+        uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline, raw=data)
+
+
+def load_config(path):
+    """Load, merge the includes of, and validate ``path``; raises ConfigError."""
+    data, origins = load_raw(path)
+    return build_config(data, origins, str(Path(path).resolve()))

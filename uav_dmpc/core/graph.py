@@ -1,0 +1,50 @@
+"""The communication graph of Section 2.1: adjacency a_ij, leader links b_i, N_i."""
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Graph:
+    """An undirected graph on the tracking UAVs 1..M plus the leader links b_i."""
+
+    ids: tuple            # tracking UAV ids, 1..M in order
+    edges: tuple          # ((i, j), ...) with i < j
+    leader_links: tuple   # ids with b_i = 1
+
+    @property
+    def size(self):
+        return len(self.ids)
+
+    def adjacency(self):
+        """A = [a_ij], symmetric (the graph is undirected); row/col r is UAV ids[r]."""
+        index = {uav: r for r, uav in enumerate(self.ids)}
+        a = np.zeros((self.size, self.size))
+        for i, j in self.edges:
+            a[index[i], index[j]] = a[index[j], index[i]] = 1.0
+        return a
+
+    def neighbours(self, uav):
+        """N_i, sorted."""
+        out = [j for i, j in self.edges if i == uav] + [i for i, j in self.edges if j == uav]
+        return tuple(sorted(out))
+
+    def in_degree(self, uav):
+        """N_i = sum_j a_ij."""
+        return len(self.neighbours(uav))
+
+    def b(self, uav):
+        """b_i: 1 if UAV i receives the tracked UAV's data."""
+        return 1.0 if uav in self.leader_links else 0.0
+
+    def unreachable_from_leader(self):
+        """Tracking UAVs with no path to a leader-linked UAV (their formation is undefined)."""
+        seen = set(self.leader_links)
+        frontier = list(seen)
+        while frontier:
+            node = frontier.pop()
+            for nb in self.neighbours(node):
+                if nb not in seen:
+                    seen.add(nb)
+                    frontier.append(nb)
+        return tuple(u for u in self.ids if u not in seen)

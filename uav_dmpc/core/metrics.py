@@ -1,0 +1,172 @@
+"""The swarm's cooperative capability metrics (Section 4, eqs. 15-24) of one snapshot.
+
+A snapshot is the leader's state and the tracking UAVs' states at one tick. Every
+function takes only the UAVs present in it (a real-time tick may miss some): their
+neighbour sets are restricted to the present UAVs and averages run over them.
+Conventions where the paper's formulas are undefined: a UAV with no (present)
+neighbour contributes 1 to eqs. (19), (23) and (24) (nothing to be unequal with);
+eq. (23) takes the cosine of a zero velocity as 1 against another zero one, else 0.
+"""
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+_MIN_DISTANCE = 1e-9   # m; keeps eq. (20)'s SNR finite for co-located UAVs
+
+
+@dataclass(frozen=True)
+class MetricsValue:
+    velocity_consistency: float        # E1,1, eq. (15)
+    position_matching: float           # E1,2, eq. (17)
+    communication_equilibrium: float   # E2, eq. (19)
+    safety: float                      # E3, eq. (21)
+    velocity_alignment_baseline: float # eq. (23)
+    position_matching_baseline: float  # eq. (24)
+    min_inter_uav_distance: float
+    min_obstacle_distance: float
+    num_uavs: int
+
+    FIELDS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety',
+              'velocity_alignment_baseline', 'position_matching_baseline',
+              'min_inter_uav_distance', 'min_obstacle_distance')
+
+
+def _present_neighbours(graph, uav, states):
+    return [j for j in graph.neighbours(uav) if j in states]
+
+
+def formation_errors(leader_state, states, graph, offsets):
+    """z_i(k) of eq. (7) with the neighbours' actual states; a mapping i -> (6,)."""
+    leader_state = np.asarray(leader_state, dtype=float)
+    out = {}
+    for i, x in states.items():
+        x = np.asarray(x, dtype=float)
+        x_ir = np.concatenate([offsets[i], np.zeros(3)])
+        z = graph.b(i) * (x - leader_state - x_ir)
+        for j in _present_neighbours(graph, i, states):
+            z = z + (x - x_ir - np.asarray(states[j], dtype=float) + np.concatenate([offsets[j], np.zeros(3)]))
+        out[i] = z
+    return out
+
+
+def velocity_consistency(errors):
+    """E1,1 = 1/M sum_i exp(-||z_i,v||), eqs. (15), (16)."""
+    return float(np.mean([math.exp(-np.linalg.norm(z[3:])) for z in errors.values()]))
+
+
+def position_matching(errors):
+    """E1,2 = 1/M sum_i exp(-||z_i,p||), eqs. (17), (18)."""
+    return float(np.mean([math.exp(-np.linalg.norm(z[:3])) for z in errors.values()]))
+
+
+def channel_capacity(p_i, p_j, comm):
+    """B_ij log2(1 + alpha_ij), alpha_ij = P h_ij^2 / sigma^2, h_ij^2 = rho / d^2 (eq. 20)."""
+    d = max(float(np.linalg.norm(np.asarray(p_i) - np.asarray(p_j))), _MIN_DISTANCE)
+    return comm.bandwidth_hz * math.log2(1.0 + comm.snr_at_1m / (d * d))
+
+
+def communication_equilibrium(positions, graph, comm):
+    """E2 = 1/M sum_i e_i,c / e_i,max, eqs. (19), (20)."""
+    ratios = []
+    for i, p in positions.items():
+        nbrs = _present_neighbours(graph, i, positions)
+        if not nbrs:
+            ratios.append(1.0)
+            continue
+        caps = [channel_capacity(p, positions[j], comm) for j in nbrs]
+        ratios.append((sum(caps) / len(caps)) / max(caps))
+    return float(np.mean(ratios))
+
+
+def safety_score(d, safety):
+    """S_ih of eq. (22) at horizontal distance d."""
+    d_saf, d_det = safety.obstacle_distance, safety.detection_range
+    if d <= d_saf:
+        return 0.0
+    if d < 0.5 * (d_saf + d_det):
+        return 2.0 * (d - d_saf) / (d_det - d_saf)
+    return 1.0
+
+
+def obstacle_distances(positions, obstacles):
+    """d_ih(k) for every present tracking UAV i and obstacle h, shape (M, No)."""
+    if not len(obstacles) or not positions:
+        return np.zeros((len(positions), 0))
+    p = np.array([np.asarray(v)[:2] for v in positions.values()])
+    return np.linalg.norm(p[:, None, :] - np.asarray(obstacles)[None, :, :], axis=2)
+
+
+def swarm_safety(positions, obstacles, safety):
+    """E3 = min_{i,h} S_ih (eq. 21); 1 without obstacles."""
+    d = obstacle_distances(positions, obstacles)
+    return min((safety_score(x, safety) for x in d.ravel()), default=1.0)
+
+
+def velocity_alignment_baseline(velocities, graph):
+    """Eq. (23): mean over i of the mean cosine between v_i and its neighbours' v_j."""
+    terms = []
+    for i, v in velocities.items():
+        nbrs = _present_neighbours(graph, i, velocities)
+        if not nbrs:
+            terms.append(1.0)
+            continue
+        cos = []
+        for j in nbrs:
+            a, b = np.asarray(v, dtype=float), np.asarray(velocities[j], dtype=float)
+            na, nb = np.linalg.norm(a), np.linalg.norm(b)
+            cos.append(float(a @ b) / (na * nb) if na > 0 and nb > 0 else (1.0 if na == nb else 0.0))
+        terms.append(sum(cos) / len(cos))
+    return float(np.mean(terms))
+
+
+def position_matching_baseline(positions, graph, offsets):
+    """Eq. (24): mean over i of exp(-mean_j ||p_i - p_ir - p_j + p_jr||)."""
+    terms = []
+    for i, p in positions.items():
+        nbrs = _present_neighbours(graph, i, positions)
+        if not nbrs:
+            terms.append(1.0)
+            continue
+        dev = [np.linalg.norm(np.asarray(p) - offsets[i] - np.asarray(positions[j]) + offsets[j]) for j in nbrs]
+        terms.append(math.exp(-sum(dev) / len(dev)))
+    return float(np.mean(terms))
+
+
+def min_pairwise_distance(points):
+    pts = np.asarray(points, dtype=float)
+    if len(pts) < 2:
+        return math.inf
+    d = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=2)
+    return float(d[np.triu_indices(len(pts), 1)].min())
+
+
+class SwarmEvaluator:
+    """All metrics of a snapshot for one swarm configuration."""
+
+    def __init__(self, cfg):
+        self.graph = cfg.graph
+        self.offsets = {u.id: u.offset for u in cfg.uavs}
+        self.obstacles = cfg.obstacles
+        self.safety = cfg.safety
+        self.comm = cfg.communication
+
+    def evaluate(self, leader_state, states):
+        """``states``: a mapping uav_id -> x_i(k) (6,) of the tracking UAVs present."""
+        if not states:
+            raise ValueError('a snapshot needs at least one tracking UAV')
+        states = {i: np.asarray(x, dtype=float) for i, x in sorted(states.items())}
+        positions = {i: x[:3] for i, x in states.items()}
+        velocities = {i: x[3:] for i, x in states.items()}
+        errors = formation_errors(leader_state, states, self.graph, self.offsets)
+        d_obs = obstacle_distances(positions, self.obstacles)
+        return MetricsValue(
+            velocity_consistency=velocity_consistency(errors),
+            position_matching=position_matching(errors),
+            communication_equilibrium=communication_equilibrium(positions, self.graph, self.comm),
+            safety=swarm_safety(positions, self.obstacles, self.safety),
+            velocity_alignment_baseline=velocity_alignment_baseline(velocities, self.graph),
+            position_matching_baseline=position_matching_baseline(positions, self.graph, self.offsets),
+            min_inter_uav_distance=min_pairwise_distance([np.asarray(leader_state)[:3], *positions.values()]),
+            min_obstacle_distance=float(d_obs.min()) if d_obs.size else math.inf,
+            num_uavs=len(states))

@@ -1,0 +1,34 @@
+"""A UAV's plan at one tick: what a node publishes and the simulator records."""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+OK, FALLBACK, REFERENCE = 'ok', 'fallback', 'reference'
+STATUS_CODES = {OK: 0, FALLBACK: 1, REFERENCE: 2}   # = PredictedTrajectory.STATUS_*
+STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
+
+
+@dataclass(frozen=True)
+class Plan:
+    uav_id: int
+    tick: int
+    states: np.ndarray = field(compare=False)   # x(0..Np|k), (Np+1, 6); states[0] = x(k)
+    inputs: np.ndarray = field(compare=False)   # u(0..Np-1|k), (Np, 3)
+    status: str = OK
+    solver_status: str = ''
+    solve_time: float = 0.0
+    cost: float = 0.0
+    iterations: int = 0
+    fallback_count: int = 0
+    late_neighbours: tuple = ()
+    late_count: int = 0
+
+    @property
+    def state(self):
+        """x(k): the UAV's state at this tick."""
+        return self.states[0]
+
+    @property
+    def applied_input(self):
+        """u*(0|k): the input flown from tick k to k+1."""
+        return self.inputs[0]

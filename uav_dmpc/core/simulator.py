@@ -1,0 +1,63 @@
+"""The whole swarm in one process, with the synchronous scheme of Algorithm 1.
+
+At every tick k all UAVs solve from the leader's tick-k prediction and their
+neighbours' tick k-1 plans (eq. 8), then all apply u*(0|k). This is the reference the
+distributed run must reproduce.
+"""
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .agent import TrackingAgent
+from .leader import Leader
+from .metrics import SwarmEvaluator
+from .neighbours import NeighbourBook
+from .records import RunRecord
+
+
+@dataclass
+class SimResult:
+    record: RunRecord
+    plans: dict = field(default_factory=dict)   # tick -> {uav_id: Plan}, the leader as 0
+    metrics: dict = field(default_factory=dict)  # tick -> MetricsValue
+    wall_time: float = 0.0
+
+
+class Simulator:
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
+        self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
+        self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
+                      for i, a in self.agents.items()}
+        self.evaluator = SwarmEvaluator(cfg)
+
+    def run(self, ticks=None, on_tick=None):
+        """Fly ticks 0..K (K = cfg.ticks unless given); ``on_tick(k, plans, metrics)`` after each."""
+        ticks = self.cfg.ticks if ticks is None else ticks
+        result = SimResult(RunRecord.empty(self.cfg.dt))
+        start = time.perf_counter()
+        for k in range(ticks + 1):
+            leader_plan = self.leader.plan(k)
+            plans = {0: leader_plan}
+            for i, agent in self.agents.items():           # Algorithm 1, step (2): all solve
+                book = self.books[i]
+                assumed = {j: book.assumed(j, k)[0] for j in agent.neighbour_ids}
+                plans[i] = agent.plan(k, leader_plan.states, assumed)
+            for i, agent in self.agents.items():           # step (1) of the next tick: exchange plans
+                for j in agent.neighbour_ids:
+                    self.books[i].receive(j, k, plans[j].states)
+            value = self.evaluator.evaluate(leader_plan.state, {i: p.state for i, p in plans.items() if i})
+            for p in plans.values():
+                result.record.add_plan(p)
+            result.record.add_metrics(k, value)
+            result.plans[k] = plans
+            result.metrics[k] = value
+            if on_tick:
+                on_tick(k, plans, value)
+            for agent in self.agents.values():             # step (3): apply u*(0|k)
+                agent.advance()
+            self.leader.advance()
+        result.wall_time = time.perf_counter() - start
+        return result

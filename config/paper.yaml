@@ -13,7 +13,9 @@ mpc:
   obstacle_weight: 100    # lambda_{i,1}, Table 2
   terminal_weight: 1.0    # P_i = 1.0 * I6: the paper gives no P_i; identity weighs the terminal error like a stage error
   solver:
-    backend: ipopt        # ipopt | sqp (see bench/solver_backends.py for their speed)
+    backend: sqp          # ipopt | sqp: SQP + qpOASES is ~9x faster than IPOPT at the same optimum (bench/solver_backends.py)
+    qpsol: qpoases        # the QP solver of sqp: qpoases | qrqp | osqp | daqp | hpipm | proxqp
+    rescue: ipopt         # solved again with IPOPT when SQP fails, before the shifted-plan fallback
     tolerance: 1.0e-8
     max_iterations: 200
 

@@ -16,6 +16,7 @@ from .errors import ConfigError
 from .graph import Graph
 
 BACKENDS = ('ipopt', 'sqp')
+QP_SOLVERS = ('qrqp', 'qpoases', 'osqp', 'daqp', 'hpipm', 'proxqp')
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,8 @@ class Communication:
 @dataclass(frozen=True)
 class SolverOptions:
     backend: str = 'ipopt'
+    qpsol: str = 'qpoases'       # the QP solver of the 'sqp' backend
+    rescue: str = ''             # a backend tried when the first fails ('' = none)
     tolerance: float = 1e-8
     max_iterations: int = 200
 
@@ -312,7 +315,13 @@ def _solver(r):
     backend = r.get('mpc.solver.backend', 'ipopt')
     if backend not in BACKENDS:
         r.fail('mpc.solver.backend', f'must be one of {", ".join(BACKENDS)}, got {backend!r}')
-    return SolverOptions(backend=backend,
+    rescue = r.get('mpc.solver.rescue', '') or ''
+    if rescue and rescue not in BACKENDS:
+        r.fail('mpc.solver.rescue', f'must be one of {", ".join(BACKENDS)} or empty, got {rescue!r}')
+    qpsol = r.get('mpc.solver.qpsol', 'qpoases')
+    if qpsol not in QP_SOLVERS:
+        r.fail('mpc.solver.qpsol', f'must be one of {", ".join(QP_SOLVERS)}, got {qpsol!r}')
+    return SolverOptions(backend=backend, qpsol=qpsol, rescue=rescue,
                          tolerance=r.number('mpc.solver.tolerance', 1e-8, positive=True),
                          max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1))
 

@@ -11,8 +11,11 @@ lambda, the optimum sits; minimising lambda * s subject to s >= 0 and s >= g(d) 
 same problem (at the optimum s = max{g, 0}) with smooth functions only. The 'literal'
 form keeps the max{} in the cost; it exists to test that equivalence.
 """
+import contextlib
+import os
+import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -68,6 +71,42 @@ def obstacle_margin(d, safety):
     """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1."""
     d_saf, d_det = safety.obstacle_distance, safety.detection_range
     return ca.exp(-(d - d_saf) / (d_det - d_saf) + 1.0) - 1.0
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence C-level stdout (qpOASES prints its licence banner when a solver is built)."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        with open(os.devnull, 'wb') as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+def solver_plugin(options):
+    """The CasADi nlpsol plugin and its options for a config.SolverOptions."""
+    if options.backend == 'ipopt':
+        return 'ipopt', {'error_on_fail': False, 'print_time': False, 'ipopt': {
+            'print_level': 0, 'sb': 'yes', 'tol': options.tolerance,
+            'constr_viol_tol': options.tolerance, 'max_iter': options.max_iterations}}
+    qp_opts = {'error_on_fail': False}
+    if options.qpsol == 'qrqp':
+        qp_opts.update({'print_iter': False, 'print_header': False, 'print_info': False})
+    elif options.qpsol == 'qpoases':
+        qp_opts.update({'printLevel': 'none', 'sparse': False})
+    return 'sqpmethod', {
+        'error_on_fail': False, 'print_time': False, 'print_header': False, 'print_iteration': False,
+        'print_status': False, 'qpsol': options.qpsol, 'qpsol_options': qp_opts,
+        'hessian_approximation': 'exact', 'convexify_strategy': 'eigen-clip',
+        'max_iter': options.max_iterations, 'tol_pr': options.tolerance, 'tol_du': options.tolerance}
 
 
 class LocalMPC:
@@ -166,27 +205,15 @@ class LocalMPC:
         self._lbg = np.array(lbg, dtype=float)
         self._ubg = np.array(ubg, dtype=float)
         self._n_phys = n_phys
-        self._solver = ca.nlpsol(f'uav{problem.uav_id}', *self._backend(problem.solver),
-                                 {'x': w, 'p': p, 'f': cost, 'g': ca.vertcat(*g)},
-                                 self._options(problem.solver))
-
-    @staticmethod
-    def _backend(options):
-        return ('ipopt',) if options.backend == 'ipopt' else ('sqpmethod',)
-
-    @staticmethod
-    def _options(options):
-        common = {'error_on_fail': False}
-        if options.backend == 'ipopt':
-            return {**common, 'print_time': False, 'ipopt': {
-                'print_level': 0, 'sb': 'yes', 'tol': options.tolerance,
-                'constr_viol_tol': options.tolerance, 'max_iter': options.max_iterations}}
-        return {**common, 'print_time': False, 'print_header': False, 'print_iteration': False,
-                'print_status': False, 'qpsol': 'qrqp',
-                'qpsol_options': {'print_iter': False, 'print_header': False, 'print_info': False,
-                                  'error_on_fail': False},
-                'convexify_strategy': 'eigen-reflect', 'max_iter': options.max_iterations,
-                'tol_pr': options.tolerance, 'tol_du': options.tolerance}
+        self._nlp = {'x': w, 'p': p, 'f': cost, 'g': ca.vertcat(*g)}
+        with _quiet_stdout():
+            plugin, options = solver_plugin(problem.solver)
+            self._solver = ca.nlpsol(f'uav{problem.uav_id}', plugin, self._nlp, options)
+            # A second solver tried when the first fails, before the caller falls back.
+            self._rescue = None
+            if problem.solver.rescue and problem.solver.rescue != problem.solver.backend:
+                plugin, options = solver_plugin(replace(problem.solver, backend=problem.solver.rescue))
+                self._rescue = ca.nlpsol(f'uav{problem.uav_id}_rescue', plugin, self._nlp, options)
 
     def parameters(self, x0, leader, neighbours, obstacles, weight):
         """The parameter vector of one solve (column-major, as ca.vec)."""
@@ -220,20 +247,30 @@ class LocalMPC:
         if self._n_s:
             w0 = np.concatenate([w0, np.asarray(self._slack_guess(guess.T, p)).ravel()])
         start = time.perf_counter()
-        out = self._solver(x0=w0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+        ok, inputs, status, iterations = self._run(self._solver, w0, p)
+        if not ok and self._rescue is not None:
+            first = status
+            ok, inputs, status, more = self._run(self._rescue, w0, p)
+            iterations += more
+            status = f'{first}; rescue {self.problem.solver.rescue}: {status}'
         elapsed = time.perf_counter() - start
-        stats = self._solver.stats()
+        cost = float(self._cost(inputs.T, p)) if np.all(np.isfinite(inputs)) else float('nan')
+        return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
+                        solve_time=elapsed)
+
+    def _run(self, solver, w0, p):
+        n = self._n
+        out = solver(x0=w0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
+        stats = solver.stats()
         w = np.asarray(out['x']).ravel()
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
-        ok = bool(stats.get('success', False)) and np.all(np.isfinite(w))
+        ok = bool(stats.get('success', False)) and bool(np.all(np.isfinite(w)))
         if ok:
             worst = self.violation(inputs, p)
             if worst > FEASIBILITY_TOLERANCE:
                 ok, status = False, f'{status} (violates (14) by {worst:.3g})'
-        cost = float(self._cost(inputs.T, p)) if np.all(np.isfinite(inputs)) else float('nan')
-        return Solution(ok=ok, inputs=inputs, cost=cost, status=status,
-                        iterations=int(stats.get('iter_count', 0)), solve_time=elapsed)
+        return ok, inputs, status, int(stats.get('iter_count', 0))
 
     def predicted_states(self, x0, inputs):
         """x(0..Np|k) under ``inputs`` (eq. 14b), computed in numpy."""

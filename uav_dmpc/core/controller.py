@@ -270,6 +270,8 @@ class LocalMPC:
             worst = self.violation(inputs, p)
             if worst > FEASIBILITY_TOLERANCE:
                 ok, status = False, f'{status} (violates (14) by {worst:.3g})'
+            else:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
+                inputs = np.clip(inputs, self.problem.limits.input_min, self.problem.limits.input_max)
         return ok, inputs, status, int(stats.get('iter_count', 0))
 
     def predicted_states(self, x0, inputs):

@@ -32,11 +32,13 @@ class Simulator:
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
                       for i, a in self.agents.items()}
         self.evaluator = SwarmEvaluator(cfg)
+        self.partial_record = RunRecord.empty(cfg.dt)   # the ticks completed so far, even if interrupted
+        self.wall_time = None
 
     def run(self, ticks=None, on_tick=None):
         """Fly ticks 0..K (K = cfg.ticks unless given); ``on_tick(k, plans, metrics)`` after each."""
         ticks = self.cfg.ticks if ticks is None else ticks
-        result = SimResult(RunRecord.empty(self.cfg.dt))
+        result = SimResult(self.partial_record)
         start = time.perf_counter()
         for k in range(ticks + 1):
             leader_plan = self.leader.plan(k)
@@ -59,5 +61,5 @@ class Simulator:
             for agent in self.agents.values():             # step (3): apply u*(0|k)
                 agent.advance()
             self.leader.advance()
-        result.wall_time = time.perf_counter() - start
+        result.wall_time = self.wall_time = time.perf_counter() - start
         return result

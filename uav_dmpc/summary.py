@@ -1,0 +1,45 @@
+"""The end-of-run summary printed by the simulator and by bringup."""
+import numpy as np
+
+from .core.checks import check_rows
+from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS
+
+
+def as_dicts(columns, rows):
+    return [dict(zip(columns, r)) for r in rows]
+
+
+def solve_time_stats(traj_rows):
+    """Median, p95 and max of the tracking UAVs' per-tick solve times (s)."""
+    t = np.array([r['solve_time'] for r in traj_rows if r['uav'] != 0], dtype=float)
+    if not t.size:
+        return None
+    return float(np.median(t)), float(np.percentile(t, 95)), float(t.max()), int(t.size)
+
+
+def format_summary(cfg, record, title, wall_time=None):
+    traj = as_dicts(TRAJECTORY_COLUMNS, record.trajectories)
+    metrics = sorted(as_dicts(METRICS_COLUMNS, record.metrics), key=lambda m: m['tick'])
+    report = check_rows(cfg, traj)
+    lines = [f'{title}: {cfg.source}', f'  ticks 0..{metrics[-1]["tick"] if metrics else "-"}, '
+             f'{len(cfg.uavs)} tracking UAVs, {len(cfg.obstacles)} obstacles, lambda = {cfg.obstacle_weight:g}']
+    status = 'all hold' if report.ok() else 'VIOLATED'
+    lines.append(f'  constraints (14c)-(14f): {status} ' + ', '.join(
+        f'{k} {v:.2e}' for k, v in report.worst.items()))
+    lines.append(f'  min distance: inter-UAV {report.min_inter_uav:.3f} m (neighbours {report.min_neighbour:.3f} m, '
+                 f'd_c,saf {cfg.safety.inter_uav_distance:g}), obstacle {report.min_obstacle:.3f} m '
+                 f'(E3 = 1 needs >= {0.5 * (cfg.safety.obstacle_distance + cfg.safety.detection_range):g})')
+    lines.append(f'  fallback plans: {report.fallbacks}')
+    if metrics:
+        last = metrics[-1]
+        lines.append('  final metrics: ' + ', '.join(
+            f'{k} {last[k]:.4f}' for k in ('velocity_consistency', 'position_matching',
+                                           'communication_equilibrium', 'safety')))
+        lines.append(f'  min safety E3 over the run: {min(m["safety"] for m in metrics):.4f}')
+    stats = solve_time_stats(traj)
+    if stats:
+        lines.append(f'  solve time per UAV-tick: median {stats[0] * 1e3:.3f} ms, p95 {stats[1] * 1e3:.3f} ms, '
+                     f'max {stats[2] * 1e3:.3f} ms ({stats[3]} solves)')
+    if wall_time is not None:
+        lines.append(f'  wall time: {wall_time:.2f} s')
+    return '\n'.join(lines)

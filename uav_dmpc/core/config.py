@@ -137,7 +137,17 @@ def _merge(base, over, origins, source, prefix=''):
             base[key] = value
             for k in [k for k in origins if k.startswith(dotted + '.')]:
                 del origins[k]
-            origins[dotted] = source
+            _record(value, dotted, origins, source)
+
+
+def _record(value, dotted, origins, source):
+    """Note ``source`` as the setter of every leaf under ``dotted`` (newest setters come last)."""
+    if isinstance(value, dict) and value:
+        for key, child in value.items():
+            _record(child, f'{dotted}.{key}', origins, source)
+    else:
+        origins.pop(dotted, None)
+        origins[dotted] = source
 
 
 def load_raw(path, _stack=()):
@@ -179,11 +189,15 @@ class _Reader:
         self.default_source = default_source
 
     def source(self, key):
-        parts = key.split('.')
+        parts = re.sub(r'\[\d+\]', '', key).split('.')
         for n in range(len(parts), 0, -1):
             k = '.'.join(parts[:n])
             if k in self.origins:
                 return self.origins[k]
+            if n == len(parts):   # a mapping whose keys came from files: the last file that set one
+                children = [v for c, v in self.origins.items() if c.startswith(k + '.')]
+                if children:
+                    return children[-1]
         return self.default_source
 
     def fail(self, key, message):

@@ -1,0 +1,99 @@
+"""Loading config/paper.yaml and the scenarios; every error names the file and the key."""
+import textwrap
+
+import numpy as np
+import pytest
+
+from uav_dmpc.core.config import load_config
+from uav_dmpc.core.errors import ConfigError
+
+
+def test_paper_config_holds_tables_1_and_2(repo):
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    assert cfg.dt == 0.2 and cfg.horizon == 5 and cfg.obstacle_weight == 100
+    assert cfg.ticks == 200   # 40 s
+    assert (cfg.limits.speed_min, cfg.limits.speed_max) == (1.0, 4.0)
+    assert (cfg.limits.height_min, cfg.limits.height_max) == (1.5, 2.5)
+    assert (cfg.limits.input_min, cfg.limits.input_max) == (-1.5, 1.5)
+    assert (cfg.safety.inter_uav_distance, cfg.safety.obstacle_distance, cfg.safety.detection_range) == (1.2, 2.5, 4.0)
+    assert cfg.communication.bandwidth_hz == 1e6
+    assert cfg.communication.snr_at_1m == pytest.approx(1e7)   # 10 dBm * -20 dB / -80 dBm
+    assert len(cfg.uavs) == 10
+    np.testing.assert_array_equal(cfg.uav(10).initial_state, [-10, -25, 1.8, 2.5, 0, 0])
+    np.testing.assert_array_equal(cfg.uav(10).offset, [-24, -25, 0])
+    np.testing.assert_array_equal(cfg.obstacles, [[25, 11], [55, -6]])
+    np.testing.assert_array_equal(cfg.terminal_weight, np.eye(6))
+    assert cfg.graph.leader_links == (1, 2)
+    assert cfg.graph.neighbours(1) == (2, 3) and cfg.graph.neighbours(10) == (8,)
+    a = cfg.graph.adjacency()
+    assert (a == a.T).all() and a.sum() == 18
+
+
+@pytest.mark.parametrize('name, obstacles', [
+    ('no_obstacles', []), ('scenario1', [[25, 11], [55, -6]]), ('scenario2', [[20, -7], [50, 11]]),
+    ('scenario3', [[25, -13], [55, 23]]), ('scenario4', [[20, -23], [50, 17]])])
+def test_scenarios_override_only_the_obstacles(repo, name, obstacles):
+    base = load_config(repo / 'config' / 'paper.yaml')
+    cfg = load_config(repo / 'config' / 'scenarios' / f'{name}.yaml')
+    np.testing.assert_array_equal(cfg.obstacles, np.array(obstacles, dtype=float).reshape(-1, 2))
+    assert cfg.obstacle_weight == base.obstacle_weight and cfg.uavs == base.uavs
+
+
+@pytest.mark.parametrize('case, weight', [('lambda42', 42), ('lambda43', 43), ('lambda100', 100)])
+def test_table_4_lambda_cases(repo, case, weight):
+    assert load_config(repo / 'config' / 'scenarios' / f'{case}.yaml').obstacle_weight == weight
+
+
+def write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+@pytest.mark.parametrize('override, key, words', [
+    ('dynamics: {dt: -0.2}', 'dynamics.dt', 'must be > 0'),
+    ('limits: {speed: [4, 1]}', 'limits.speed', 'min <= max'),
+    ('mpc: {horizon: 2.5}', 'mpc.horizon', 'whole number'),
+    ('mpc: {solver: {backend: cplex}}', 'mpc.solver.backend', 'must be one of'),
+    ('mpc: {terminal_weight: [1, 1, 1, 1, 1, -1]}', 'mpc.terminal_weight', 'positive definite'),
+    ('topology: {leader_links: [1, 2], edges: [[1, 1]]}', 'topology.edges[0]', 'self loop'),
+    ('topology: {leader_links: [1], edges: [[1, 2]]}', 'topology', 'no path'),
+    ('topology: {leader_links: [11], edges: []}', 'topology.leader_links', 'not a tracking UAV'),
+    ('obstacles: [[1, 2, 3]]', 'obstacles[0]', 'list of 2'),
+    ('safety: {detection_range: 2.0}', 'safety.detection_range', 'must exceed'),
+    ('colour: red', 'colour', 'unknown key'),
+    ('run: {duration: 40.1}', 'run.duration', 'whole number of sampling periods'),
+])
+def test_errors_name_file_and_key(repo, tmp_path, override, key, words):
+    path = write(tmp_path, 'bad.yaml', f'include: {repo}/config/paper.yaml\n{override}\n')
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert err.value.key == key
+    assert err.value.source == str(path.resolve())
+    assert words in str(err.value) and str(path.resolve()) in str(err.value)
+
+
+def test_error_in_included_file_names_that_file(tmp_path):
+    base = write(tmp_path, 'base.yaml', 'dynamics: {dt: zero}\n')
+    top = write(tmp_path, 'top.yaml', 'include: base.yaml\n')
+    with pytest.raises(ConfigError) as err:
+        load_config(top)
+    assert err.value.source == str(base.resolve()) and err.value.key == 'dynamics.dt'
+
+
+def test_missing_file_and_bad_yaml_and_cycles(tmp_path):
+    with pytest.raises(ConfigError, match='cannot read'):
+        load_config(tmp_path / 'nope.yaml')
+    with pytest.raises(ConfigError, match='not valid YAML'):
+        load_config(write(tmp_path, 'broken.yaml', 'a: [1, 2\n'))
+    write(tmp_path, 'a.yaml', 'include: b.yaml\n')
+    write(tmp_path, 'b.yaml', 'include: a.yaml\n')
+    with pytest.raises(ConfigError, match='include cycle'):
+        load_config(tmp_path / 'a.yaml')
+
+
+def test_overrides_validate(repo):
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    assert cfg.with_overrides(obstacle_weight=43, ticks=10).obstacle_weight == 43
+    with pytest.raises(ConfigError, match='--lambda'):
+        cfg.with_overrides(obstacle_weight=float('nan'))

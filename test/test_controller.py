@@ -1,0 +1,102 @@
+"""The local MPC: the smooth epigraph form equals the literal eq. (9), and failures never fly garbage."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from uav_dmpc.core.agent import TrackingAgent
+from uav_dmpc.core.config import SolverOptions, load_config
+from uav_dmpc.core.controller import LocalMPC
+from uav_dmpc.core.leader import Leader
+from uav_dmpc.core.model import assumed_trajectory, rollout
+from uav_dmpc.core.simulator import Simulator
+
+
+@pytest.fixture(scope='module')
+def cfg(repo):
+    return load_config(repo / 'config' / 'paper.yaml')
+
+
+@pytest.fixture(scope='module')
+def obstacle_problems(cfg):
+    """Solves of the paper run in which the horizon comes within d_det of an obstacle."""
+    sim = Simulator(cfg)
+    found = []
+    for i, agent in sim.agents.items():
+        solve = agent.mpc.solve
+
+        def record(*args, _solve=solve, _i=i):
+            sol = _solve(*args)
+            states = rollout(args[0], sol.inputs, cfg.dt)
+            d = np.linalg.norm(states[:, None, :2] - cfg.obstacles[None], axis=2).min()
+            if d < cfg.safety.detection_range:
+                found.append((_i, args))
+            return sol
+        agent.mpc.solve = record
+    sim.run(80)
+    assert len(found) > 20
+    return found
+
+
+def test_epigraph_form_has_the_literal_optimum(cfg, obstacle_problems):
+    tight = replace(cfg.solver, backend='ipopt', rescue='', tolerance=1e-10)
+    compared = 0
+    solvers = {}
+    for i, args in obstacle_problems:
+        if i not in solvers:
+            problem = replace(TrackingAgent(cfg, i).problem, solver=tight)
+            solvers[i] = LocalMPC(problem, form='epigraph'), LocalMPC(problem, form='literal')
+        smooth, literal = (s.solve(*args) for s in solvers[i])
+        assert smooth.ok, smooth.status
+        if not literal.ok:
+            continue    # the kink may stall IPOPT: that is why the epigraph form exists
+        compared += 1
+        assert smooth.cost == pytest.approx(literal.cost, rel=1e-6, abs=1e-8)
+        np.testing.assert_allclose(smooth.inputs, literal.inputs, atol=1e-4)
+    assert compared >= 5
+
+
+def test_sqp_backend_matches_tight_ipopt(cfg, obstacle_problems):
+    tight = replace(cfg.solver, backend='ipopt', rescue='', tolerance=1e-10)
+    for i, args in obstacle_problems[::5]:
+        problem = TrackingAgent(cfg, i).problem
+        ref = LocalMPC(replace(problem, solver=tight)).solve(*args)
+        fast = LocalMPC(problem).solve(*args)
+        assert ref.ok and fast.ok
+        x0 = args[0]
+        err = np.abs(rollout(x0, fast.inputs, cfg.dt)[:, :3] - rollout(x0, ref.inputs, cfg.dt)[:, :3]).max()
+        assert err < 1e-4
+
+
+def neighbour_inputs(cfg, agent):
+    leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon).plan(0).states
+    from uav_dmpc.core.model import zero_input_prediction
+    return leader, {j: zero_input_prediction(cfg.uav(j).initial_state, cfg.horizon, cfg.dt) for j in agent.neighbour_ids}
+
+
+def test_failed_solve_flies_the_shifted_previous_plan(cfg):
+    agent = TrackingAgent(cfg, 3)
+    leader, assumed = neighbour_inputs(cfg, agent)
+    first = agent.plan(0, leader, assumed)
+    assert first.status == 'ok'
+    agent.advance()
+    agent.mpc = LocalMPC(replace(agent.problem, solver=SolverOptions('ipopt', max_iterations=1)))
+    second = agent.plan(1, assumed_trajectory(leader, cfg.dt), assumed)
+    assert second.status == 'fallback' and second.fallback_count == 1
+    assert 'Maximum' in second.solver_status
+    np.testing.assert_array_equal(second.inputs[:-1], first.inputs[1:])
+    np.testing.assert_array_equal(second.inputs[-1], 0)
+    np.testing.assert_allclose(second.states, assumed_trajectory(first.states, cfg.dt), atol=1e-12)
+    assert np.isfinite(second.cost)
+
+
+def test_infeasible_problem_never_returns_nan_or_unsafe_input(cfg):
+    agent = TrackingAgent(cfg, 3)
+    leader, assumed = neighbour_inputs(cfg, agent)
+    # a neighbour 'assumed' to sit on UAV 3 for the whole horizon: (14f) cannot hold
+    own = rollout(agent.state, np.zeros((cfg.horizon, 3)), cfg.dt)
+    assumed = {j: own.copy() for j in assumed}
+    plan = agent.plan(0, leader, assumed)
+    assert plan.status == 'fallback'
+    assert np.all(np.isfinite(plan.inputs)) and np.all(np.isfinite(plan.states))
+    assert np.all(plan.inputs >= cfg.limits.input_min) and np.all(plan.inputs <= cfg.limits.input_max)

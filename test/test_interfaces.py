@@ -1,0 +1,40 @@
+"""The interface package: it imports with no environment set by hand, and its messages cross processes intact."""
+import json
+import os
+import subprocess
+import sys
+
+from uav_dmpc.ros.introspection import message_to_dict as message_to_ordereddict
+
+from helpers.echo_types import sample_messages
+
+HELPER = os.path.join(os.path.dirname(__file__), 'helpers', 'echo_types.py')
+
+
+def test_interface_module_imports_in_a_clean_interpreter(repo):
+    env = {'HOME': os.environ.get('HOME', '/root'), 'PATH': '/usr/bin:/bin'}
+    code = ('from uav_dmpc_msgs.msg import PredictedTrajectory, SwarmMetrics, AgentStatus;'
+            'm = PredictedTrajectory(); assert m.STATUS_FALLBACK == 1; print(SwarmMetrics().__class__.__name__)')
+    out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=60, cwd='/')
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == 'SwarmMetrics'
+
+
+def test_messages_arrive_field_for_field_in_another_process():
+    env = dict(os.environ, PYTHONPATH=os.path.dirname(__file__) + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    sub = subprocess.Popen([sys.executable, HELPER, 'sub'], env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert sub.stdout.readline().strip() == 'READY'
+        pub = subprocess.run([sys.executable, HELPER, 'pub'], env=env, timeout=60, capture_output=True, text=True)
+        assert pub.returncode == 0, pub.stderr
+        out, _ = sub.communicate(timeout=60)
+    finally:
+        sub.kill()
+    got = json.loads(out.strip().splitlines()[-1])
+    traj, metrics = sample_messages()
+    expected_traj = json.loads(json.dumps(message_to_ordereddict(traj), default=str))
+    expected_metrics = json.loads(json.dumps(message_to_ordereddict(metrics), default=str))
+    assert got['trajectory'] == expected_traj
+    assert got['metrics'] == expected_metrics
+    assert got['trajectory']['late_neighbours'] == [5, 9]
+    assert got['metrics']['min_obstacle_distance'] == float('inf')

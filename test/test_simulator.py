@@ -1,0 +1,116 @@
+"""The in-process swarm on the paper's scenarios: the acceptance figures of the DMPC core."""
+import subprocess
+import sys
+
+import pytest
+
+from uav_dmpc.core.checks import check_rows
+from uav_dmpc.core.config import load_config
+from uav_dmpc.core.records import read_csv
+
+
+def run_sim(repo, tmp_path, config, *extra):
+    out = tmp_path / 'out'
+    proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(repo / config), '--out', str(out), *extra],
+                          capture_output=True, text=True, timeout=600, cwd=repo)
+    assert proc.returncode == 0, proc.stderr
+    return out, proc.stdout
+
+
+@pytest.fixture(scope='module')
+def paper_run(repo, tmp_path_factory):
+    out, stdout = run_sim(repo, tmp_path_factory.mktemp('paper'), 'config/paper.yaml')
+    return load_config(repo / 'config' / 'paper.yaml'), read_csv(out / 'trajectories.csv'), \
+        read_csv(out / 'metrics.csv'), stdout, out
+
+
+def test_paper_scenario_is_safe_and_feasible_for_150_ticks(paper_run):
+    cfg, traj, metrics, _, _ = paper_run
+    first = [r for r in traj if r['tick'] <= 150]
+    report = check_rows(cfg, first)
+    assert report.ok(1e-6), report.worst
+    assert report.min_inter_uav >= 1.2
+    assert report.min_obstacle > 3.25
+    assert report.fallbacks == 0
+    assert all(m['safety'] == 1.0 for m in metrics if m['tick'] <= 150)
+
+
+def test_paper_formation_recovers_after_the_obstacles(paper_run):
+    _, _, metrics, _, _ = paper_run
+    by_tick = {m['tick']: m for m in metrics}
+    assert len(by_tick) == 201 and max(by_tick) == 200          # one row per tick k = 0..K
+    worst = min(m['position_matching'] for m in metrics)
+    assert worst < 0.8                                           # the obstacles do disturb the formation
+    assert by_tick[200]['position_matching'] > 0.98 and by_tick[200]['velocity_consistency'] > 0.99
+    tail = [by_tick[k]['position_matching'] for k in range(170, 201)]
+    assert all(b >= a - 1e-6 for a, b in zip(tail, tail[1:]))    # still converging, not oscillating
+
+
+def test_summary_reports_constraints_distances_and_solve_times(paper_run):
+    stdout = paper_run[3]
+    assert 'constraints (14c)-(14f): all hold' in stdout
+    assert 'solve time per UAV-tick: median' in stdout and 'p95' in stdout and 'max' in stdout
+    assert 'fallback plans: 0' in stdout
+
+
+def test_csv_columns(paper_run):
+    out = paper_run[4]
+    assert (out / 'trajectories.csv').read_text().splitlines()[0] == \
+        'tick,t,uav,px,py,pz,vx,vy,vz,ux,uy,uz,status,solve_time'
+    assert (out / 'metrics.csv').read_text().splitlines()[0] == (
+        'tick,t,velocity_consistency,position_matching,communication_equilibrium,safety,'
+        'velocity_alignment_baseline,position_matching_baseline,min_inter_uav_distance,min_obstacle_distance')
+    leader = [r for r in paper_run[1] if r['uav'] == 0]
+    assert all(r['ux'] == r['uy'] == r['uz'] == 0 and r['status'] == 'reference' for r in leader)
+
+
+def test_without_obstacles_the_formation_converges(repo, tmp_path):
+    out, _ = run_sim(repo, tmp_path, 'config/scenarios/no_obstacles.yaml')
+    metrics = read_csv(out / 'metrics.csv')
+    last = metrics[-1]
+    assert last['tick'] == 200
+    assert last['velocity_consistency'] >= 0.999 and last['position_matching'] >= 0.999
+    assert all(m['safety'] == 1.0 for m in metrics)
+
+
+@pytest.mark.parametrize('scenario', ['scenario2', 'scenario3', 'scenario4'])
+def test_table_3_scenarios_are_safe(repo, tmp_path, scenario):
+    out, _ = run_sim(repo, tmp_path, f'config/scenarios/{scenario}.yaml')
+    cfg = load_config(repo / 'config' / 'scenarios' / f'{scenario}.yaml')
+    report = check_rows(cfg, read_csv(out / 'trajectories.csv'))
+    assert report.ok(1e-6) and report.fallbacks == 0
+    assert report.min_inter_uav >= 1.2 and report.min_obstacle > 3.25
+    assert all(m['safety'] == 1.0 for m in read_csv(out / 'metrics.csv'))
+
+
+def strip_solve_time(text):
+    return [line.rsplit(',', 1)[0] for line in text.splitlines()]
+
+
+def test_two_runs_write_identical_csvs(repo, tmp_path):
+    a, _ = run_sim(repo, tmp_path / 'a', 'config/paper.yaml', '--steps', '60')
+    b, _ = run_sim(repo, tmp_path / 'b', 'config/paper.yaml', '--steps', '60')
+    assert (a / 'metrics.csv').read_bytes() == (b / 'metrics.csv').read_bytes()
+    # solve_time is a wall-clock measurement; every other column is identical to the byte
+    assert strip_solve_time((a / 'trajectories.csv').read_text()) == strip_solve_time((b / 'trajectories.csv').read_text())
+
+
+def test_lambda_override_and_bad_config_message(repo, tmp_path):
+    out, stdout = run_sim(repo, tmp_path, 'config/paper.yaml', '--steps', '5', '--lambda', '43')
+    assert 'lambda = 43' in stdout
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(f'include: {repo}/config/paper.yaml\nmpc: {{horizon: 0}}\n')
+    proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(bad)], capture_output=True, text=True, cwd=repo)
+    assert proc.returncode == 2
+    assert f'{bad}: mpc.horizon: must be >= 1' in proc.stderr and 'Traceback' not in proc.stderr
+
+
+def test_tune_finds_the_smallest_safe_lambda(repo):
+    proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.tune', str(repo / 'config' / 'paper.yaml'),
+                           '--low', '40', '--high', '60', '--resolution', '4', '--steps', '150'],
+                          capture_output=True, text=True, timeout=600, cwd=repo)
+    assert proc.returncode == 0, proc.stderr
+    line = next(l for l in proc.stdout.splitlines() if l.startswith('smallest lambda'))
+    found = float(line.split(':')[1].split()[0])
+    assert 40 < found <= 60
+    assert 'trade-off' in proc.stdout

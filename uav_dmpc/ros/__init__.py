@@ -1,0 +1,1 @@
+"""The thin rclpy layer: nodes, message conversions, QoS and DDS environment."""

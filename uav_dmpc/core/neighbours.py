@@ -1,38 +1,43 @@
-"""What UAV i assumes of its neighbours at tick k (eq. 8), from the plans it has received."""
+"""What UAV i assumes of its neighbours at tick k (eq. 8), from the plans it has received.
+
+Plans are kept by tick: a fast neighbour may publish its tick-k plan before UAV i has
+solved tick k, and tick k must still be solved from that neighbour's tick k-1 plan.
+"""
 from .model import assumed_trajectory, zero_input_prediction
+
+INITIAL = -1   # the 'plan' of tick -1: the zero-input prediction from x_j(0), used as is at k = 0
 
 
 class NeighbourBook:
-    """The newest plan received from each neighbour, and eq. (8) applied to it."""
-
     def __init__(self, initial_states, dt, horizon):
         self.dt = dt
-        # At k = 0 there is no plan: the zero-input prediction from x_j(0) stands for one of tick -1.
-        self._latest = {j: (-1, zero_input_prediction(x0, horizon, dt)) for j, x0 in initial_states.items()}
-        self._initial = {j: True for j in initial_states}
+        self._plans = {j: {} for j in initial_states}
+        self._initial = {j: zero_input_prediction(x0, horizon, dt) for j, x0 in initial_states.items()}
 
     @property
     def ids(self):
-        return tuple(sorted(self._latest))
+        return tuple(sorted(self._plans))
 
     def receive(self, uav_id, tick, states):
-        if tick >= self._latest[uav_id][0]:
-            self._latest[uav_id] = (tick, states)
-            self._initial[uav_id] = False
+        self._plans[uav_id][tick] = states
 
     def has(self, uav_id, tick):
-        return self._latest[uav_id][0] >= tick
+        return tick in self._plans[uav_id] or tick == INITIAL
+
+    def forget_before(self, tick):
+        """Drop plans older than ``tick`` (keeps the newest one of each neighbour)."""
+        for plans in self._plans.values():
+            keep = max((t for t in plans if t < tick), default=None)
+            for t in [t for t in plans if t < tick and t != keep]:
+                del plans[t]
 
     def assumed(self, uav_id, tick):
-        """x^_j(0..Np|k) and whether it had to be extrapolated (no plan of tick k-1)."""
-        have, states = self._latest[uav_id]
-        if self._initial[uav_id]:
-            # the k = 0 zero-input prediction; at k > 0 it is extrapolated, which counts as late
-            shifts = tick
-            late = tick > 0
-            out = states
-            for _ in range(shifts):
+        """x^_j(0..Np|k) and whether it was extrapolated because the tick k-1 plan is missing."""
+        older = [t for t in self._plans[uav_id] if t < tick]
+        if not older:
+            out = self._initial[uav_id]
+            for _ in range(tick):      # eq. (8) again for each tick without any plan
                 out = assumed_trajectory(out, self.dt)
-            return out, late
-        shifts = tick - have
-        return assumed_trajectory(states, self.dt, shifts=max(shifts, 1)), shifts > 1
+            return out, tick > 0
+        have = max(older)
+        return assumed_trajectory(self._plans[uav_id][have], self.dt, shifts=tick - have), have < tick - 1

@@ -1,0 +1,132 @@
+"""Tracking UAV i as its own process: every tick it takes the leader's tick-k prediction
+and its neighbours' tick k-1 plans, solves its local MPC with the core, applies
+u*(0|k) and publishes its horizon on /uav{i}/predicted_trajectory.
+
+It never mixes ticks: tick k waits for the plans of tick k-1. In real time a plan still
+missing ``run.deadline`` * dt after the leader's tick-k message is replaced by the last
+one received extrapolated with eq. (8), and flagged in the published message.
+"""
+import time
+
+from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
+
+from ..core.agent import TrackingAgent
+from ..core.neighbours import NeighbourBook
+from . import topics
+from .conversions import msg_to_plan, plan_to_msg
+from .qos import TICK_QOS
+from .swarm_node import SwarmNode, run_node
+
+
+class AgentNode(SwarmNode):
+    def __init__(self):
+        super().__init__('agent', 1)
+        self._declare('debug_solve_delay', 0.0, 'testing: extra seconds spent in every solve')
+        self._declare('debug_crash_tick', -1, 'testing: exit with an error at this tick (-1: never)')
+        cfg = self.cfg
+        if self.uav_id not in cfg.ids:
+            from ..core.errors import ConfigError
+            raise ConfigError(cfg.source, 'uav_id', f'{self.uav_id} is not a tracking UAV of this configuration')
+        self.agent = TrackingAgent(cfg, self.uav_id)
+        nbrs = self.agent.neighbour_ids
+        u = cfg.uav(self.uav_id)
+        self.declare_facts({
+            'neighbours': (list(nbrs), 'N_i'),
+            'leader_link': (bool(cfg.graph.b(self.uav_id)), 'b_i'),
+            'offset': (u.offset.tolist(), 'p_ir (m)'),
+            'horizon': (cfg.horizon, 'N_p'),
+            'dt': (cfg.dt, 'sampling period (s)'),
+            'lambda': (cfg.obstacle_weight, 'obstacle weight lambda_{i,1}'),
+            'speed_limits': ([cfg.limits.speed_min, cfg.limits.speed_max], '[V_min, V_max] (m/s)'),
+            'height_limits': ([cfg.limits.height_min, cfg.limits.height_max], '[Xi_min, Xi_max] (m)'),
+            'input_limits': ([cfg.limits.input_min, cfg.limits.input_max], '[U_min, U_max] (m/s^2)'),
+        })
+        self.delay = float(self.get_parameter('debug_solve_delay').value)
+        self.crash_tick = int(self.get_parameter('debug_crash_tick').value)
+        self.book = NeighbourBook({j: cfg.uav(j).initial_state for j in nbrs}, cfg.dt, cfg.horizon)
+        self.pub = self.create_publisher(PredictedTrajectory, topics.trajectory(self.uav_id), TICK_QOS)
+        self.expect(self.pub, len(nbrs) + 2 + self.extra_subscribers)   # neighbours, leader, metrics
+        self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(0), self.on_leader, TICK_QOS), 1)
+        for j in nbrs:
+            self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(j), self.on_neighbour,
+                                                 TICK_QOS), 1)
+        self.leader_plans = {}      # tick -> (states, monotonic arrival time)
+        self.next_tick = 0
+        self.late_count = 0
+        self.deadline_timer = None
+        self.status_timer = self.create_timer(0.1, self.on_status_timer)
+        self.exit_code = 0
+
+    def on_status_timer(self):
+        if self.state == AgentStatus.STATE_STARTING and self.matched():
+            self.state = AgentStatus.STATE_READY
+        if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
+            self.publish_status()
+
+    def on_leader(self, msg):
+        self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
+        self.try_solve()
+
+    def on_neighbour(self, msg):
+        self.book.receive(msg.uav_id, msg.tick, msg_to_plan(msg).states)
+        self.try_solve()
+
+    def try_solve(self, deadline_passed=False):
+        while not self.finished and self.next_tick in self.leader_plans:
+            k = self.next_tick
+            missing = [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
+            if missing and not deadline_passed:
+                if self.rate == 'realtime' and self.deadline_timer is None:
+                    arrived = self.leader_plans[k][1]
+                    wait = max(0.0, arrived + self.cfg.deadline * self.cfg.dt - time.monotonic())
+                    self.deadline_timer = self.create_timer(wait, self.on_deadline)
+                return
+            self.solve(k)
+            deadline_passed = False
+
+    def on_deadline(self):
+        self.destroy_timer(self.deadline_timer)
+        self.deadline_timer = None
+        self.try_solve(deadline_passed=True)
+
+    def solve(self, k):
+        if self.deadline_timer is not None:
+            self.destroy_timer(self.deadline_timer)
+            self.deadline_timer = None
+        if k == self.crash_tick:
+            self.get_logger().error(f'debug_crash_tick: crashing at tick {k} as asked')
+            raise SystemExit(3)
+        if self.state != AgentStatus.STATE_RUNNING:
+            self.publish_status(AgentStatus.STATE_RUNNING)
+        assumed, late = {}, []
+        for j in self.agent.neighbour_ids:
+            assumed[j], was_late = self.book.assumed(j, k)
+            if was_late:
+                late.append(j)
+        if late:
+            self.late_count += len(late)
+            self.get_logger().warning(f'tick {k}: plans of {late} late, extrapolated with eq. (8)')
+        if self.delay:
+            time.sleep(self.delay)
+        leader_states, _, stamp = self.leader_plans.pop(k)
+        plan = self.agent.plan(k, leader_states, assumed, late, self.late_count)
+        msg = plan_to_msg(plan, self.cfg.dt)
+        msg.header.stamp = stamp            # the tick's time, as the leader stamped it
+        self.pub.publish(msg)
+        self.agent.advance()
+        self.book.forget_before(k)
+        self.last_tick = k
+        self.next_tick = k + 1
+        if k >= self.cfg.ticks:
+            self.publish_status(AgentStatus.STATE_DONE, f'{k + 1} ticks, {plan.fallback_count} fallbacks, '
+                                f'{self.late_count} late plans')
+            self.flush([self.pub, self._status_pub])
+            self.finished = True
+
+
+def main(args=None):
+    return run_node(AgentNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,96 @@
+"""The tracked UAV 0: flies at constant velocity, publishes its predicted horizon on
+/uav0/predicted_trajectory, and keeps the tick clock of the run.
+
+Tick 0 starts once every node of the run reported READY (all its publishers and
+subscriptions matched), so no tick is lost to discovery. Real time: tick k at
+t0 + k dt. --rate max: tick k+1 as soon as every agent's tick-k plan has arrived.
+"""
+import time
+
+from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
+
+from ..core.leader import Leader
+from . import topics
+from .conversions import plan_to_msg
+from .qos import STATUS_QOS, TICK_QOS
+from .swarm_node import SwarmNode, run_node, wall_ns
+
+
+class LeaderNode(SwarmNode):
+    def __init__(self):
+        super().__init__('leader', 0)
+        self._declare('expected_nodes', ['metrics'], 'nodes besides the agents that must be READY before tick 0')
+        cfg = self.cfg
+        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
+        self.pub = self.create_publisher(PredictedTrajectory, topics.trajectory(0), TICK_QOS)
+        self.expect(self.pub, len(cfg.uavs) + 1 + self.extra_subscribers)
+        self.received = {}   # tick -> set of agent ids whose plan arrived
+        for u in cfg.uavs:
+            sub = self.create_subscription(PredictedTrajectory, topics.trajectory(u.id), self.on_plan, TICK_QOS)
+            self.expect(sub, 1)
+        self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
+        self.ready_nodes = set()
+        self.create_subscription(AgentStatus, topics.STATUS, self.on_status, STATUS_QOS)
+        self.next_tick = 0
+        self.t0 = None
+        self.epoch_ns = 0
+        self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
+        self.started_at = time.monotonic()
+
+    def on_status(self, msg):
+        if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING):
+            self.ready_nodes.add(msg.node_name)
+
+    def on_plan(self, msg):
+        self.received.setdefault(msg.tick, set()).add(msg.uav_id)
+        if self.rate == 'max' and self.t0 is not None:
+            self.maybe_publish()
+        self.maybe_finish()
+
+    def all_in(self, tick):
+        return len(self.received.get(tick, ())) == len(self.cfg.uavs)
+
+    def on_timer(self):
+        if self.t0 is None:
+            if self.matched() and self.expected_nodes <= self.ready_nodes:
+                self.t0 = time.monotonic()
+                self.epoch_ns = wall_ns()
+                self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
+                self.get_logger().info(f'all {len(self.expected_nodes)} nodes ready after '
+                                       f'{self.t0 - self.started_at:.2f} s: tick 0')
+                self.maybe_publish()
+            return
+        self.maybe_publish()
+        self.maybe_finish()
+
+    def maybe_publish(self):
+        k = self.next_tick
+        if k > self.cfg.ticks:
+            return
+        if self.rate == 'realtime':
+            if time.monotonic() < self.t0 + k * self.cfg.dt:
+                return
+        elif k > 0 and not self.all_in(k - 1):
+            return
+        self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns))
+        self.last_tick = k
+        self.leader.advance()
+        self.next_tick = k + 1
+
+    def maybe_finish(self):
+        k = self.cfg.ticks
+        if self.next_tick <= k or self.finished:
+            return
+        late_limit = self.t0 + (k + 2) * self.cfg.dt
+        if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
+            self.publish_status(AgentStatus.STATE_DONE, f'{k + 1} ticks')
+            self.flush([self.pub, self._status_pub])
+            self.finished = True
+
+
+def main(args=None):
+    return run_node(LeaderNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

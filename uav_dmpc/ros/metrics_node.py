@@ -1,0 +1,97 @@
+"""Scores the swarm live: E1,1, E1,2, E2, E3 and the comparison metrics of each tick from
+the UAVs' published states on /swarm/metrics, the swarm as markers on /swarm/markers,
+and (parameter out_dir) the run's trajectories.csv and metrics.csv, written also on Ctrl-C.
+
+A tick is scored when the leader's and every agent's tick-k message are in. In real
+time, a tick still incomplete when tick k+2 begins is scored with the UAVs present
+(num_uavs < num_uavs_expected says so).
+"""
+from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
+from visualization_msgs.msg import MarkerArray
+
+from ..core.metrics import SwarmEvaluator
+from ..core.records import RunRecord
+from . import topics
+from .conversions import metrics_to_msg, msg_to_plan
+from .markers import swarm_markers
+from .qos import TICK_QOS
+from .swarm_node import SwarmNode, run_node
+
+
+class MetricsNode(SwarmNode):
+    def __init__(self):
+        super().__init__('metrics', 0)
+        self._declare('out_dir', '', 'write trajectories.csv and metrics.csv here at the end ("" = none)')
+        cfg = self.cfg
+        self.out_dir = self.get_parameter('out_dir').value
+        self.evaluator = SwarmEvaluator(cfg)
+        self.record = RunRecord.empty(cfg.dt)
+        self.pub = self.create_publisher(SwarmMetrics, topics.METRICS, TICK_QOS)
+        self.marker_pub = self.create_publisher(MarkerArray, topics.MARKERS, TICK_QOS)
+        self.expect(self.pub, self.extra_subscribers)
+        self.expect(self.marker_pub, self.extra_subscribers)
+        for uav in (0, *cfg.ids):
+            self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(uav), self.on_plan, TICK_QOS), 1)
+        self.pending = {}     # tick -> {uav: (Plan, stamp)}
+        self.scored = -1
+        self.create_timer(0.1, self.on_status_timer)
+
+    def on_status_timer(self):
+        if self.state == AgentStatus.STATE_STARTING and self.matched():
+            self.state = AgentStatus.STATE_READY
+        if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
+            self.publish_status()
+
+    def on_plan(self, msg):
+        if msg.tick <= self.scored:
+            return    # a plan after its tick was scored partially: it is in no metric, say so in the log
+        if self.state != AgentStatus.STATE_RUNNING:
+            self.publish_status(AgentStatus.STATE_RUNNING)
+        self.pending.setdefault(msg.tick, {})[msg.uav_id] = (msg_to_plan(msg), msg.header)
+        expected = len(self.cfg.uavs) + 1
+        for tick in sorted(self.pending):
+            complete = len(self.pending[tick]) == expected
+            overdue = self.rate == 'realtime' and 0 in self.pending[tick] and \
+                any(t >= tick + 2 for t in self.pending)
+            if complete or overdue:
+                self.score(tick)
+            else:
+                break
+
+    def score(self, tick):
+        got = self.pending.pop(tick)
+        plans = {uav: p for uav, (p, _) in got.items()}
+        hdr = got[0][1] if 0 in got else next(iter(got.values()))[1]
+        states = {uav: p.state for uav, p in plans.items() if uav}
+        if 0 not in plans or not states:
+            self.get_logger().warning(f'tick {tick}: nothing to score ({sorted(plans)})')
+            self.scored = tick
+            return
+        value = self.evaluator.evaluate(plans[0].state, states)
+        if value.num_uavs < len(self.cfg.uavs):
+            self.get_logger().warning(f'tick {tick}: scored with {value.num_uavs}/{len(self.cfg.uavs)} UAVs')
+        msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs))
+        msg.header.stamp = hdr.stamp
+        self.pub.publish(msg)
+        self.marker_pub.publish(swarm_markers(hdr, plans, self.cfg.obstacles, self.cfg.safety))
+        for p in plans.values():
+            self.record.add_plan(p)
+        self.record.add_metrics(tick, value)
+        self.scored = tick
+        self.last_tick = tick
+        if tick >= self.cfg.ticks:
+            self.publish_status(AgentStatus.STATE_DONE, f'{tick + 1} ticks scored')
+            self.flush([self.pub, self.marker_pub, self._status_pub])
+            self.finished = True
+
+    def on_exit(self):
+        if self.out_dir:
+            self.record.write(self.out_dir)
+
+
+def main(args=None):
+    return run_node(MetricsNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,115 @@
+"""What the leader, agent and metrics nodes share: parameters, configuration, the
+matching handshake before tick 0, life-cycle status, and the main() wrapper."""
+import sys
+import time
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from uav_dmpc_msgs.msg import AgentStatus
+
+from ..core.config import load_config
+from ..core.errors import ConfigError
+from . import topics
+from .conversions import header
+from .environment import apply_dds_environment
+from .qos import STATUS_QOS
+
+RATES = ('realtime', 'max')
+
+
+class SwarmNode(Node):
+    """A node of a run: loads the run's configuration from its ``config_file`` parameter."""
+
+    def __init__(self, name, uav_id=0):
+        super().__init__(name)
+        self._declare('config_file', '', 'the run configuration (YAML) every node of the run reads')
+        self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
+        self._declare('rate', 'realtime', "'realtime' (one tick per dt of wall time) or 'max' (as fast as the slowest agent)")
+        self._declare('ticks', -1, 'fly ticks 0..ticks (-1: the configuration run length)')
+        self._declare('obstacle_weight', -1.0, 'lambda_{i,1} override (-1: from the configuration)')
+        self._declare('extra_subscribers', 0, 'subscribers besides the swarm expected on every topic (the recorder)')
+        path = self.get_parameter('config_file').value
+        if not path:
+            raise ConfigError('parameter config_file', 'config_file', 'is not set (pass -p config_file:=FILE)')
+        weight = self.get_parameter('obstacle_weight').value
+        ticks = self.get_parameter('ticks').value
+        self.cfg = load_config(path).with_overrides(obstacle_weight=None if weight < 0 else weight,
+                                                    ticks=None if ticks < 0 else ticks)
+        self.uav_id = int(self.get_parameter('uav_id').value)
+        self.rate = self.get_parameter('rate').value
+        if self.rate not in RATES:
+            raise ConfigError('parameter rate', 'rate', f'must be one of {RATES}, got {self.rate!r}')
+        self.extra_subscribers = int(self.get_parameter('extra_subscribers').value)
+        self._status_pub = self.create_publisher(AgentStatus, topics.STATUS, STATUS_QOS)
+        self.state = AgentStatus.STATE_STARTING
+        self.last_tick = 0
+        self._expected = []   # (entity, count) pairs that must match before the node is READY
+        self.finished = False
+
+    def _declare(self, name, default, description, read_only=False):
+        self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
+
+    def declare_facts(self, facts):
+        """Read-only parameters that show what this node flies (e.g. ros2 param get /uav3 neighbours)."""
+        for name, (value, description) in facts.items():
+            self._declare(name, value, description, read_only=True)
+
+    def expect(self, entity, count):
+        """``entity`` (a publisher or subscription) must match ``count`` peers before tick 0."""
+        self._expected.append((entity, count))
+
+    def matched(self):
+        for entity, count in self._expected:
+            have = entity.get_subscription_count() if hasattr(entity, 'get_subscription_count') \
+                else entity.get_publisher_count()
+            if have < count:
+                return False
+        return True
+
+    def publish_status(self, state=None, message=''):
+        if state is not None:
+            self.state = state
+        msg = AgentStatus(header=header(self.last_tick, self.cfg.dt), node_name=self.get_name(),
+                          uav_id=self.uav_id, state=self.state, tick=self.last_tick, message=message)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._status_pub.publish(msg)
+
+    def flush(self, publishers, timeout=3.0):
+        """Wait until every reliable subscriber acknowledged what was published."""
+        from rclpy.duration import Duration
+        for pub in publishers:
+            pub.wait_for_all_acked(Duration(seconds=timeout))
+
+
+def run_node(factory, args=None):
+    """rclpy's main() pattern: init, spin until the node finishes, shut down; errors as one line."""
+    apply_dds_environment()
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        while rclpy.ok() and not node.finished:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        code = getattr(node, 'exit_code', 0)
+    except ConfigError as exc:
+        print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+        if node is not None and hasattr(node, 'on_interrupt'):
+            node.on_interrupt()
+    finally:
+        if node is not None:
+            if hasattr(node, 'on_exit'):
+                node.on_exit()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.try_shutdown()
+    return code
+
+
+def wall_ns():
+    return time.time_ns()

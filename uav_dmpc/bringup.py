@@ -1,0 +1,269 @@
+"""python -m uav_dmpc.bringup CONFIG [--rate realtime|max] [--ticks K] [--domain-id N] [--out DIR]
+
+Starts the leader, one agent process per tracking UAV and the metrics node, waits until
+all have discovered each other (tick 0 is not started before), shows progress, and stops
+after the configured run. Ctrl-C / SIGTERM stop every child within 5 s (exit 130 / 143);
+a child that dies is reported by name and reason, and the others are stopped.
+"""
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .cli import default_run_dir, guarded
+from .core.config import load_config
+from .core.records import read_csv
+from .ros.environment import dds_environment
+
+STOP_GRACE = 4.0   # s between SIGINT and SIGKILL; the whole stop stays under 5 s
+
+
+class Child:
+    def __init__(self, name, module, params, env, log_dir):
+        self.name = name
+        self.log_path = log_dir / f'{name}.log'
+        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}']
+        for key, value in params.items():
+            cmd += ['-p', f'{key}:={value}']
+        self.cmd = cmd
+        self.log = open(self.log_path, 'wb')
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def poll(self):
+        return self.proc.poll()
+
+    def tail(self, lines=6):
+        try:
+            text = self.log_path.read_text(errors='replace').strip().splitlines()
+        except OSError:
+            return ''
+        return '\n'.join(f'    {line}' for line in text[-lines:])
+
+
+def parse_args(argv):
+    ap = argparse.ArgumentParser(prog='python -m uav_dmpc.bringup', description=__doc__.split('\n\n')[1])
+    ap.add_argument('config')
+    ap.add_argument('--rate', choices=('realtime', 'max'), default='realtime',
+                    help='realtime: one tick per dt of wall time (default); max: as fast as the slowest agent')
+    ap.add_argument('--ticks', type=int, default=None, help='fly ticks 0..K (default: the config run length)')
+    ap.add_argument('--lambda', dest='weight', type=float, default=None, help='obstacle weight lambda_{i,1}')
+    ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
+    ap.add_argument('--out', default=None, help='write trajectories.csv and metrics.csv here')
+    ap.add_argument('--log-dir', default=None, help='children logs (default: OUT/logs or runs/<time>-bringup/logs)')
+    ap.add_argument('--no-progress', action='store_true')
+    ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
+                    help='testing: make agent UAV spend SECONDS more in every solve')
+    ap.add_argument('--inject-crash', action='append', default=[], metavar='UAV:TICK',
+                    help='testing: make agent UAV exit with an error at TICK')
+    return ap.parse_args(argv)
+
+
+def _pairs(items, kind, cast):
+    out = {}
+    for item in items:
+        try:
+            uav, value = item.split(':')
+            out[int(uav)] = cast(value)
+        except ValueError:
+            raise SystemExit(f'uav_dmpc.bringup: error: {kind} takes UAV:VALUE, got {item!r}') from None
+    return out
+
+
+class Bringup:
+    def __init__(self, ns):
+        self.ns = ns
+        self.cfg = load_config(ns.config).with_overrides(obstacle_weight=ns.weight, ticks=ns.ticks)
+        if ns.domain_id is not None and not 0 <= ns.domain_id <= 232:
+            raise SystemExit('uav_dmpc.bringup: error: --domain-id must be in 0..232')
+        self.env = dds_environment(domain_id=ns.domain_id)
+        base = Path(ns.out) if ns.out else Path(default_run_dir('bringup'))
+        self.log_dir = Path(ns.log_dir) if ns.log_dir else base / 'logs'
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.children = []
+        self.stop_signal = None
+        self.delays = _pairs(ns.inject_delay, '--inject-delay', float)
+        self.crashes = _pairs(ns.inject_crash, '--inject-crash', int)
+        for uav in (*self.delays, *self.crashes):
+            if uav not in self.cfg.ids:
+                raise SystemExit(f'uav_dmpc.bringup: error: no tracking UAV {uav} in {self.cfg.source}')
+
+    def common(self):
+        return {'config_file': str(Path(self.ns.config).resolve()), 'rate': self.ns.rate,
+                'ticks': self.cfg.ticks, 'obstacle_weight': float(self.cfg.obstacle_weight)}
+
+    def start(self):
+        common = self.common()
+        spawn = lambda name, module, extra=None: self.children.append(   # noqa: E731
+            Child(name, module, {**common, **(extra or {})}, self.env, self.log_dir))
+        spawn('metrics', 'uav_dmpc.ros.metrics_node',
+              {'out_dir': str(Path(self.ns.out).resolve())} if self.ns.out else None)
+        for uav in self.cfg.ids:
+            extra = {'uav_id': uav}
+            if uav in self.delays:
+                extra['debug_solve_delay'] = self.delays[uav]
+            if uav in self.crashes:
+                extra['debug_crash_tick'] = self.crashes[uav]
+            spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', extra)
+        spawn('leader', 'uav_dmpc.ros.leader_node')
+
+    def on_signal(self, signum, _frame):
+        self.stop_signal = signum
+
+    def stop_all(self):
+        """SIGINT every live child, SIGKILL what is left after STOP_GRACE; returns the names killed."""
+        for c in self.children:
+            if c.poll() is None:
+                try:
+                    os.killpg(c.proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+        end = time.monotonic() + STOP_GRACE
+        while time.monotonic() < end and any(c.poll() is None for c in self.children):
+            time.sleep(0.05)
+        killed = []
+        for c in self.children:
+            if c.poll() is None:
+                try:
+                    os.killpg(c.proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                c.proc.wait()
+                killed.append(c)
+        if killed:
+            clean_shared_memory()
+        for c in self.children:
+            c.log.close()
+        return [c.name for c in killed]
+
+
+def clean_shared_memory():
+    """Remove the Fast DDS shared-memory files no live process holds (SIGKILL leaves them)."""
+    tool = shutil.which('fastdds')
+    if tool:
+        subprocess.run([tool, 'shm', 'clean'], capture_output=True, timeout=10)
+        return
+    try:
+        import fcntl
+    except ImportError:
+        return
+    shm = Path('/dev/shm')
+    for f in shm.glob('fastrtps_*'):
+        if f.name.endswith('_el') or f.name.endswith('.lock'):
+            continue
+        lock = shm / f'{f.name}_el'
+        try:
+            with open(lock if lock.exists() else f, 'rb+') as h:
+                fcntl.lockf(h, fcntl.LOCK_EX | fcntl.LOCK_NB)   # nobody holds it: a dead segment
+            for p in (f, lock, shm / f'sem.{f.name}_mutex'):
+                p.unlink(missing_ok=True)
+        except OSError:
+            continue
+
+
+class Progress:
+    def __init__(self, ticks, enabled):
+        self.ticks = ticks
+        self.enabled = enabled
+        self.tty = sys.stdout.isatty()
+        self.last_print = -1
+
+    def show(self, msg):
+        if not self.enabled:
+            return
+        k = msg.tick
+        text = (f'tick {k}/{self.ticks}  E1,1 {msg.velocity_consistency:.3f}  E1,2 {msg.position_matching:.3f}  '
+                f'E2 {msg.communication_equilibrium:.3f}  E3 {msg.safety:.3f}')
+        if self.tty:
+            done = int(30 * (k + 1) / (self.ticks + 1))
+            print(f'\r[{"#" * done}{"." * (30 - done)}] {text}', end='', flush=True)
+        elif k == self.ticks or k - self.last_print >= max(1, self.ticks // 10):
+            print(text, flush=True)
+            self.last_print = k
+
+    def end(self):
+        if self.enabled and self.tty:
+            print()
+
+
+def supervise(b):
+    """Run until every child exits, one dies, or a signal arrives; returns the exit code."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from uav_dmpc_msgs.msg import AgentStatus, SwarmMetrics
+
+    from .ros import topics
+    from .ros.qos import STATUS_QOS, TICK_QOS
+
+    os.environ.update(b.env)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('bringup')
+    progress = Progress(b.cfg.ticks, not b.ns.no_progress)
+    timing = {'start': time.monotonic()}
+
+    def on_status(msg):
+        if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and 'tick0' not in timing:
+            timing['tick0'] = time.monotonic()
+    node.create_subscription(AgentStatus, topics.STATUS, on_status, STATUS_QOS)
+    node.create_subscription(SwarmMetrics, topics.METRICS, progress.show, TICK_QOS)
+    b.start()
+    code = 0
+    try:
+        while True:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            if b.stop_signal is not None:
+                progress.end()
+                name = signal.Signals(b.stop_signal).name
+                print(f'uav_dmpc.bringup: {name}: stopping {len(b.children)} processes', file=sys.stderr)
+                code = 128 + b.stop_signal
+                break
+            dead = [c for c in b.children if c.poll() not in (None, 0)]
+            if dead:
+                progress.end()
+                for c in dead:
+                    print(f'uav_dmpc.bringup: {c.name} (pid {c.proc.pid}) died with exit code {c.poll()}; '
+                          f'log {c.log_path}:\n{c.tail()}', file=sys.stderr)
+                print('uav_dmpc.bringup: stopping the others', file=sys.stderr)
+                code = 1
+                break
+            if all(c.poll() == 0 for c in b.children):
+                break
+    finally:
+        timing['end'] = time.monotonic()
+        killed = b.stop_all()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if killed:
+        print(f'uav_dmpc.bringup: killed after {STOP_GRACE:g} s: {", ".join(killed)}', file=sys.stderr)
+    progress.end()
+    return code, timing
+
+
+@guarded('uav_dmpc.bringup')
+def main(args=None):
+    ns = parse_args(sys.argv[1:] if args is None else args)
+    b = Bringup(ns)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, b.on_signal)
+    print(f'uav_dmpc.bringup: {len(b.cfg.uavs) + 2} processes, ticks 0..{b.cfg.ticks}, rate {ns.rate}, '
+          f'ROS_DOMAIN_ID={b.env.get("ROS_DOMAIN_ID", "0 (default)")}, logs in {b.log_dir}', flush=True)
+    code, timing = supervise(b)
+    if code == 0:
+        startup = timing.get('tick0', timing['end']) - timing['start']
+        print(f'start-up (processes + discovery) {startup:.2f} s, ticks {timing["end"] - timing.get("tick0", timing["end"]):.2f} s')
+        if ns.out:
+            from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, RunRecord
+            from .summary import format_summary
+            record = RunRecord(b.cfg.dt, [tuple(r[c] for c in TRAJECTORY_COLUMNS) for r in read_csv(Path(ns.out) / 'trajectories.csv')],
+                               [tuple(r[c] for c in METRICS_COLUMNS) for r in read_csv(Path(ns.out) / 'metrics.csv')])
+            print(format_summary(b.cfg, record, 'distributed run'))
+            print(f'  wrote {ns.out}/trajectories.csv, {ns.out}/metrics.csv')
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

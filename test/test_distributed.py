@@ -1,0 +1,140 @@
+"""The swarm as separate OS processes over ROS 2: equal to the simulator, robust to delays,
+crashes and signals, isolated by domain id."""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from uav_dmpc.core.records import read_csv
+
+STATE_COLUMNS = ('px', 'py', 'pz', 'vx', 'vy', 'vz', 'ux', 'uy', 'uz')
+METRIC_COLUMNS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety',
+                  'velocity_alignment_baseline', 'position_matching_baseline',
+                  'min_inter_uav_distance', 'min_obstacle_distance')
+
+
+def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml'):
+    cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(repo / config), '--domain-id', str(domain),
+           '--out', str(out), '--no-progress', *extra]
+    proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if wait:
+        stdout, stderr = proc.communicate(timeout=600)
+        return proc.returncode, stdout, stderr
+    return proc
+
+
+def simulate(repo, out, ticks, config='config/paper.yaml'):
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(repo / config), '--steps', str(ticks),
+                    '--out', str(out), '--quiet'], cwd=repo, check=True, capture_output=True, timeout=600)
+
+
+def assert_same_run(a, b):
+    ta = {(r['tick'], r['uav']): r for r in read_csv(a / 'trajectories.csv')}
+    tb = {(r['tick'], r['uav']): r for r in read_csv(b / 'trajectories.csv')}
+    assert ta.keys() == tb.keys()
+    worst = max(abs(ta[k][c] - tb[k][c]) for k in ta for c in STATE_COLUMNS)
+    assert worst <= 1e-6, worst
+    assert all(ta[k]['status'] == tb[k]['status'] for k in ta)
+    ma, mb = read_csv(a / 'metrics.csv'), read_csv(b / 'metrics.csv')
+    assert [m['tick'] for m in ma] == [m['tick'] for m in mb]
+    for x, y in zip(ma, mb):
+        for c in METRIC_COLUMNS:
+            assert x[c] == y[c] or abs(x[c] - y[c]) <= 1e-9, (x['tick'], c, x[c], y[c])
+
+
+def live_children(tag):
+    out = subprocess.run(['pgrep', '-f', tag], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]
+
+
+@pytest.fixture(scope='module')
+def sim60(repo, tmp_path_factory):
+    out = tmp_path_factory.mktemp('sim60')
+    simulate(repo, out, 60)
+    return out
+
+
+def test_rate_max_run_equals_the_simulator(repo, tmp_path, sim60, domain_factory):
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60')
+    assert code == 0, stderr
+    assert 'distributed run' in stdout and 'start-up (processes + discovery)' in stdout
+    assert_same_run(sim60, tmp_path / 'run')
+
+
+def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim60, domain_factory):
+    # UAV 3 takes 60 ms longer per solve: with the tick barrier the others wait, the result is unchanged
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
+                              '--inject-delay', '3:0.06')
+    assert code == 0, stderr
+    assert_same_run(sim60, tmp_path / 'run')
+
+
+def test_two_runs_on_different_domains_do_not_see_each_other(repo, tmp_path, sim60, domain_factory):
+    a = bringup(repo, tmp_path / 'a', domain_factory(), '--rate', 'max', '--ticks', '60', wait=False)
+    b = bringup(repo, tmp_path / 'b', domain_factory(), '--rate', 'max', '--ticks', '60', wait=False)
+    for p in (a, b):
+        _, stderr = p.communicate(timeout=600)
+        assert p.returncode == 0, stderr
+    assert_same_run(sim60, tmp_path / 'a')
+    assert_same_run(sim60, tmp_path / 'b')
+
+
+def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, domain_factory):
+    # UAV 3 needs 350 ms per solve: its tick k-1 plan misses the 0.5 dt deadline of tick k at its
+    # neighbours 1 and 5, who extrapolate it with eq. (8) and say so; the run still completes
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '8',
+                              '--inject-delay', '3:0.35')
+    assert code == 0, stderr
+    logs = tmp_path / 'run' / 'logs'
+    for uav in (1, 5):
+        text = (logs / f'uav{uav}.log').read_text()
+        assert 'plans of [3] late, extrapolated with eq. (8)' in text
+    assert 'late' not in (logs / 'uav9.log').read_text()   # not a neighbour of 3
+
+
+def test_sigint_stops_every_process_within_5_s(repo, tmp_path, domain_factory):
+    shm_before = set(os.listdir('/dev/shm'))
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', wait=False)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        log = Path(tag) / 'logs' / 'leader.log'
+        if log.exists() and 'tick 0' in log.read_text():
+            break
+        time.sleep(0.2)
+    else:
+        proc.kill()
+        pytest.fail('the run did not start')
+    time.sleep(1.0)
+    pids = live_children(f'out_dir:={tag}') + live_children('uav_dmpc.ros.agent_node')
+    assert pids
+    start = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=10)
+    assert time.monotonic() - start < 5.0
+    assert proc.returncode == 130, stderr
+    assert not any(os.path.exists(f'/proc/{p}') for p in pids)
+    leaked = {f for f in set(os.listdir('/dev/shm')) - shm_before if f.startswith(('fastrtps', 'sem.fastrtps'))}
+    assert not leaked
+    # nothing lost: the ticks scored before the signal are on disk
+    assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) >= 3
+
+
+def test_a_crashed_agent_is_reported_and_the_rest_stopped(repo, tmp_path, domain_factory):
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
+                              '--inject-crash', '4:5')
+    assert code == 1
+    assert 'uav4' in stderr and 'died with exit code 3' in stderr and 'crashing at tick 5' in stderr
+    assert 'Traceback' not in stderr
+    assert not live_children(f'out_dir:={tmp_path / "run"}')
+
+
+def test_bad_config_is_one_clear_line(repo, tmp_path, domain_factory):
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(f'include: {repo}/config/paper.yaml\nlimits: {{input: [1, 2]}}\n')
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), config=str(bad))
+    assert code == 2 and 'limits.input: must contain 0' in stderr and 'Traceback' not in stderr

@@ -138,3 +138,22 @@ def test_bad_config_is_one_clear_line(repo, tmp_path, domain_factory):
     bad.write_text(f'include: {repo}/config/paper.yaml\nlimits: {{input: [1, 2]}}\n')
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), config=str(bad))
     assert code == 2 and 'limits.input: must contain 0' in stderr and 'Traceback' not in stderr
+
+
+def test_topic_echo_once_during_a_run(repo, tmp_path, domain_factory):
+    domain = domain_factory()
+    run = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', wait=False)
+    try:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+        echo = subprocess.run([sys.executable, '-m', 'uav_dmpc.topic', 'echo', '/swarm/metrics', '--once',
+                               '--timeout', '60'], cwd=repo, env=env, capture_output=True, text=True, timeout=90)
+        assert echo.returncode == 0, echo.stderr
+        assert echo.stdout.count('---') == 1
+        assert 'velocity_consistency: ' in echo.stdout and 'frame_id: world' in echo.stdout
+        field = subprocess.run([sys.executable, '-m', 'uav_dmpc.topic', 'echo', '/swarm/metrics', '--once',
+                                '--field', 'num_uavs', '--timeout', '60'], cwd=repo, env=env,
+                               capture_output=True, text=True, timeout=90)
+        assert field.stdout.strip().splitlines()[0] == '10'
+    finally:
+        _, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr

@@ -73,6 +73,8 @@ class LeaderNode(SwarmNode):
         elif k > 0 and not self.all_in(k - 1):
             return
         self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns))
+        if k == self.cfg.ticks:
+            self.get_logger().info(f'tick {k} published {time.monotonic() - self.t0:.3f} s after tick 0')
         self.last_tick = k
         self.leader.advance()
         self.next_tick = k + 1

@@ -1,0 +1,88 @@
+"""Wall time and memory of a distributed run.
+
+1. A 150-tick `--rate max` run of config/paper.yaml: start-up (processes + discovery) and
+   ticks, and the peak RSS of every process (sampled from /proc every 0.1 s).
+2. A 150-tick real-time run: wall time of the ticks against the 30 s of 150 dt, and the
+   late plans counted by the agents.
+
+    python bench/distributed_run.py [--ticks 150] [--skip-realtime]
+"""
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def rss_of(root):
+    """{name: RSS MiB} of process ``root`` (bringup) and its children."""
+    out = {}
+    for pid in os.listdir('/proc'):
+        if not pid.isdigit():
+            continue
+        try:
+            ppid = int(Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[1])
+            if int(pid) != root and ppid != root:
+                continue
+            cmd = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode()
+            status = Path(f'/proc/{pid}/status').read_text()
+        except OSError:
+            continue
+        found = re.search(r'VmRSS:\s+(\d+)', status)
+        if not found:     # a zombie has no memory left
+            continue
+        rss = int(found.group(1)) / 1024
+        m = re.search(r'__node:=(\S+)', cmd)
+        name = m.group(1) if m else ('bringup' if 'uav_dmpc.bringup' in cmd else f'pid {pid}')
+        out[name] = rss
+    return out
+
+
+def run(ticks, rate, domain):
+    out = Path(tempfile.mkdtemp(prefix=f'bench-{rate}-'))
+    cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(REPO / 'config' / 'paper.yaml'), '--rate', rate,
+           '--ticks', str(ticks), '--out', str(out), '--no-progress', '--domain-id', str(domain)]
+    start = time.monotonic()
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    peak = {}
+    while proc.poll() is None:
+        for name, rss in rss_of(proc.pid).items():
+            peak[name] = max(peak.get(name, 0.0), rss)
+        time.sleep(0.1)
+    stdout, stderr = proc.communicate()
+    total = time.monotonic() - start
+    if proc.returncode != 0:
+        raise SystemExit(f'bringup failed ({proc.returncode}):\n{stderr}')
+    m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s, ticks ([\d.]+) s', stdout)
+    late = sum(int(x) for x in re.findall(r'(\d+) late plans', ''.join(
+        p.read_text() for p in (out / 'logs').glob('uav*.log'))))
+    pacing = re.search(r'tick \d+ published ([\d.]+) s after tick 0', (out / 'logs' / 'leader.log').read_text())
+    return total, float(m.group(1)), float(pacing.group(1)), peak, late, stdout
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--ticks', type=int, default=150)
+    ap.add_argument('--skip-realtime', action='store_true')
+    ap.add_argument('--domain-id', type=int, default=90)
+    ns = ap.parse_args()
+    total, startup, ticking, peak, late, stdout = run(ns.ticks, 'max', ns.domain_id)
+    print(f'--rate max, {ns.ticks} ticks: total {total:.2f} s, start-up {startup:.2f} s (processes + discovery), '
+          f'tick 0 to tick {ns.ticks} {ticking:.2f} s ({ticking / ns.ticks * 1e3:.1f} ms per tick)')
+    print('  ' + next(l for l in stdout.splitlines() if 'solve time' in l).strip())
+    print('  peak RSS per process (MiB): ' + ', '.join(f'{k} {v:.0f}' for k, v in sorted(peak.items())))
+    print(f'  sum {sum(peak.values()):.0f} MiB over {len(peak)} processes')
+    if not ns.skip_realtime:
+        total, startup, ticking, _, late, _ = run(ns.ticks, 'realtime', ns.domain_id)
+        target = ns.ticks * 0.2
+        print(f'realtime, {ns.ticks} ticks: tick 0 to tick {ns.ticks} took {ticking:.3f} s for {target:.1f} s of dt '
+              f'({100 * (ticking - target) / target:+.2f} %), start-up {startup:.2f} s, late plans {late}')
+
+
+if __name__ == '__main__':
+    main()

@@ -32,15 +32,7 @@ BACKENDS = [
 
 def record_problems(cfg, ticks):
     sim = Simulator(cfg)
-    problems = []
-    for i, agent in sim.agents.items():
-        solve = agent.mpc.solve
-
-        def rec(*args, _solve=solve, _i=i):
-            sol = _solve(*args)
-            problems.append((_i, args, sol))
-            return sol
-        agent.mpc.solve = rec
+    problems = sim.record_solves()
     sim.run(ticks)
     return sim, problems
 

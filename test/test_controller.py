@@ -21,19 +21,13 @@ def cfg(repo):
 def obstacle_problems(cfg):
     """Solves of the paper run in which the horizon comes within d_det of an obstacle."""
     sim = Simulator(cfg)
-    found = []
-    for i, agent in sim.agents.items():
-        solve = agent.mpc.solve
-
-        def record(*args, _solve=solve, _i=i):
-            sol = _solve(*args)
-            states = rollout(args[0], sol.inputs, cfg.dt)
-            d = np.linalg.norm(states[:, None, :2] - cfg.obstacles[None], axis=2).min()
-            if d < cfg.safety.detection_range:
-                found.append((_i, args))
-            return sol
-        agent.mpc.solve = record
+    log = sim.record_solves()
     sim.run(80)
+    found = []
+    for i, args, sol in log:
+        states = rollout(args[0], sol.inputs, cfg.dt)
+        if np.linalg.norm(states[:, None, :2] - cfg.obstacles[None], axis=2).min() < cfg.safety.detection_range:
+            found.append((i, args))
     assert len(found) > 20
     return found
 

@@ -35,6 +35,19 @@ class Simulator:
         self.partial_record = RunRecord.empty(cfg.dt)   # the ticks completed so far, even if interrupted
         self.wall_time = None
 
+    def record_solves(self):
+        """A list that fills, as the run goes, with (uav_id, solve arguments, Solution) of every local solve."""
+        log = []
+        for i, agent in self.agents.items():
+            solve = agent.mpc.solve
+
+            def recording(*args, _solve=solve, _i=i):
+                sol = _solve(*args)
+                log.append((_i, args, sol))
+                return sol
+            agent.mpc.solve = recording
+        return log
+
     def run(self, ticks=None, on_tick=None):
         """Fly ticks 0..K (K = cfg.ticks unless given); ``on_tick(k, plans, metrics)`` after each."""
         ticks = self.cfg.ticks if ticks is None else ticks

@@ -54,14 +54,8 @@ class AgentNode(SwarmNode):
         self.next_tick = 0
         self.late_count = 0
         self.deadline_timer = None
-        self.status_timer = self.create_timer(0.1, self.on_status_timer)
+        self.start_heartbeat()
         self.exit_code = 0
-
-    def on_status_timer(self):
-        if self.state == AgentStatus.STATE_STARTING and self.matched():
-            self.state = AgentStatus.STATE_READY
-        if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
-            self.publish_status()
 
     def on_leader(self, msg):
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
@@ -118,10 +112,7 @@ class AgentNode(SwarmNode):
         self.last_tick = k
         self.next_tick = k + 1
         if k >= self.cfg.ticks:
-            self.publish_status(AgentStatus.STATE_DONE, f'{k + 1} ticks, {plan.fallback_count} fallbacks, '
-                                f'{self.late_count} late plans')
-            self.flush([self.pub, self._status_pub])
-            self.finished = True
+            self.finish(f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} late plans', [self.pub])
 
 
 def main(args=None):

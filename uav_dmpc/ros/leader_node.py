@@ -85,9 +85,7 @@ class LeaderNode(SwarmNode):
             return
         late_limit = self.t0 + (k + 2) * self.cfg.dt
         if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
-            self.publish_status(AgentStatus.STATE_DONE, f'{k + 1} ticks')
-            self.flush([self.pub, self._status_pub])
-            self.finished = True
+            self.finish(f'{k + 1} ticks', [self.pub])
 
 
 def main(args=None):

@@ -34,13 +34,7 @@ class MetricsNode(SwarmNode):
             self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(uav), self.on_plan, TICK_QOS), 1)
         self.pending = {}     # tick -> {uav: (Plan, stamp)}
         self.scored = -1
-        self.create_timer(0.1, self.on_status_timer)
-
-    def on_status_timer(self):
-        if self.state == AgentStatus.STATE_STARTING and self.matched():
-            self.state = AgentStatus.STATE_READY
-        if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
-            self.publish_status()
+        self.start_heartbeat()
 
     def on_plan(self, msg):
         if msg.tick <= self.scored:
@@ -80,9 +74,7 @@ class MetricsNode(SwarmNode):
         self.scored = tick
         self.last_tick = tick
         if tick >= self.cfg.ticks:
-            self.publish_status(AgentStatus.STATE_DONE, f'{tick + 1} ticks scored')
-            self.flush([self.pub, self.marker_pub, self._status_pub])
-            self.finished = True
+            self.finish(f'{tick + 1} ticks scored', [self.pub, self.marker_pub])
 
     def on_exit(self):
         if self.out_dir:

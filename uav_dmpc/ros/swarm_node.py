@@ -76,6 +76,21 @@ class SwarmNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
 
+    def start_heartbeat(self, period=0.1):
+        """Publish STARTING / READY every ``period`` until the node runs (the leader waits on READY)."""
+        def beat():
+            if self.state == AgentStatus.STATE_STARTING and self.matched():
+                self.state = AgentStatus.STATE_READY
+            if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
+                self.publish_status()
+        self.create_timer(period, beat)
+
+    def finish(self, message, publishers):
+        """Report DONE, wait until every subscriber has the last messages, and stop spinning."""
+        self.publish_status(AgentStatus.STATE_DONE, message)
+        self.flush([*publishers, self._status_pub])
+        self.finished = True
+
     def flush(self, publishers, timeout=3.0):
         """Wait until every reliable subscriber acknowledged what was published."""
         from rclpy.duration import Duration

@@ -96,7 +96,8 @@ def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, doma
     assert 'late' not in (logs / 'uav9.log').read_text()   # not a neighbour of 3
 
 
-def test_sigint_stops_every_process_within_5_s(repo, tmp_path, domain_factory):
+@pytest.mark.parametrize('sig, code', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_signal_stops_every_process_within_5_s(repo, tmp_path, domain_factory, sig, code):
     shm_before = set(os.listdir('/dev/shm'))
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', wait=False)
@@ -113,10 +114,10 @@ def test_sigint_stops_every_process_within_5_s(repo, tmp_path, domain_factory):
     pids = live_children(f'out_dir:={tag}') + live_children('uav_dmpc.ros.agent_node')
     assert pids
     start = time.monotonic()
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, stderr = proc.communicate(timeout=10)
     assert time.monotonic() - start < 5.0
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == code, stderr
     assert not any(os.path.exists(f'/proc/{p}') for p in pids)
     leaked = {f for f in set(os.listdir('/dev/shm')) - shm_before if f.startswith(('fastrtps', 'sem.fastrtps'))}
     assert not leaked
@@ -157,3 +158,19 @@ def test_topic_echo_once_during_a_run(repo, tmp_path, domain_factory):
     finally:
         _, stderr = run.communicate(timeout=120)
     assert run.returncode == 0, stderr
+
+
+def test_node_parameters_come_from_the_run_params_file(repo, tmp_path, domain_factory):
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '3',
+                              '--lambda', '43')
+    assert code == 0, stderr
+    params = (tmp_path / 'run' / 'params.yaml').read_text()
+    assert 'obstacle_weight: 43.0' in params and 'uav_offsets: [-8.0, 5.0, 0.0, -8.0, -5.0, 0.0' in params
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_factory()))
+    bad = subprocess.run([sys.executable, '-m', 'uav_dmpc.ros.agent_node', '--ros-args', '--params-file',
+                          str(tmp_path / 'run' / 'params.yaml'), '-p', 'uav_id:=12'],
+                         env=env, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and 'uav_id: 12 is not a tracking UAV' in bad.stderr and 'Traceback' not in bad.stderr
+    bare = subprocess.run([sys.executable, '-m', 'uav_dmpc.ros.agent_node', '--ros-args', '-p', 'uav_id:=1'],
+                          env=env, capture_output=True, text=True, timeout=60)
+    assert bare.returncode == 2 and 'dt: parameter is not set' in bare.stderr

@@ -14,8 +14,11 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from .cli import default_run_dir, guarded
 from .core.config import load_config
+from .core.parameters import to_parameters
 from .core.records import read_csv
 from .ros.environment import dds_environment
 
@@ -23,10 +26,10 @@ STOP_GRACE = 4.0   # s between SIGINT and SIGKILL; the whole stop stays under 5 
 
 
 class Child:
-    def __init__(self, name, module, params, env, log_dir):
+    def __init__(self, name, module, params_file, params, env, log_dir):
         self.name = name
         self.log_path = log_dir / f'{name}.log'
-        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}']
+        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '--params-file', str(params_file)]
         for key, value in params.items():
             cmd += ['-p', f'{key}:={value}']
         self.cmd = cmd
@@ -92,14 +95,19 @@ class Bringup:
             if uav not in self.cfg.ids:
                 raise SystemExit(f'uav_dmpc.bringup: error: no tracking UAV {uav} in {self.cfg.source}')
 
-    def common(self):
-        return {'config_file': str(Path(self.ns.config).resolve()), 'rate': self.ns.rate,
-                'ticks': self.cfg.ticks, 'obstacle_weight': float(self.cfg.obstacle_weight)}
+    def write_parameters(self):
+        """The run's ROS params file: the validated configuration as every node's parameters."""
+        path = self.log_dir.parent / 'params.yaml'
+        text = yaml.safe_dump({'/**': {'ros__parameters': to_parameters(self.cfg)}}, sort_keys=False,
+                              default_flow_style=None, width=10 ** 6)
+        path.write_text(f'# ROS 2 parameters of the run of {self.cfg.source}\n{text}')
+        return path
 
     def start(self):
-        common = self.common()
+        common = {'rate': self.ns.rate}
+        params_file = self.write_parameters()
         spawn = lambda name, module, extra=None: self.children.append(   # noqa: E731
-            Child(name, module, {**common, **(extra or {})}, self.env, self.log_dir))
+            Child(name, module, params_file, {**common, **(extra or {})}, self.env, self.log_dir))
         spawn('metrics', 'uav_dmpc.ros.metrics_node',
               {'out_dir': str(Path(self.ns.out).resolve())} if self.ns.out else None)
         for uav in self.cfg.ids:

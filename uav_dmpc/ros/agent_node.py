@@ -30,16 +30,10 @@ class AgentNode(SwarmNode):
         self.agent = TrackingAgent(cfg, self.uav_id)
         nbrs = self.agent.neighbour_ids
         u = cfg.uav(self.uav_id)
-        self.declare_facts({
-            'neighbours': (list(nbrs), 'N_i'),
+        self.declare_facts({   # what this UAV flies, derived from the swarm parameters
+            'neighbours': ([int(j) for j in nbrs] or [0], 'N_i ([0] = none)'),
             'leader_link': (bool(cfg.graph.b(self.uav_id)), 'b_i'),
             'offset': (u.offset.tolist(), 'p_ir (m)'),
-            'horizon': (cfg.horizon, 'N_p'),
-            'dt': (cfg.dt, 'sampling period (s)'),
-            'lambda': (cfg.obstacle_weight, 'obstacle weight lambda_{i,1}'),
-            'speed_limits': ([cfg.limits.speed_min, cfg.limits.speed_max], '[V_min, V_max] (m/s)'),
-            'height_limits': ([cfg.limits.height_min, cfg.limits.height_max], '[Xi_min, Xi_max] (m)'),
-            'input_limits': ([cfg.limits.input_min, cfg.limits.input_max], '[U_min, U_max] (m/s^2)'),
         })
         self.delay = float(self.get_parameter('debug_solve_delay').value)
         self.crash_tick = int(self.get_parameter('debug_crash_tick').value)

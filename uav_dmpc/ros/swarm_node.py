@@ -5,11 +5,14 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
+from rclpy.parameter import Parameter
 from rclpy.node import Node
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.config import load_config
+from ..core.parameters import SCHEMA, from_parameters
 from ..core.errors import ConfigError
 from . import topics
 from .conversions import header
@@ -17,6 +20,8 @@ from .environment import apply_dds_environment
 from .qos import STATUS_QOS
 
 RATES = ('realtime', 'max')
+_PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
+                'float[]': Parameter.Type.DOUBLE_ARRAY, 'int[]': Parameter.Type.INTEGER_ARRAY}
 
 
 class SwarmNode(Node):
@@ -24,19 +29,23 @@ class SwarmNode(Node):
 
     def __init__(self, name, uav_id=0):
         super().__init__(name)
-        self._declare('config_file', '', 'the run configuration (YAML) every node of the run reads')
+        self._declare('config_file', '', 'a YAML configuration to read instead of the swarm parameters')
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
         self._declare('rate', 'realtime', "'realtime' (one tick per dt of wall time) or 'max' (as fast as the slowest agent)")
-        self._declare('ticks', -1, 'fly ticks 0..ticks (-1: the configuration run length)')
-        self._declare('obstacle_weight', -1.0, 'lambda_{i,1} override (-1: from the configuration)')
         self._declare('extra_subscribers', 0, 'subscribers besides the swarm expected on every topic (the recorder)')
+        for name, (kind, description) in SCHEMA.items():
+            self.declare_parameter(name, _PARAM_TYPES[kind], ParameterDescriptor(description=description))
         path = self.get_parameter('config_file').value
-        if not path:
-            raise ConfigError('parameter config_file', 'config_file', 'is not set (pass -p config_file:=FILE)')
-        weight = self.get_parameter('obstacle_weight').value
-        ticks = self.get_parameter('ticks').value
-        self.cfg = load_config(path).with_overrides(obstacle_weight=None if weight < 0 else weight,
-                                                    ticks=None if ticks < 0 else ticks)
+        if path:
+            self.cfg = load_config(path)
+        else:
+            values = {}
+            for name in SCHEMA:
+                try:
+                    values[name] = self.get_parameter(name).value
+                except ParameterUninitializedException:
+                    pass
+            self.cfg = from_parameters(values, f'ROS parameters of {self.get_fully_qualified_name()}')
         self.uav_id = int(self.get_parameter('uav_id').value)
         self.rate = self.get_parameter('rate').value
         if self.rate not in RATES:
@@ -110,7 +119,7 @@ def run_node(factory, args=None):
             rclpy.spin_once(node, timeout_sec=0.05)
         code = getattr(node, 'exit_code', 0)
     except ConfigError as exc:
-        print(f'{factory.__name__}: error: {exc}', file=sys.stderr)
+        print(f'uav_dmpc {factory.__name__}: error: {exc}', file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0

@@ -1,0 +1,119 @@
+"""A SwarmConfig as flat, typed parameters (the ROS parameters of every node) and back.
+
+Flat names, one value each: scalars, strings and homogeneous lists, so a ROS params file
+carries them. Lists that can be empty travel with a count (an empty list in a ROS params
+file arrives as an unset parameter). The way back goes through the same validation as a
+YAML file, so a node started with hand-written parameters gets the same clear errors.
+"""
+import numpy as np
+
+from .config import build_config
+
+# name -> (kind, description); kind is one of float, int, str, float[], int[]
+SCHEMA = {
+    'dt': ('float', 'sampling period Delta T (s)'),
+    'horizon': ('int', 'prediction horizon N_p'),
+    'obstacle_weight': ('float', 'lambda_{i,1}, eq. (10)'),
+    'terminal_weight': ('float[]', 'P_i, 6x6 row by row, eq. (11)'),
+    'speed_limits': ('float[]', '[V_min, V_max] (m/s), eq. (2)'),
+    'height_limits': ('float[]', '[Xi_min, Xi_max] (m), eq. (3)'),
+    'input_limits': ('float[]', '[U_min, U_max] (m/s^2), eq. (4)'),
+    'inter_uav_distance': ('float', 'd_c,saf (m), eq. (5)'),
+    'obstacle_distance': ('float', 'd_o,saf (m), eq. (9)'),
+    'detection_range': ('float', 'd_i,det (m), eq. (9)'),
+    'transmit_power_dbm': ('float', 'P, eq. (20)'),
+    'noise_power_dbm': ('float', 'sigma^2, eq. (20)'),
+    'channel_gain_db': ('float', 'rho at 1 m, eq. (20)'),
+    'bandwidth_hz': ('float', 'B_ij, eq. (20)'),
+    'solver_backend': ('str', 'ipopt | sqp'),
+    'solver_qpsol': ('str', 'QP solver of sqp'),
+    'solver_rescue': ('str', 'backend tried when the first fails ("" = none)'),
+    'solver_tolerance': ('float', 'solver tolerance'),
+    'solver_max_iterations': ('int', 'solver iteration limit'),
+    'ticks': ('int', 'the run flies ticks 0..ticks'),
+    'deadline': ('float', 'real time: a plan is late after this fraction of dt'),
+    'leader_initial_state': ('float[]', 'x_r(0) = [p, v] of the tracked UAV'),
+    'uav_ids': ('int[]', 'tracking UAV ids 1..M'),
+    'uav_initial_states': ('float[]', 'x_i(0), 6 per UAV in uav_ids order'),
+    'uav_offsets': ('float[]', 'p_ir, 3 per UAV in uav_ids order'),
+    'leader_links': ('int[]', 'UAVs with b_i = 1'),
+    'edge_count': ('int', 'number of undirected edges'),
+    'edges': ('int[]', 'edges as i1, j1, i2, j2, ... (unset when edge_count = 0)'),
+    'obstacle_count': ('int', 'number of obstacles'),
+    'obstacles': ('float[]', 'obstacles as x1, y1, x2, y2, ... (unset when obstacle_count = 0)'),
+}
+EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
+
+
+def to_parameters(cfg):
+    """The flat parameters of a validated SwarmConfig."""
+    lim, saf, com, sol = cfg.limits, cfg.safety, cfg.communication, cfg.solver
+    f = lambda a: [float(x) for x in np.asarray(a, dtype=float).ravel()]   # noqa: E731
+    out = {
+        'dt': float(cfg.dt), 'horizon': int(cfg.horizon), 'obstacle_weight': float(cfg.obstacle_weight),
+        'terminal_weight': f(cfg.terminal_weight),
+        'speed_limits': [lim.speed_min, lim.speed_max], 'height_limits': [lim.height_min, lim.height_max],
+        'input_limits': [lim.input_min, lim.input_max],
+        'inter_uav_distance': saf.inter_uav_distance, 'obstacle_distance': saf.obstacle_distance,
+        'detection_range': saf.detection_range,
+        'transmit_power_dbm': com.transmit_power_dbm, 'noise_power_dbm': com.noise_power_dbm,
+        'channel_gain_db': com.channel_gain_db, 'bandwidth_hz': com.bandwidth_hz,
+        'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
+        'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
+        'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline),
+        'leader_initial_state': f(cfg.leader_initial_state),
+        'uav_ids': [int(u.id) for u in cfg.uavs],
+        'uav_initial_states': f([u.initial_state for u in cfg.uavs]),
+        'uav_offsets': f([u.offset for u in cfg.uavs]),
+        'leader_links': [int(x) for x in cfg.graph.leader_links],
+        'edge_count': len(cfg.graph.edges), 'edges': [int(x) for e in cfg.graph.edges for x in e],
+        'obstacle_count': len(cfg.obstacles), 'obstacles': f(cfg.obstacles),
+    }
+    plain = lambda v: [plain(x) for x in v] if isinstance(v, list) else (v.item() if isinstance(v, np.generic) else v)  # noqa: E731
+    return {k: plain(v) for k, v in out.items() if not (k in EMPTYABLE and not v)}
+
+
+def _chunks(values, n, name, source):
+    from .errors import ConfigError
+    values = list(values)
+    if len(values) % n:
+        raise ConfigError(source, name, f'must hold {n} numbers per entry, got {len(values)}')
+    return [values[i:i + n] for i in range(0, len(values), n)]
+
+
+def from_parameters(params, source):
+    """A SwarmConfig from flat parameters (a mapping; unset ones absent), validated."""
+    from .errors import ConfigError
+    missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE]
+    if missing:
+        raise ConfigError(source, missing[0], 'parameter is not set')
+    for key, count in EMPTYABLE.items():
+        if params[count] and key not in params:
+            raise ConfigError(source, key, f'parameter is not set but {count} = {params[count]}')
+    p = params
+    ids = list(p['uav_ids'])
+    states = _chunks(p['uav_initial_states'], 6, 'uav_initial_states', source)
+    offsets = _chunks(p['uav_offsets'], 3, 'uav_offsets', source)
+    if not len(ids) == len(states) == len(offsets):
+        raise ConfigError(source, 'uav_ids', f'{len(ids)} ids, {len(states)} initial states, {len(offsets)} offsets')
+    tw = list(p['terminal_weight'])
+    data = {
+        'run': {'ticks': p['ticks'], 'deadline': p['deadline']},
+        'dynamics': {'dt': p['dt']},
+        'mpc': {'horizon': p['horizon'], 'obstacle_weight': p['obstacle_weight'],
+                'terminal_weight': [tw[i:i + 6] for i in range(0, 36, 6)] if len(tw) == 36 else tw,
+                'solver': {'backend': p['solver_backend'], 'qpsol': p['solver_qpsol'], 'rescue': p['solver_rescue'],
+                           'tolerance': p['solver_tolerance'], 'max_iterations': p['solver_max_iterations']}},
+        'limits': {'speed': list(p['speed_limits']), 'height': list(p['height_limits']),
+                   'input': list(p['input_limits'])},
+        'safety': {'inter_uav_distance': p['inter_uav_distance'], 'obstacle_distance': p['obstacle_distance'],
+                   'detection_range': p['detection_range']},
+        'communication': {'transmit_power_dbm': p['transmit_power_dbm'], 'noise_power_dbm': p['noise_power_dbm'],
+                          'channel_gain_db': p['channel_gain_db'], 'bandwidth_hz': p['bandwidth_hz']},
+        'leader': {'initial_state': list(p['leader_initial_state'])},
+        'uavs': [{'id': i, 'initial_state': s, 'offset': o} for i, s, o in zip(ids, states, offsets)],
+        'topology': {'leader_links': list(p['leader_links']),
+                     'edges': _chunks(p.get('edges', []), 2, 'edges', source)},
+        'obstacles': _chunks(p.get('obstacles', []), 2, 'obstacles', source),
+    }
+    return build_config(data, {}, source)

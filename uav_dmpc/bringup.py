@@ -18,7 +18,7 @@ import yaml
 
 from .cli import default_run_dir, guarded
 from .core.config import load_config
-from .core.parameters import to_parameters
+from .core.parameters import config_text, to_parameters
 from .core.records import read_csv
 from .ros.environment import dds_environment
 
@@ -58,6 +58,9 @@ def parse_args(argv):
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
     ap.add_argument('--out', default=None, help='write trajectories.csv and metrics.csv here')
     ap.add_argument('--log-dir', default=None, help='children logs (default: OUT/logs or runs/<time>-bringup/logs)')
+    ap.add_argument('--record', default=None, metavar='DIR',
+                    help='record the run to this rosbag2 bag (default runs/<UTC time>/bag)')
+    ap.add_argument('--no-record', action='store_true', help='do not record a bag')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')
@@ -84,7 +87,11 @@ class Bringup:
         if ns.domain_id is not None and not 0 <= ns.domain_id <= 232:
             raise SystemExit('uav_dmpc.bringup: error: --domain-id must be in 0..232')
         self.env = dds_environment(domain_id=ns.domain_id)
-        base = Path(ns.out) if ns.out else Path(default_run_dir('bringup'))
+        run_dir = Path(default_run_dir('bringup'))
+        base = Path(ns.out) if ns.out else run_dir
+        self.bag = None if ns.no_record else Path(ns.record) if ns.record else run_dir / 'bag'
+        if self.bag is not None and self.bag.exists():
+            raise SystemExit(f'uav_dmpc.bringup: error: the bag folder {self.bag} exists already')
         self.log_dir = Path(ns.log_dir) if ns.log_dir else base / 'logs'
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.children = []
@@ -95,6 +102,11 @@ class Bringup:
             if uav not in self.cfg.ids:
                 raise SystemExit(f'uav_dmpc.bringup: error: no tracking UAV {uav} in {self.cfg.source}')
 
+    def write_config(self):
+        if self.ns.out:
+            Path(self.ns.out).mkdir(parents=True, exist_ok=True)
+            (Path(self.ns.out) / 'config.yaml').write_text(config_text(self.cfg))
+
     def write_parameters(self):
         """The run's ROS params file: the validated configuration as every node's parameters."""
         path = self.log_dir.parent / 'params.yaml'
@@ -104,10 +116,13 @@ class Bringup:
         return path
 
     def start(self):
-        common = {'rate': self.ns.rate}
+        common = {'rate': self.ns.rate, 'extra_subscribers': 0 if self.bag is None else 1}
         params_file = self.write_parameters()
+        self.write_config()
         spawn = lambda name, module, extra=None: self.children.append(   # noqa: E731
             Child(name, module, params_file, {**common, **(extra or {})}, self.env, self.log_dir))
+        if self.bag is not None:
+            spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
         spawn('metrics', 'uav_dmpc.ros.metrics_node',
               {'out_dir': str(Path(self.ns.out).resolve())} if self.ns.out else None)
         for uav in self.cfg.ids:
@@ -117,7 +132,8 @@ class Bringup:
             if uav in self.crashes:
                 extra['debug_crash_tick'] = self.crashes[uav]
             spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', extra)
-        spawn('leader', 'uav_dmpc.ros.leader_node')
+        spawn('leader', 'uav_dmpc.ros.leader_node',
+              {'expected_nodes': '[metrics, recorder]' if self.bag is not None else '[metrics]'})
 
     def on_signal(self, signum, _frame):
         self.stop_signal = signum
@@ -270,6 +286,8 @@ def main(args=None):
                                [tuple(r[c] for c in METRICS_COLUMNS) for r in read_csv(Path(ns.out) / 'metrics.csv')])
             print(format_summary(b.cfg, record, 'distributed run'))
             print(f'  wrote {ns.out}/trajectories.csv, {ns.out}/metrics.csv')
+    if b.bag is not None and (b.bag / 'metadata.yaml').exists():
+        print(f'  bag: {b.bag}')
     return code
 
 

@@ -5,9 +5,11 @@ and metrics.csv in DIR. Ctrl-C writes the ticks flown so far, then exits 130.
 """
 import argparse
 import sys
+from pathlib import Path
 
 from .cli import default_run_dir, guarded
 from .core.config import load_config
+from .core.parameters import config_text
 from .core.simulator import Simulator
 from .summary import format_summary
 
@@ -43,8 +45,9 @@ def main(args=None):
     if progress:
         print(file=sys.stderr)
     record.write(out)
+    Path(out, 'config.yaml').write_text(config_text(cfg))
     print(format_summary(cfg, record, 'simulation', getattr(sim, 'wall_time', None)))
-    print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv')
+    print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv, {out}/config.yaml')
     return code
 
 

@@ -117,3 +117,15 @@ def from_parameters(params, source):
         'obstacles': _chunks(p.get('obstacles', []), 2, 'obstacles', source),
     }
     return build_config(data, {}, source)
+
+
+def config_text(cfg):
+    """The run's configuration as YAML text (its flat parameters): what /swarm/config carries."""
+    import yaml
+    return yaml.safe_dump(to_parameters(cfg), sort_keys=False, default_flow_style=None, width=10 ** 6)
+
+
+def config_from_text(text, source):
+    """The inverse of config_text."""
+    import yaml
+    return from_parameters(yaml.safe_load(text), source)

@@ -7,12 +7,14 @@ t0 + k dt. --rate max: tick k+1 as soon as every agent's tick-k plan has arrived
 """
 import time
 
+from std_msgs.msg import String
 from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
 
 from ..core.leader import Leader
+from ..core.parameters import config_text
 from . import topics
 from .conversions import plan_to_msg
-from .qos import STATUS_QOS, TICK_QOS
+from .qos import LATCHED_QOS, STATUS_QOS, TICK_QOS
 from .swarm_node import SwarmNode, run_node, wall_ns
 
 
@@ -34,6 +36,9 @@ class LeaderNode(SwarmNode):
         self.next_tick = 0
         self.t0 = None
         self.epoch_ns = 0
+        # the configuration of the run, latched, so a bag holds what was flown
+        self.config_pub = self.create_publisher(String, topics.CONFIG, LATCHED_QOS)
+        self.config_pub.publish(String(data=config_text(cfg)))
         self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
         self.started_at = time.monotonic()
 

@@ -17,9 +17,11 @@ METRIC_COLUMNS = ('velocity_consistency', 'position_matching', 'communication_eq
                   'min_inter_uav_distance', 'min_obstacle_distance')
 
 
-def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml'):
+def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', record=None):
+    """A bringup run; it records to ``record`` (default OUT/../<name>-bag, never into the repo)."""
+    record = record or Path(out).parent / f'{Path(out).name}-bag'
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(repo / config), '--domain-id', str(domain),
-           '--out', str(out), '--no-progress', *extra]
+           '--out', str(out), '--no-progress', '--record', str(record), *extra]
     proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if wait:
         stdout, stderr = proc.communicate(timeout=600)
@@ -44,6 +46,13 @@ def assert_same_run(a, b):
     for x, y in zip(ma, mb):
         for c in METRIC_COLUMNS:
             assert x[c] == y[c] or abs(x[c] - y[c]) <= 1e-9, (x['tick'], c, x[c], y[c])
+
+
+def assert_bag_opens(path, min_ticks):
+    from rosbags.highlevel import AnyReader
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/swarm/metrics']
+        assert sum(1 for _ in reader.messages(connections=conns)) >= min_ticks
 
 
 def live_children(tag):
@@ -121,8 +130,9 @@ def test_signal_stops_every_process_within_5_s(repo, tmp_path, domain_factory, s
     assert not any(os.path.exists(f'/proc/{p}') for p in pids)
     leaked = {f for f in set(os.listdir('/dev/shm')) - shm_before if f.startswith(('fastrtps', 'sem.fastrtps'))}
     assert not leaked
-    # nothing lost: the ticks scored before the signal are on disk
+    # nothing lost: the ticks scored before the signal are on disk, and the bag is closed and valid
     assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) >= 3
+    assert_bag_opens(tmp_path / 'run-bag', min_ticks=3)
 
 
 def test_a_crashed_agent_is_reported_and_the_rest_stopped(repo, tmp_path, domain_factory):
@@ -132,6 +142,7 @@ def test_a_crashed_agent_is_reported_and_the_rest_stopped(repo, tmp_path, domain
     assert 'uav4' in stderr and 'died with exit code 3' in stderr and 'crashing at tick 5' in stderr
     assert 'Traceback' not in stderr
     assert not live_children(f'out_dir:={tmp_path / "run"}')
+    assert_bag_opens(tmp_path / 'run-bag', min_ticks=5)
 
 
 def test_bad_config_is_one_clear_line(repo, tmp_path, domain_factory):

@@ -1,0 +1,114 @@
+"""Runs recorded to rosbag2: complete, readable without uav_dmpc, replayable to the byte,
+exportable to the simulator's CSVs, and plotted."""
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from uav_dmpc.core.records import read_csv
+from test_distributed import STATE_COLUMNS, bringup, simulate
+
+TICKS = 40
+HELPERS = os.path.join(os.path.dirname(__file__), 'helpers')
+
+
+@pytest.fixture(scope='module')
+def recorded(repo, tmp_path_factory):
+    from conftest import allocate_domain_id
+    base = tmp_path_factory.mktemp('recorded')
+    code, stdout, stderr = bringup(repo, base / 'run', allocate_domain_id(), '--rate', 'max', '--ticks', str(TICKS),
+                                   record=base / 'bag')
+    assert code == 0, stderr
+    return base
+
+
+def test_bag_holds_k_plus_1_messages_per_tick_topic_and_reads_without_uav_dmpc(recorded):
+    # a fresh interpreter, outside the repo, with rosbags alone: the definitions come from the bag
+    code = textwrap.dedent(f'''
+        import json, sys
+        from pathlib import Path
+        project = lambda: [m for m in sys.modules if m.split('.')[0] in ('uav_dmpc', 'uav_dmpc_msgs')]
+        assert not project()
+        from rosbags.highlevel import AnyReader
+        counts, states = {{}}, {{}}
+        with AnyReader([Path({str(recorded / 'bag')!r})]) as r:
+            for conn, t, raw in r.messages():
+                counts[conn.topic] = counts.get(conn.topic, 0) + 1
+                if conn.msgtype.endswith('PredictedTrajectory'):
+                    m = r.deserialize(raw, conn.msgtype)
+                    p, v = m.positions[0], m.velocities[0]
+                    states[f'{{m.tick}},{{m.uav_id}}'] = [p.x, p.y, p.z, v.x, v.y, v.z]
+        print(json.dumps({{'counts': counts, 'states': states}}))
+        assert not project(), project()
+    ''')
+    proc = subprocess.run([sys.executable, '-c', code], cwd='/', capture_output=True, text=True, timeout=120,
+                          env={'HOME': os.environ.get('HOME', '/root'), 'PATH': '/usr/bin:/bin'})
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    per_tick = [f'/uav{i}/predicted_trajectory' for i in range(11)] + ['/swarm/metrics', '/swarm/markers']
+    for topic in per_tick:
+        assert data['counts'][topic] == TICKS + 1, topic
+    assert data['counts']['/swarm/config'] == 1
+    rows = read_csv(recorded / 'run' / 'trajectories.csv')
+    assert len(rows) == len(data['states'])
+    for r in rows:
+        assert data['states'][f"{r['tick']},{r['uav']}"] == [r[c] for c in STATE_COLUMNS[:6]]
+    assert (recorded / 'bag' / 'metadata.yaml').read_text().count('storage_identifier: mcap') == 1
+
+
+def test_export_equals_the_simulator(repo, recorded, tmp_path):
+    out = tmp_path / 'export'
+    proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.export', str(recorded / 'bag'), '--out', str(out)],
+                          cwd=repo, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr + proc.stdout
+    assert f'agree with the recorded /swarm/metrics at all {TICKS + 1} ticks' in proc.stdout
+    simulate(repo, tmp_path / 'sim', TICKS)
+    assert (out / 'metrics.csv').read_bytes() == (tmp_path / 'sim' / 'metrics.csv').read_bytes()
+    strip = lambda p: [line.rsplit(',', 1)[0] for line in p.read_text().splitlines()]   # noqa: E731 (solve_time)
+    assert strip(out / 'trajectories.csv') == strip(tmp_path / 'sim' / 'trajectories.csv')
+
+
+def test_replay_republishes_the_recorded_bytes(repo, recorded, domain_factory):
+    from uav_dmpc.bag import read_bag
+    topics = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics',
+              '/uav3/predicted_trajectory': 'uav_dmpc_msgs/msg/PredictedTrajectory',
+              '/swarm/markers': 'visualization_msgs/msg/MarkerArray', '/swarm/config': 'std_msgs/msg/String'}
+    expected = {t: [] for t in topics}
+    for topic, _, _, raw in read_bag(recorded / 'bag', set(topics)):
+        expected[topic].append(hashlib.sha256(bytes(raw)).hexdigest())
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_factory()),
+               PYTHONPATH=HELPERS + os.pathsep + os.environ.get('PYTHONPATH', ''))
+    sink = subprocess.Popen([sys.executable, os.path.join(HELPERS, 'raw_sink.py'),
+                             str(sum(map(len, expected.values())))] + [f'{t}={m}' for t, m in topics.items()],
+                            env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert sink.stdout.readline().strip() == 'READY'
+        replay = subprocess.run([sys.executable, '-m', 'uav_dmpc.replay', str(recorded / 'bag'), '--rate', '20',
+                                 '--topics', *topics, '--wait-for-subscribers', '20'],
+                                cwd=repo, env=env, capture_output=True, text=True, timeout=120)
+        assert replay.returncode == 0, replay.stderr
+        out, _ = sink.communicate(timeout=120)
+    finally:
+        sink.kill()
+    assert json.loads(out.strip().splitlines()[-1]) == expected
+
+
+def test_plot_writes_the_papers_figures_from_a_bag_and_from_folders(repo, recorded, tmp_path):
+    out = tmp_path / 'figs'
+    proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.plot', str(recorded / 'bag'), str(recorded / 'run'),
+                           '--labels', 'bag', 'csv', '--out', str(out)],
+                          cwd=repo, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    names = {p.name for p in out.glob('*.png')}
+    for label in ('bag', 'csv'):
+        assert {f'{label}_trajectories_2d.png', f'{label}_trajectories_3d.png', f'{label}_speeds.png'} <= names
+    assert {'metrics.png', 'comparison.png'} <= names
+    for p in out.glob('*.png'):
+        assert p.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n' and p.stat().st_size > 20_000
+    bad = subprocess.run([sys.executable, '-m', 'uav_dmpc.plot', str(tmp_path / 'nothing'), '--out', str(out)],
+                         cwd=repo, capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and 'no such bag or folder' in bad.stderr

@@ -36,6 +36,7 @@ setup(
             'replay = uav_dmpc.replay:main',
             'export = uav_dmpc.export:main',
             'plot = uav_dmpc.plot:main',
+            'reproduce = uav_dmpc.reproduce:main',
         ],
     },
 )

@@ -44,14 +44,32 @@ def _colours(n):
     return [cmap(i % cmap.N) for i in range(n)]
 
 
+def uav_styles(s):
+    """(uav, series, line style, legend label) of each UAV, the tracked UAV 0 dashed black."""
+    for (uav, d), c in zip(sorted(s.items()), _colours(len(s))):
+        if uav == 0:
+            yield uav, d, dict(color='k', lw=2.0, ls='--'), 'tracked UAV 0'
+        else:
+            yield uav, d, dict(color=c, lw=1.2), f'UAV {uav}'
+
+
+def finish_axes(fig, ax, path, title, xlabel, ylabel):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc='center left', bbox_to_anchor=(1.01, 0.5), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _plt().close(fig)
+
+
 def plot_trajectories_2d(run, path):
     plt = _plt()
     s = series(run)
     fig, ax = plt.subplots(figsize=(11, 6))
-    colours = _colours(len(s))
-    for (uav, d), c in zip(sorted(s.items()), colours):
-        style = dict(color='k', lw=2.0, ls='--') if uav == 0 else dict(color=c, lw=1.2)
-        ax.plot(d['p'][:, 0], d['p'][:, 1], label='tracked UAV 0' if uav == 0 else f'UAV {uav}', **style)
+    for uav, d, style, label in uav_styles(s):
+        ax.plot(d['p'][:, 0], d['p'][:, 1], label=label, **style)
         ax.plot(*d['p'][0, :2], 'o', color=style['color'], ms=4)
         ax.plot(*d['p'][-1, :2], '>', color=style['color'], ms=5)
     saf = run.cfg.safety
@@ -62,14 +80,7 @@ def plot_trajectories_2d(run, path):
                                 label='$d_{i,det}$' if h == 0 else None))
         ax.plot(ox, oy, 'x', color='tab:red')
     ax.set_aspect('equal', adjustable='datalim')
-    ax.set_xlabel('x (m)')
-    ax.set_ylabel('y (m)')
-    ax.set_title(f'2D formation trajectories: {run.label}')
-    ax.grid(alpha=0.3)
-    ax.legend(loc='center left', bbox_to_anchor=(1.01, 0.5), fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish_axes(fig, ax, path, f'2D formation trajectories: {run.label}', 'x (m)', 'y (m)')
 
 
 def plot_trajectories_3d(run, path):
@@ -77,9 +88,8 @@ def plot_trajectories_3d(run, path):
     s = series(run)
     fig = plt.figure(figsize=(10, 7))
     ax = fig.add_subplot(projection='3d')
-    for (uav, d), c in zip(sorted(s.items()), _colours(len(s))):
-        style = dict(color='k', lw=2.0, ls='--') if uav == 0 else dict(color=c, lw=1.2)
-        ax.plot(d['p'][:, 0], d['p'][:, 1], d['p'][:, 2], label='tracked UAV 0' if uav == 0 else f'UAV {uav}', **style)
+    for uav, d, style, label in uav_styles(s):
+        ax.plot(d['p'][:, 0], d['p'][:, 1], d['p'][:, 2], label=label, **style)
     lim = run.cfg.limits
     theta = np.linspace(0, 2 * np.pi, 60)
     for ox, oy in run.cfg.obstacles:
@@ -101,21 +111,12 @@ def plot_speeds(run, path):
     plt = _plt()
     s = series(run)
     fig, ax = plt.subplots(figsize=(10, 5))
-    for (uav, d), c in zip(sorted(s.items()), _colours(len(s))):
-        speed = np.linalg.norm(d['v'], axis=1)
-        style = dict(color='k', lw=2.0, ls='--') if uav == 0 else dict(color=c, lw=1.0)
-        ax.plot(d['t'], speed, label='tracked UAV 0' if uav == 0 else f'UAV {uav}', **style)
+    for uav, d, style, label in uav_styles(s):
+        ax.plot(d['t'], np.linalg.norm(d['v'], axis=1), label=label, **style)
     for bound, name in ((run.cfg.limits.speed_min, '$V_{min}$'), (run.cfg.limits.speed_max, '$V_{max}$')):
         ax.axhline(bound, color='tab:red', ls=':', lw=1.2)
         ax.annotate(name, (0, bound), textcoords='offset points', xytext=(4, 3), color='tab:red')
-    ax.set_xlabel('t (s)')
-    ax.set_ylabel('speed $\\|v_i\\|$ (m/s)')
-    ax.set_title(f'Flight speeds: {run.label}')
-    ax.grid(alpha=0.3)
-    ax.legend(loc='center left', bbox_to_anchor=(1.01, 0.5), fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    finish_axes(fig, ax, path, f'Flight speeds: {run.label}', 't (s)', 'speed $\\|v_i\\|$ (m/s)')
 
 
 def plot_metrics(runs, path):

@@ -7,7 +7,6 @@ a child that dies is reported by name and reason, and the others are stopped.
 """
 import argparse
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -21,6 +20,7 @@ from .core.config import load_config
 from .core.parameters import config_text, to_parameters
 from .core.records import read_csv
 from .ros.environment import dds_environment
+from .ros.shm import clean_zombies
 
 STOP_GRACE = 4.0   # s between SIGINT and SIGKILL; the whole stop stays under 5 s
 
@@ -158,35 +158,11 @@ class Bringup:
                     pass
                 c.proc.wait()
                 killed.append(c)
-        if killed:
-            clean_shared_memory()
+        # a killed child, and now and then two closing at once, leave Fast DDS files behind
+        clean_zombies()
         for c in self.children:
             c.log.close()
         return [c.name for c in killed]
-
-
-def clean_shared_memory():
-    """Remove the Fast DDS shared-memory files no live process holds (SIGKILL leaves them)."""
-    tool = shutil.which('fastdds')
-    if tool:
-        subprocess.run([tool, 'shm', 'clean'], capture_output=True, timeout=10)
-        return
-    try:
-        import fcntl
-    except ImportError:
-        return
-    shm = Path('/dev/shm')
-    for f in shm.glob('fastrtps_*'):
-        if f.name.endswith('_el') or f.name.endswith('.lock'):
-            continue
-        lock = shm / f'{f.name}_el'
-        try:
-            with open(lock if lock.exists() else f, 'rb+') as h:
-                fcntl.lockf(h, fcntl.LOCK_EX | fcntl.LOCK_NB)   # nobody holds it: a dead segment
-            for p in (f, lock, shm / f'sem.{f.name}_mutex'):
-                p.unlink(missing_ok=True)
-        except OSError:
-            continue
 
 
 class Progress:

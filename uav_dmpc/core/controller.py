@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import casadi as ca
 import numpy as np
 
-from .model import INPUT_DIM, STATE_DIM, rollout, system_matrices
+from .model import INPUT_DIM, STATE_DIM, prediction_matrices, system_matrices
 
 FORMS = ('epigraph', 'literal')
 # A returned plan must satisfy (14c)-(14f) to this tolerance, or it is not flown.
@@ -119,29 +119,30 @@ class LocalMPC:
         self.form = form
         n, n_nb, n_obs = problem.horizon, len(problem.neighbour_ids), problem.n_obstacles
         self._n, self._n_nb, self._n_obs = n, n_nb, n_obs
+        phi, gamma = prediction_matrices(float(problem.dt), n)
+        rows = [l * STATE_DIM + c for l in range(1, n + 1) for c in (0, 1)]
+        self._xy_prediction = (phi[rows], gamma[rows])
+        self._offsets_sum = np.concatenate([problem.neighbour_offsets.sum(axis=0), np.zeros(3)])   # sum_j x_jr
         a, b = system_matrices(problem.dt)
 
-        # Parameters: x_i(k), x_r(0..Np|k), x^_j(0..Np|k) for j in N_i, obstacle positions, lambda.
+        # Parameters: x_i(k); the reference r(0..Np|k) of eq. (7) (see parameters()); the neighbours'
+        # assumed positions p^_j(1..Np|k) for (14f); the obstacle positions; lambda.
         x0 = ca.SX.sym('x0', STATE_DIM)
-        xr = ca.SX.sym('xr', STATE_DIM, n + 1)
-        xj = [ca.SX.sym(f'xj{j}', STATE_DIM, n + 1) for j in problem.neighbour_ids]
+        ref = ca.SX.sym('r', STATE_DIM, n + 1)
+        pj = [ca.SX.sym(f'p{j}', 3, n) for j in problem.neighbour_ids]
         obs = ca.SX.sym('obs', 2, n_obs)
         lam = ca.SX.sym('lam')
-        p = ca.vertcat(x0, ca.vec(xr), *[ca.vec(m) for m in xj], ca.vec(obs), lam)
+        p = ca.vertcat(x0, ca.vec(ref), *[ca.vec(m) for m in pj], ca.vec(obs), lam)
+        gain = problem.leader_link + n_nb    # b_i + N_i
         u = ca.SX.sym('u', INPUT_DIM, n)
 
         x = [x0]                                            # eq. (14a)
         for l in range(n):
             x.append(ca.mtimes(a, x[l]) + ca.mtimes(b, u[:, l]))   # eq. (14b)
 
-        x_ir = ca.vertcat(ca.DM(problem.offset), ca.DM.zeros(3))
-        x_jr = [ca.vertcat(ca.DM(o), ca.DM.zeros(3)) for o in problem.neighbour_offsets]
-
-        def z(l):                                           # eq. (7)
-            err = problem.leader_link * (x[l] - xr[:, l] - x_ir)
-            for m, off in zip(xj, x_jr):
-                err = err + (x[l] - x_ir - m[:, l] + off)
-            return err
+        def z(l):
+            # eq. (7): b_i (x - x_r - x_ir) + sum_j (x - x_ir - x^_j + x_jr) = (b_i + N_i) x - r
+            return gain * x[l] - ref[:, l]
 
         j_for = 0                                           # eq. (11)
         for l in range(n):
@@ -169,13 +170,12 @@ class LocalMPC:
             g.append(pos[2])                                # eq. (14d)
             lbg.append(lim.height_min)
             ubg.append(lim.height_max)
-            for m in xj:                                    # eq. (14f), squared
-                dp = pos - m[0:3, l]
+            for m in pj:                                    # eq. (14f), squared
+                dp = pos - m[:, l - 1]
                 g.append(ca.dot(dp, dp))
                 lbg.append(saf.inter_uav_distance ** 2)
                 ubg.append(ca.inf)
         n_phys = len(g)
-        self._constraints = ca.Function('g', [u, p], [ca.vertcat(*g)])
         self._cost = ca.Function('J', [u, p], [cost_literal])
         self._lbg_phys = np.array(lbg, dtype=float)
         self._ubg_phys = np.array(ubg, dtype=float)
@@ -192,8 +192,6 @@ class LocalMPC:
                     ubg.append(ca.inf)
             cost = j_for + lam * j_obs
             w = ca.vertcat(ca.vec(u), s)
-            self._slack_guess = ca.Function('s0', [u, p], [ca.vertcat(*[
-                ca.fmax(margins[l][h], 0) for l in range(1, n + 1) for h in range(n_obs)])] if n_obs else [ca.DM.zeros(0)])
             n_s = s.numel()
         else:
             cost = cost_literal
@@ -204,6 +202,9 @@ class LocalMPC:
         self._ubx = np.concatenate([np.full(INPUT_DIM * n, lim.input_max), np.full(n_s, np.inf)])
         self._lbg = np.array(lbg, dtype=float)
         self._ubg = np.array(ubg, dtype=float)
+        # constant arguments as DM once: each numpy -> DM conversion costs a Python call per solve
+        self._bounds = {k: ca.DM(v) for k, v in
+                        (('lbx', self._lbx), ('ubx', self._ubx), ('lbg', self._lbg), ('ubg', self._ubg))}
         self._n_phys = n_phys
         self._nlp = {'x': w, 'p': p, 'f': cost, 'g': ca.vertcat(*g)}
         with _quiet_stdout():
@@ -216,26 +217,24 @@ class LocalMPC:
                 self._rescue = ca.nlpsol(f'uav{problem.uav_id}_rescue', plugin, self._nlp, options)
 
     def parameters(self, x0, leader, neighbours, obstacles, weight):
-        """The parameter vector of one solve (column-major, as ca.vec)."""
-        n = self._n
+        """The parameter vector of one solve (column-major, as ca.vec).
+
+        r(l) = b_i (x_r(l) + x_ir) + sum_j (x_ir + x^_j(l) - x_jr), so that z_i(l) = (b_i + N_i) x_i(l) - r(l)
+        is eq. (7); only their positions p^_j(1..Np) enter (14f). Fewer numbers cross into CasADi.
+        """
+        n, prob = self._n, self.problem
         leader = np.asarray(leader, dtype=float).reshape(n + 1, STATE_DIM)
         nb = np.asarray(neighbours, dtype=float).reshape(self._n_nb, n + 1, STATE_DIM)
+        x_ir = np.concatenate([prob.offset, np.zeros(3)])
+        ref = prob.leader_link * (leader + x_ir) + self._n_nb * x_ir + nb.sum(axis=0) - self._offsets_sum
         obstacles = np.asarray(obstacles, dtype=float).reshape(self._n_obs, 2)
-        return np.concatenate([np.asarray(x0, dtype=float).ravel(), leader.ravel(),
-                               nb.ravel(), obstacles.ravel(), [float(weight)]])
+        return np.concatenate([np.asarray(x0, dtype=float).ravel(), ref.ravel(), nb[:, 1:, :3].ravel(),
+                               obstacles.ravel(), [float(weight)]])
 
     def cost(self, x0, inputs, leader, neighbours, obstacles, weight):
         """J_i(k) of eq. (10) (literal form) at the given inputs."""
         p = self.parameters(x0, leader, neighbours, obstacles, weight)
         return float(self._cost(np.asarray(inputs, dtype=float).T, p))
-
-    def violation(self, inputs, p):
-        """The largest violation of (14c)-(14f) and (14e) by ``inputs``; 0 if feasible."""
-        inputs = np.asarray(inputs, dtype=float)
-        g = np.asarray(self._constraints(inputs.T, p)).ravel()
-        lim = self.problem.limits
-        worst = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0))
-        return max(worst, np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
 
     def solve(self, x0, leader, neighbours, obstacles, weight, guess):
         """Solve (13)-(14) warm-started at the inputs ``guess`` (Np, 3)."""
@@ -243,37 +242,51 @@ class LocalMPC:
         p = self.parameters(x0, leader, neighbours, obstacles, weight)
         guess = np.clip(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM),
                         self.problem.limits.input_min, self.problem.limits.input_max)
+        start = time.perf_counter()
         w0 = guess.ravel()      # row (l) major == ca.vec of the 3 x Np matrix
         if self._n_s:
-            w0 = np.concatenate([w0, np.asarray(self._slack_guess(guess.T, p)).ravel()])
-        start = time.perf_counter()
-        ok, inputs, status, iterations = self._run(self._solver, w0, p)
+            w0 = np.concatenate([w0, self._slack_start(x0, guess, p)])
+        ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
         if not ok and self._rescue is not None:
             first = status
-            ok, inputs, status, more = self._run(self._rescue, w0, p)
+            ok, inputs, status, more, cost = self._run(self._rescue, w0, p)
             iterations += more
             status = f'{first}; rescue {self.problem.solver.rescue}: {status}'
         elapsed = time.perf_counter() - start
-        cost = float(self._cost(inputs.T, p)) if np.all(np.isfinite(inputs)) else float('nan')
+        if not ok:   # the optimal value of a failed solve means nothing: evaluate eq. (10) itself
+            cost = float(self._cost(inputs.T, p)) if np.all(np.isfinite(inputs)) else float('nan')
         return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
                         solve_time=elapsed)
 
+    def _slack_start(self, x0, guess, p):
+        """max{g(d), 0} along the guess (numpy): the slacks of the epigraph form start on their bound."""
+        phi, gamma = self._xy_prediction
+        xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
+        obs = p[-1 - 2 * self._n_obs:-1].reshape(1, self._n_obs, 2)
+        d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
+        saf = self.problem.safety
+        margin = np.exp((saf.obstacle_distance - d) / (saf.detection_range - saf.obstacle_distance) + 1.0) - 1.0
+        return np.maximum(margin, 0.0).ravel()
+
     def _run(self, solver, w0, p):
         n = self._n
-        out = solver(x0=w0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
-        stats = solver.stats()
+        out = solver(x0=w0, p=p, **self._bounds)
+        try:
+            stats = solver.stats()
+        except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves
+            stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
         w = np.asarray(out['x']).ravel()
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
         ok = bool(stats.get('success', False)) and bool(np.all(np.isfinite(w)))
         if ok:
-            worst = self.violation(inputs, p)
+            g = np.asarray(out['g']).ravel()[:self._n_phys]    # (14c), (14d), (14f) at the solution
+            lim = self.problem.limits
+            worst = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0),
+                        np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
             if worst > FEASIBILITY_TOLERANCE:
                 ok, status = False, f'{status} (violates (14) by {worst:.3g})'
             else:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
                 inputs = np.clip(inputs, self.problem.limits.input_min, self.problem.limits.input_max)
-        return ok, inputs, status, int(stats.get('iter_count', 0))
-
-    def predicted_states(self, x0, inputs):
-        """x(0..Np|k) under ``inputs`` (eq. 14b), computed in numpy."""
-        return rollout(x0, inputs, self.problem.dt)
+        # at the optimum s = max{g, 0}, so the solver's objective is J_i(k) of eq. (10)
+        return ok, inputs, status, int(stats.get('iter_count', 0)), float(out['f'])

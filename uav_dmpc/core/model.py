@@ -1,4 +1,6 @@
 """The UAV model: the discrete-time double integrator of eqs. (1)/(6) and eq. (8)."""
+import functools
+
 import numpy as np
 
 STATE_DIM = 6   # x = [p (3), v (3)]
@@ -20,13 +22,30 @@ def step(x, u, dt):
     return np.concatenate([p + dt * v + 0.5 * dt * dt * u, v + dt * u])
 
 
+@functools.lru_cache(maxsize=32)
+def prediction_matrices(dt, horizon):
+    """Phi, Gamma with [x(0); ...; x(N)] = Phi x(0) + Gamma [u(0); ...; u(N-1)] (eq. 14b stacked)."""
+    a, b = system_matrices(dt)
+    phi = np.zeros(((horizon + 1) * STATE_DIM, STATE_DIM))
+    gamma = np.zeros(((horizon + 1) * STATE_DIM, horizon * INPUT_DIM))
+    power = np.eye(STATE_DIM)
+    for l in range(horizon + 1):
+        phi[l * STATE_DIM:(l + 1) * STATE_DIM] = power
+        for j in range(l):   # x(l) gets A^(l-1-j) B u(j)
+            gamma[l * STATE_DIM:(l + 1) * STATE_DIM, j * INPUT_DIM:(j + 1) * INPUT_DIM] = \
+                np.linalg.matrix_power(a, l - 1 - j) @ b
+        power = a @ power
+    phi.setflags(write=False)
+    gamma.setflags(write=False)
+    return phi, gamma
+
+
 def rollout(x0, inputs, dt):
     """The states x(0..N) under the inputs u(0..N-1), eq. (14b); shape (N+1, 6)."""
     inputs = np.asarray(inputs, dtype=float).reshape(-1, INPUT_DIM)
-    states = np.empty((inputs.shape[0] + 1, STATE_DIM))
-    states[0] = x0
-    for l, u in enumerate(inputs):
-        states[l + 1] = step(states[l], u, dt)
+    phi, gamma = prediction_matrices(float(dt), inputs.shape[0])
+    states = (phi @ np.asarray(x0, dtype=float) + gamma @ inputs.ravel()).reshape(-1, STATE_DIM)
+    states[0] = x0   # exactly the given state, not a product with I
     return states
 
 

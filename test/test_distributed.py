@@ -103,6 +103,15 @@ def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, doma
         text = (logs / f'uav{uav}.log').read_text()
         assert 'plans of [3] late, extrapolated with eq. (8)' in text
     assert 'late' not in (logs / 'uav9.log').read_text()   # not a neighbour of 3
+    # and flagged in the published messages (read back from the run's bag)
+    from uav_dmpc.bag import deserialize, read_bag
+    flags = {}
+    for topic, msgtype, _, raw in read_bag(tmp_path / 'run-bag', {'/uav1/predicted_trajectory',
+                                                                 '/uav9/predicted_trajectory'}):
+        m = deserialize(raw, msgtype)
+        flags.setdefault(m.uav_id, []).append((list(m.late_neighbours), int(m.late_count)))
+    assert any(late == [3] for late, _ in flags[1]) and flags[1][-1][1] >= 1
+    assert all(late == [] and count == 0 for late, count in flags[9])
 
 
 @pytest.mark.parametrize('sig, code', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])

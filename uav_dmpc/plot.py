@@ -45,12 +45,12 @@ def _colours(n):
 
 
 def uav_styles(s):
-    """(uav, series, line style, legend label) of each UAV, the tracked UAV 0 dashed black."""
+    """(series, line style, legend label) of each UAV, the tracked UAV 0 dashed black."""
     for (uav, d), c in zip(sorted(s.items()), _colours(len(s))):
         if uav == 0:
-            yield uav, d, dict(color='k', lw=2.0, ls='--'), 'tracked UAV 0'
+            yield d, dict(color="k", lw=2.0, ls="--"), "tracked UAV 0"
         else:
-            yield uav, d, dict(color=c, lw=1.2), f'UAV {uav}'
+            yield d, dict(color=c, lw=1.2), f"UAV {uav}"
 
 
 def finish_axes(fig, ax, path, title, xlabel, ylabel):
@@ -68,7 +68,7 @@ def plot_trajectories_2d(run, path):
     plt = _plt()
     s = series(run)
     fig, ax = plt.subplots(figsize=(11, 6))
-    for uav, d, style, label in uav_styles(s):
+    for d, style, label in uav_styles(s):
         ax.plot(d['p'][:, 0], d['p'][:, 1], label=label, **style)
         ax.plot(*d['p'][0, :2], 'o', color=style['color'], ms=4)
         ax.plot(*d['p'][-1, :2], '>', color=style['color'], ms=5)
@@ -88,7 +88,7 @@ def plot_trajectories_3d(run, path):
     s = series(run)
     fig = plt.figure(figsize=(10, 7))
     ax = fig.add_subplot(projection='3d')
-    for uav, d, style, label in uav_styles(s):
+    for d, style, label in uav_styles(s):
         ax.plot(d['p'][:, 0], d['p'][:, 1], d['p'][:, 2], label=label, **style)
     lim = run.cfg.limits
     theta = np.linspace(0, 2 * np.pi, 60)
@@ -111,7 +111,7 @@ def plot_speeds(run, path):
     plt = _plt()
     s = series(run)
     fig, ax = plt.subplots(figsize=(10, 5))
-    for uav, d, style, label in uav_styles(s):
+    for d, style, label in uav_styles(s):
         ax.plot(d['t'], np.linalg.norm(d['v'], axis=1), label=label, **style)
     for bound, name in ((run.cfg.limits.speed_min, '$V_{min}$'), (run.cfg.limits.speed_max, '$V_{max}$')):
         ax.axhline(bound, color='tab:red', ls=':', lw=1.2)
@@ -147,7 +147,7 @@ def plot_comparison(runs, path):
               'eq. (23)'),
              ('position_matching', 'position_matching_baseline', 'position matching', '$E_{1,2}$ (17)', 'eq. (24)'))
     for ax, (ours, theirs, title, a, b) in zip(axes, pairs):
-        for k, run in enumerate(runs):
+        for run in runs:
             m = run.metrics()
             t = [r['t'] for r in m]
             suffix = f' ({run.label})' if len(runs) > 1 else ''

@@ -7,7 +7,6 @@ distributed run must reproduce.
 import time
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from .agent import TrackingAgent
 from .leader import Leader

@@ -57,7 +57,7 @@ def clean_zombies(shm=SHM, min_age=1.0):
             groups.setdefault(m.group(1), []).append(name)
     used = None
     removed = []
-    for base, names in groups.items():
+    for names in groups.values():
         try:
             if any(now - (shm / n).stat().st_mtime < min_age for n in names):
                 continue

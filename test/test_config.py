@@ -25,6 +25,8 @@ def test_paper_config_holds_tables_1_and_2(repo):
     np.testing.assert_array_equal(cfg.terminal_weight, np.eye(6))
     assert cfg.graph.leader_links == (1, 2)
     assert cfg.graph.neighbours(1) == (2, 3) and cfg.graph.neighbours(10) == (8,)
+    assert [cfg.graph.in_degree(i) for i in cfg.ids] == [2, 2, 2, 2, 2, 2, 2, 2, 1, 1]   # N_i
+    assert [cfg.graph.b(i) for i in cfg.ids] == [1.0, 1.0] + [0.0] * 8
     a = cfg.graph.adjacency()
     assert (a == a.T).all() and a.sum() == 18
 

@@ -24,7 +24,12 @@ def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', re
            '--out', str(out), '--no-progress', '--record', str(record), *extra]
     proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if wait:
-        stdout, stderr = proc.communicate(timeout=600)
+        try:
+            stdout, stderr = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)     # bringup stops its children; never leave a run behind
+            stdout, stderr = proc.communicate(timeout=30)
+            pytest.fail(f'bringup did not finish within 300 s:\n{stderr}')
         return proc.returncode, stdout, stderr
     return proc
 
@@ -106,12 +111,15 @@ def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, doma
     # and flagged in the published messages (read back from the run's bag)
     from uav_dmpc.bag import deserialize, read_bag
     flags = {}
-    for topic, msgtype, _, raw in read_bag(tmp_path / 'run-bag', {'/uav1/predicted_trajectory',
+    for _, msgtype, _, raw in read_bag(tmp_path / "run-bag", {'/uav1/predicted_trajectory',
                                                                  '/uav9/predicted_trajectory'}):
         m = deserialize(raw, msgtype)
         flags.setdefault(m.uav_id, []).append((list(m.late_neighbours), int(m.late_count)))
     assert any(late == [3] for late, _ in flags[1]) and flags[1][-1][1] >= 1
     assert all(late == [] and count == 0 for late, count in flags[9])
+    # nothing lost: every UAV has a row for every tick, late ones included
+    rows = read_csv(tmp_path / 'run' / 'trajectories.csv')
+    assert {(r['tick'], r['uav']) for r in rows} == {(k, u) for k in range(9) for u in range(11)}
 
 
 @pytest.mark.parametrize('sig, code', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
@@ -129,7 +137,7 @@ def test_signal_stops_every_process_within_5_s(repo, tmp_path, domain_factory, s
         proc.kill()
         pytest.fail('the run did not start')
     time.sleep(1.0)
-    pids = live_children(f'out_dir:={tag}') + live_children('uav_dmpc.ros.agent_node')
+    pids = live_children(tag)    # this run's children: their --params-file lies under tmp_path
     assert pids
     start = time.monotonic()
     proc.send_signal(sig)
@@ -150,7 +158,7 @@ def test_a_crashed_agent_is_reported_and_the_rest_stopped(repo, tmp_path, domain
     assert code == 1
     assert 'uav4' in stderr and 'died with exit code 3' in stderr and 'crashing at tick 5' in stderr
     assert 'Traceback' not in stderr
-    assert not live_children(f'out_dir:={tmp_path / "run"}')
+    assert not live_children(str(tmp_path))
     assert_bag_opens(tmp_path / 'run-bag', min_ticks=5)
 
 

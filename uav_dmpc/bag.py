@@ -60,7 +60,7 @@ def run_topics(uav_ids):
     out = {topics.trajectory(0): (TRAJECTORY_TYPE, False)}
     out.update({topics.trajectory(i): (TRAJECTORY_TYPE, False) for i in uav_ids})
     out.update({topics.METRICS: (METRICS_TYPE, False), topics.MARKERS: (MARKERS_TYPE, False),
-                topics.STATUS: (STATUS_TYPE, False), topics.CONFIG: (CONFIG_TYPE, True)})
+                topics.STATUS: (STATUS_TYPE, True), topics.CONFIG: (CONFIG_TYPE, True)})
     return out
 
 

@@ -65,7 +65,3 @@ def metrics_to_msg(tick, dt, value, expected, epoch_ns=0):
     msg.num_uavs = int(value.num_uavs)
     msg.num_uavs_expected = int(expected)
     return msg
-
-
-def msg_to_metrics(msg):
-    return MetricsValue(**{name: getattr(msg, name) for name in MetricsValue.FIELDS}, num_uavs=msg.num_uavs)

@@ -38,7 +38,10 @@ class MetricsNode(SwarmNode):
 
     def on_plan(self, msg):
         if msg.tick <= self.scored:
-            return    # a plan after its tick was scored partially: it is in no metric, say so in the log
+            # its tick was already scored without it: keep its row, say that the metric misses it
+            self.record.add_plan(msg_to_plan(msg))
+            self.get_logger().warning(f'tick {msg.tick}: plan of UAV {msg.uav_id} came after the tick was scored')
+            return
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)
         self.pending.setdefault(msg.tick, {})[msg.uav_id] = (msg_to_plan(msg), msg.header)

@@ -7,5 +7,7 @@ TICK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 # /swarm/config and /swarm/status: latched, so a late subscriber still gets the last value.
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
-                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+# /swarm/status: transient local, so a subscriber that matches late (the leader waiting for READY)
+# still gets each node's latest states instead of missing a one-off transition.
+STATUS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                        reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -30,8 +30,8 @@ class RecorderNode(SwarmNode):
         self.topic_types = run_topics(self.cfg.ids)
         self.writer = BagWriter(path, self.topic_types)
         self.per_tick = [t for t in self.topic_types if t not in (topics.STATUS, topics.CONFIG)]
-        for topic, (msgtype, latched) in self.topic_types.items():
-            qos = LATCHED_QOS if latched else STATUS_QOS if topic == topics.STATUS else TICK_QOS
+        for topic, (msgtype, _) in self.topic_types.items():
+            qos = STATUS_QOS if topic == topics.STATUS else LATCHED_QOS if topic == topics.CONFIG else TICK_QOS
             sub = self.create_subscription(CLASSES[msgtype], topic, self._callback(topic), qos, raw=True)
             if topic != topics.STATUS:
                 self.expect(sub, 1)
@@ -40,7 +40,9 @@ class RecorderNode(SwarmNode):
     def _callback(self, topic):
         def on_message(data):
             self.writer.write(topic, time.time_ns(), data)
-            if self.state != AgentStatus.STATE_RUNNING and topic != topics.STATUS:
+            # per-tick data exist only once the leader started tick 0, i.e. after it heard us READY;
+            # the latched /swarm/config may come earlier and must not end the heartbeat
+            if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
                 self.publish_status(AgentStatus.STATE_RUNNING)
             if topic in self.per_tick and all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
                 self.finished = True

@@ -202,3 +202,12 @@ def test_node_parameters_come_from_the_run_params_file(repo, tmp_path, domain_fa
     bare = subprocess.run([sys.executable, '-m', 'uav_dmpc.ros.agent_node', '--ros-args', '-p', 'uav_id:=1'],
                           env=env, capture_output=True, text=True, timeout=60)
     assert bare.returncode == 2 and 'dt: parameter is not set' in bare.stderr
+
+
+def test_start_up_that_does_not_complete_is_reported_not_waited_on(repo, tmp_path, domain_factory):
+    # 0.5 s is shorter than 14 processes take to start and discover each other (~4 s)
+    start = time.monotonic()
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--startup-timeout', '0.5')
+    assert code == 1 and time.monotonic() - start < 30
+    assert 'tick 0 did not start within 0.5 s; not READY' in stderr and 'uav1' in stderr
+    assert not live_children(str(tmp_path))

@@ -61,6 +61,8 @@ def parse_args(argv):
     ap.add_argument('--record', default=None, metavar='DIR',
                     help='record the run to this rosbag2 bag (default runs/<UTC time>/bag)')
     ap.add_argument('--no-record', action='store_true', help='do not record a bag')
+    ap.add_argument('--startup-timeout', type=float, default=60.0, metavar='S',
+                    help='give up when tick 0 has not started S seconds after launch (default 60)')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')
@@ -205,7 +207,11 @@ def supervise(b):
     progress = Progress(b.cfg.ticks, not b.ns.no_progress)
     timing = {'start': time.monotonic()}
 
+    ready = set()
+
     def on_status(msg):
+        if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING, AgentStatus.STATE_DONE):
+            ready.add(msg.node_name)
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and 'tick0' not in timing:
             timing['tick0'] = time.monotonic()
     node.create_subscription(AgentStatus, topics.STATUS, on_status, STATUS_QOS)
@@ -231,6 +237,14 @@ def supervise(b):
                 code = 1
                 break
             if all(c.poll() == 0 for c in b.children):
+                break
+            if 'tick0' not in timing and time.monotonic() - timing['start'] > b.ns.startup_timeout:
+                progress.end()
+                waiting = sorted(c.name for c in b.children if c.name != 'leader' and c.name not in ready)
+                print(f'uav_dmpc.bringup: tick 0 did not start within {b.ns.startup_timeout:g} s; not READY '
+                      f'(publishers and subscriptions unmatched): {", ".join(waiting) or "none; the leader"}; '
+                      f'logs in {b.log_dir}', file=sys.stderr)
+                code = 1
                 break
     finally:
         timing['end'] = time.monotonic()

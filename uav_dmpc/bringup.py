@@ -56,7 +56,8 @@ def parse_args(argv):
     ap.add_argument('--ticks', type=int, default=None, help='fly ticks 0..K (default: the config run length)')
     ap.add_argument('--lambda', dest='weight', type=float, default=None, help='obstacle weight lambda_{i,1}')
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
-    ap.add_argument('--out', default=None, help='write trajectories.csv and metrics.csv here')
+    ap.add_argument('--out', default=None,
+                    help='write trajectories.csv, metrics.csv and config.yaml here (default runs/<UTC time>)')
     ap.add_argument('--log-dir', default=None, help='children logs (default: OUT/logs or runs/<time>-bringup/logs)')
     ap.add_argument('--record', default=None, metavar='DIR',
                     help='record the run to this rosbag2 bag (default runs/<UTC time>/bag)')
@@ -90,7 +91,9 @@ class Bringup:
             raise SystemExit('uav_dmpc.bringup: error: --domain-id must be in 0..232')
         self.env = dds_environment(domain_id=ns.domain_id)
         run_dir = Path(default_run_dir('bringup'))
-        base = Path(ns.out) if ns.out else run_dir
+        if not ns.out:   # the CSVs, config and summary of a run go with its bag by default
+            ns.out = str(run_dir)
+        base = Path(ns.out)
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else run_dir / 'bag'
         if self.bag is not None and self.bag.exists():
             raise SystemExit(f'uav_dmpc.bringup: error: the bag folder {self.bag} exists already')
@@ -214,6 +217,8 @@ def supervise(b):
             ready.add(msg.node_name)
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and 'tick0' not in timing:
             timing['tick0'] = time.monotonic()
+        if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_DONE:
+            timing['leader'] = msg.message
     node.create_subscription(AgentStatus, topics.STATUS, on_status, STATUS_QOS)
     node.create_subscription(SwarmMetrics, topics.METRICS, progress.show, TICK_QOS)
     b.start()
@@ -263,12 +268,13 @@ def main(args=None):
     b = Bringup(ns)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, b.on_signal)
-    print(f'uav_dmpc.bringup: {len(b.cfg.uavs) + 2} processes, ticks 0..{b.cfg.ticks}, rate {ns.rate}, '
+    print(f'uav_dmpc.bringup: {len(b.cfg.uavs) + 2 + (b.bag is not None)} processes, ticks 0..{b.cfg.ticks}, rate {ns.rate}, '
           f'ROS_DOMAIN_ID={b.env.get("ROS_DOMAIN_ID", "0 (default)")}, logs in {b.log_dir}', flush=True)
     code, timing = supervise(b)
     if code == 0:
         startup = timing.get('tick0', timing['end']) - timing['start']
-        print(f'start-up (processes + discovery) {startup:.2f} s, ticks {timing["end"] - timing.get("tick0", timing["end"]):.2f} s')
+        print(f'start-up (processes + discovery) {startup:.2f} s, ticks {timing["end"] - timing.get("tick0", timing["end"]):.2f} s '
+              f'with shut-down ({timing.get("leader", "leader reported no tick span")})')
         if ns.out:
             from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, RunRecord
             from .summary import format_summary

@@ -78,8 +78,9 @@ class LeaderNode(SwarmNode):
         elif k > 0 and not self.all_in(k - 1):
             return
         self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns))
+        self.last_publish = time.monotonic()
         if k == self.cfg.ticks:
-            self.get_logger().info(f'tick {k} published {time.monotonic() - self.t0:.3f} s after tick 0')
+            self.get_logger().info(f'tick {k} published {self.last_publish - self.t0:.3f} s after tick 0')
         self.last_tick = k
         self.leader.advance()
         self.next_tick = k + 1
@@ -90,7 +91,7 @@ class LeaderNode(SwarmNode):
             return
         late_limit = self.t0 + (k + 2) * self.cfg.dt
         if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
-            self.finish(f'{k + 1} ticks', [self.pub])
+            self.finish(f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s', [self.pub])
 
 
 def main(args=None):

@@ -100,7 +100,7 @@ class SwarmNode(Node):
         self.flush([*publishers, self._status_pub])
         self.finished = True
 
-    def flush(self, publishers, timeout=3.0):
+    def flush(self, publishers, timeout=1.0):
         """Wait until every reliable subscriber acknowledged what was published."""
         from rclpy.duration import Duration
         for pub in publishers:

@@ -37,3 +37,10 @@ def test_lockless_file_goes_unless_open_and_fresh_files_stay(tmp_path):
     # /proc shows files under /dev/shm only; a file open elsewhere is judged by its name there
     assert set(clean_zombies(tmp_path)) == {'fastrtps_port7410', 'fastrtps_port7412'}
     assert os.listdir(tmp_path) == ['fastrtps_port7414']
+
+
+def test_a_fresh_zombie_is_reported_for_a_second_pass(tmp_path):
+    touch(tmp_path, 'fastrtps_port7009', age=0.0)
+    young = []
+    assert clean_zombies(tmp_path, young=young) == [] and young == ['fastrtps_port7009']
+    assert clean_zombies(tmp_path, min_age=0.0) == ['fastrtps_port7009']

@@ -20,9 +20,9 @@ from .core.config import load_config
 from .core.parameters import config_text, to_parameters
 from .core.records import read_csv
 from .ros.environment import dds_environment
-from .ros.shm import clean_zombies
+from .ros.shm import clean_after_exit
 
-STOP_GRACE = 4.0   # s between SIGINT and SIGKILL; the whole stop stays under 5 s
+STOP_GRACE = 3.0   # s between SIGINT and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 
 
 class Child:
@@ -163,8 +163,6 @@ class Bringup:
                     pass
                 c.proc.wait()
                 killed.append(c)
-        # a killed child, and now and then two closing at once, leave Fast DDS files behind
-        clean_zombies()
         for c in self.children:
             c.log.close()
         return [c.name for c in killed]
@@ -256,6 +254,8 @@ def supervise(b):
         killed = b.stop_all()
         node.destroy_node()
         rclpy.try_shutdown()
+        # a killed child, and now and then two participants closing at once, leave Fast DDS files behind
+        clean_after_exit()
     if killed:
         print(f'uav_dmpc.bringup: killed after {STOP_GRACE:g} s: {", ".join(killed)}', file=sys.stderr)
     progress.end()

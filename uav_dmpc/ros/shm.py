@@ -43,8 +43,12 @@ def _in_use():
     return names
 
 
-def clean_zombies(shm=SHM, min_age=1.0):
-    """Delete zombie Fast DDS files in ``shm``; returns the names deleted."""
+def clean_zombies(shm=SHM, min_age=1.0, young=None):
+    """Delete zombie Fast DDS files in ``shm``; returns the names deleted.
+
+    Groups that would be zombies but were modified less than ``min_age`` ago are kept and,
+    when ``young`` is a list, their names are appended to it (call again once they aged).
+    """
     try:
         files = os.listdir(shm)
     except FileNotFoundError:
@@ -59,8 +63,7 @@ def clean_zombies(shm=SHM, min_age=1.0):
     removed = []
     for names in groups.values():
         try:
-            if any(now - (shm / n).stat().st_mtime < min_age for n in names):
-                continue
+            fresh = any(now - (shm / n).stat().st_mtime < min_age for n in names)
         except FileNotFoundError:
             continue
         locks = [n for n in names if _LOCK.match(n)]
@@ -69,6 +72,10 @@ def clean_zombies(shm=SHM, min_age=1.0):
         else:
             used = _in_use() if used is None else used
             zombie = not any(n in used for n in names)
+        if zombie and fresh:
+            if young is not None:
+                young.extend(names)
+            continue
         if zombie:
             for n in names:
                 try:
@@ -76,4 +83,14 @@ def clean_zombies(shm=SHM, min_age=1.0):
                     removed.append(n)
                 except OSError:
                     pass
+    return removed
+
+
+def clean_after_exit(min_age=1.0):
+    """After this run's processes are gone: remove their zombies, waiting once for fresh ones to age."""
+    young = []
+    removed = clean_zombies(min_age=min_age, young=young)
+    if young:
+        time.sleep(min_age)
+        removed += clean_zombies(min_age=min_age)
     return removed

@@ -211,3 +211,13 @@ def test_start_up_that_does_not_complete_is_reported_not_waited_on(repo, tmp_pat
     assert code == 1 and time.monotonic() - start < 30
     assert 'tick 0 did not start within 0.5 s; not READY' in stderr and 'uav1' in stderr
     assert not live_children(str(tmp_path))
+
+
+def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo, tmp_path, domain_factory):
+    # what a Fast DDS participant-destruction deadlock looks like from outside
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '10',
+                                   '--inject-exit-hang', '6')
+    assert code == 0, stderr
+    assert 'uav6 finished its run but hung in DDS shutdown (killed); its results are complete' in stderr
+    assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) == 11
+    assert not live_children(str(tmp_path))

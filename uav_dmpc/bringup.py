@@ -22,6 +22,7 @@ from .core.records import read_csv
 from .ros.environment import dds_environment
 from .ros.shm import clean_after_exit
 
+EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is killed (DDS shutdown hang)
 STOP_GRACE = 3.0   # s between SIGINT and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 
 
@@ -69,6 +70,8 @@ def parse_args(argv):
                     help='testing: make agent UAV spend SECONDS more in every solve')
     ap.add_argument('--inject-crash', action='append', default=[], metavar='UAV:TICK',
                     help='testing: make agent UAV exit with an error at TICK')
+    ap.add_argument('--inject-exit-hang', action='append', default=[], type=int, metavar='UAV',
+                    help='testing: make agent UAV hang after its last tick')
     return ap.parse_args(argv)
 
 
@@ -100,6 +103,7 @@ class Bringup:
         self.log_dir = Path(ns.log_dir) if ns.log_dir else base / 'logs'
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.children = []
+        self.excused = set()    # children that finished their run but did not exit cleanly
         self.stop_signal = None
         self.delays = _pairs(ns.inject_delay, '--inject-delay', float)
         self.crashes = _pairs(ns.inject_crash, '--inject-crash', int)
@@ -136,6 +140,8 @@ class Bringup:
                 extra['debug_solve_delay'] = self.delays[uav]
             if uav in self.crashes:
                 extra['debug_crash_tick'] = self.crashes[uav]
+            if uav in self.ns.inject_exit_hang:
+                extra['debug_hang_on_exit'] = 'true'
             spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', extra)
         spawn('leader', 'uav_dmpc.ros.leader_node',
               {'expected_nodes': '[metrics, recorder]' if self.bag is not None else '[metrics]'})
@@ -201,6 +207,7 @@ def supervise(b):
 
     from .ros import topics
     from .ros.qos import STATUS_QOS, TICK_QOS
+    from .ros.swarm_node import shutdown_rclpy
 
     os.environ.update(b.env)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -209,8 +216,11 @@ def supervise(b):
     timing = {'start': time.monotonic()}
 
     ready = set()
+    done = {}      # node name -> when it reported DONE
 
     def on_status(msg):
+        if msg.state == AgentStatus.STATE_DONE:
+            done.setdefault(msg.node_name, time.monotonic())
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING, AgentStatus.STATE_DONE):
             ready.add(msg.node_name)
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and 'tick0' not in timing:
@@ -230,7 +240,17 @@ def supervise(b):
                 print(f'uav_dmpc.bringup: {name}: stopping {len(b.children)} processes', file=sys.stderr)
                 code = 128 + b.stop_signal
                 break
-            dead = [c for c in b.children if c.poll() not in (None, 0)]
+            for c in b.children:   # finished its run, then stuck or watchdog-exited in DDS shutdown
+                late = c.name in done and c.poll() is None and time.monotonic() - done[c.name] > EXIT_GRACE
+                if late or (c.name in done and c.poll() not in (None, 0) and c.name not in b.excused):
+                    if late:
+                        os.killpg(c.proc.pid, signal.SIGKILL)
+                        c.proc.wait()
+                    b.excused.add(c.name)
+                    print(f'uav_dmpc.bringup: {c.name} finished its run but hung in DDS shutdown '
+                          f'({"killed" if late else f"exit code {c.poll()}"}); its results are complete',
+                          file=sys.stderr)
+            dead = [c for c in b.children if c.poll() not in (None, 0) and c.name not in b.excused]
             if dead:
                 progress.end()
                 for c in dead:
@@ -239,7 +259,7 @@ def supervise(b):
                 print('uav_dmpc.bringup: stopping the others', file=sys.stderr)
                 code = 1
                 break
-            if all(c.poll() == 0 for c in b.children):
+            if all(c.poll() == 0 or (c.name in b.excused and c.poll() is not None) for c in b.children):
                 break
             if 'tick0' not in timing and time.monotonic() - timing['start'] > b.ns.startup_timeout:
                 progress.end()
@@ -252,8 +272,7 @@ def supervise(b):
     finally:
         timing['end'] = time.monotonic()
         killed = b.stop_all()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_rclpy(node)
         # a killed child, and now and then two participants closing at once, leave Fast DDS files behind
         clean_after_exit()
     if killed:

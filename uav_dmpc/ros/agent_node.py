@@ -23,6 +23,7 @@ class AgentNode(SwarmNode):
         super().__init__('agent', 1)
         self._declare('debug_solve_delay', 0.0, 'testing: extra seconds spent in every solve')
         self._declare('debug_crash_tick', -1, 'testing: exit with an error at this tick (-1: never)')
+        self._declare('debug_hang_on_exit', False, 'testing: hang after the last tick, as a DDS shutdown deadlock does')
         cfg = self.cfg
         if self.uav_id not in cfg.ids:
             from ..core.errors import ConfigError
@@ -50,6 +51,11 @@ class AgentNode(SwarmNode):
         self.deadline_timer = None
         self.start_heartbeat()
         self.exit_code = 0
+
+    def on_exit(self):
+        if self.finished and self.get_parameter('debug_hang_on_exit').value:
+            self.get_logger().warning('debug_hang_on_exit: hanging after the last tick as asked')
+            time.sleep(3600)
 
     def on_leader(self, msg):
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)

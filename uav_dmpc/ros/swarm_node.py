@@ -1,5 +1,7 @@
 """What the leader, agent and metrics nodes share: parameters, configuration, the
 matching handshake before tick 0, life-cycle status, and the main() wrapper."""
+import faulthandler
+import os
 import sys
 import time
 
@@ -107,6 +109,26 @@ class SwarmNode(Node):
             pub.wait_for_all_acked(Duration(seconds=timeout))
 
 
+SHUTDOWN_WATCHDOG = 8.0   # s; Fast DDS can deadlock destroying a participant while peers leave
+
+
+def shutdown_rclpy(node):
+    """Destroy ``node`` and shut rclpy down; if DDS hangs in there, exit the process (code 1).
+
+    faulthandler's watchdog runs in C, so it fires even while the hung call holds the GIL.
+    Everything the node owes (published data, bag, CSVs) is flushed before this is called.
+    """
+    with open(os.devnull, 'w') as null:
+        faulthandler.dump_traceback_later(SHUTDOWN_WATCHDOG, exit=True, file=null)
+        try:
+            if node is not None:
+                node.destroy_node()
+            if rclpy.ok():
+                rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
+
+
 def run_node(factory, args=None):
     """rclpy's main() pattern: init, spin until the node finishes, shut down; errors as one line."""
     apply_dds_environment()
@@ -123,15 +145,12 @@ def run_node(factory, args=None):
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
-        if node is not None and hasattr(node, 'on_interrupt'):
-            node.on_interrupt()
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
     finally:
-        if node is not None:
-            if hasattr(node, 'on_exit'):
-                node.on_exit()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.try_shutdown()
+        if node is not None and hasattr(node, 'on_exit'):
+            node.on_exit()
+        shutdown_rclpy(node)
     return code
 
 

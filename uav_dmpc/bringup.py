@@ -18,9 +18,10 @@ import yaml
 from .cli import default_run_dir, guarded
 from .core.config import load_config
 from .core.parameters import config_text, to_parameters
-from .core.records import read_csv
+from .core.records import RunRecord
 from .ros.environment import dds_environment
 from .ros.shm import clean_after_exit
+from .summary import format_summary
 
 EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is killed (DDS shutdown hang)
 STOP_GRACE = 3.0   # s between SIGINT and SIGKILL; with the shm clean-up the whole stop stays under 5 s
@@ -96,25 +97,23 @@ class Bringup:
         run_dir = Path(default_run_dir('bringup'))
         if not ns.out:   # the CSVs, config and summary of a run go with its bag by default
             ns.out = str(run_dir)
-        base = Path(ns.out)
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else run_dir / 'bag'
         if self.bag is not None and self.bag.exists():
             raise SystemExit(f'uav_dmpc.bringup: error: the bag folder {self.bag} exists already')
-        self.log_dir = Path(ns.log_dir) if ns.log_dir else base / 'logs'
+        self.log_dir = Path(ns.log_dir) if ns.log_dir else Path(ns.out) / 'logs'
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.children = []
         self.excused = set()    # children that finished their run but did not exit cleanly
         self.stop_signal = None
         self.delays = _pairs(ns.inject_delay, '--inject-delay', float)
         self.crashes = _pairs(ns.inject_crash, '--inject-crash', int)
-        for uav in (*self.delays, *self.crashes):
+        for uav in (*self.delays, *self.crashes, *ns.inject_exit_hang):
             if uav not in self.cfg.ids:
                 raise SystemExit(f'uav_dmpc.bringup: error: no tracking UAV {uav} in {self.cfg.source}')
 
     def write_config(self):
-        if self.ns.out:
-            Path(self.ns.out).mkdir(parents=True, exist_ok=True)
-            (Path(self.ns.out) / 'config.yaml').write_text(config_text(self.cfg))
+        Path(self.ns.out).mkdir(parents=True, exist_ok=True)
+        (Path(self.ns.out) / 'config.yaml').write_text(config_text(self.cfg))
 
     def write_parameters(self):
         """The run's ROS params file: the validated configuration as every node's parameters."""
@@ -133,7 +132,7 @@ class Bringup:
         if self.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
         spawn('metrics', 'uav_dmpc.ros.metrics_node',
-              {'out_dir': str(Path(self.ns.out).resolve())} if self.ns.out else None)
+              {'out_dir': str(Path(self.ns.out).resolve())})
         for uav in self.cfg.ids:
             extra = {'uav_id': uav}
             if uav in self.delays:
@@ -294,13 +293,8 @@ def main(args=None):
         startup = timing.get('tick0', timing['end']) - timing['start']
         print(f'start-up (processes + discovery) {startup:.2f} s, ticks {timing["end"] - timing.get("tick0", timing["end"]):.2f} s '
               f'with shut-down ({timing.get("leader", "leader reported no tick span")})')
-        if ns.out:
-            from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, RunRecord
-            from .summary import format_summary
-            record = RunRecord(b.cfg.dt, [tuple(r[c] for c in TRAJECTORY_COLUMNS) for r in read_csv(Path(ns.out) / 'trajectories.csv')],
-                               [tuple(r[c] for c in METRICS_COLUMNS) for r in read_csv(Path(ns.out) / 'metrics.csv')])
-            print(format_summary(b.cfg, record, 'distributed run'))
-            print(f'  wrote {ns.out}/trajectories.csv, {ns.out}/metrics.csv')
+        print(format_summary(b.cfg, RunRecord.read(ns.out, b.cfg.dt), 'distributed run'))
+        print(f'  wrote {ns.out}/trajectories.csv, {ns.out}/metrics.csv, {ns.out}/config.yaml')
     if b.bag is not None and (b.bag / 'metadata.yaml').exists():
         print(f'  bag: {b.bag}')
     return code

@@ -42,10 +42,12 @@ def main(args=None):
     from .ros.environment import apply_dds_environment
     apply_dds_environment()
     import rclpy
+    from rclpy.duration import Duration
     from rclpy.executors import ExternalShutdownException
 
     from .ros import topics as names
     from .ros.qos import LATCHED_QOS, STATUS_QOS, TICK_QOS
+    from .ros.swarm_node import shutdown_rclpy
     from .topic import message_class
 
     rclpy.init()
@@ -72,15 +74,13 @@ def main(args=None):
             if not ns.loop:
                 break
         for p in pubs.values():
-            from rclpy.duration import Duration
             p.wait_for_all_acked(Duration(seconds=3))
         print(f'replayed {count} messages on {len(pubs)} topics from {ns.bag}')
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 130
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_rclpy(node)
 
 
 if __name__ == '__main__':

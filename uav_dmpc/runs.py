@@ -7,7 +7,7 @@ import numpy as np
 from .core.metrics import MetricsValue, SwarmEvaluator
 from .core.parameters import config_from_text
 from .core.plan import STATUS_NAMES, Plan
-from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, RunRecord, read_csv
+from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, RunRecord
 
 
 @dataclass
@@ -77,9 +77,7 @@ def load_folder(path, label=None):
         if not (path / name).exists():
             raise RunError(f'{path}: no {name} (a run folder written by sim, bringup --out or export)')
     cfg = config_from_text((path / 'config.yaml').read_text(), str(path / 'config.yaml'))
-    record = RunRecord(cfg.dt, [tuple(r[c] for c in TRAJECTORY_COLUMNS) for r in read_csv(path / 'trajectories.csv')],
-                       [tuple(r[c] for c in METRICS_COLUMNS) for r in read_csv(path / 'metrics.csv')])
-    return Run(label or path.name, cfg, record)
+    return Run(label or path.name, cfg, RunRecord.read(path, cfg.dt))
 
 
 def load_run(path, label=None):

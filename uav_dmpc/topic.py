@@ -48,6 +48,7 @@ def main(args=None):
 
     from .ros.introspection import _EchoDumper, message_to_dict, message_to_yaml
     from .ros.qos import TICK_QOS
+    from .ros.swarm_node import shutdown_rclpy
 
     rclpy.init()
     node = rclpy.create_node('uav_dmpc_topic')
@@ -100,8 +101,7 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        shutdown_rclpy(node)
 
 
 if __name__ == '__main__':

@@ -67,10 +67,13 @@ class Solution:
     solve_time: float        # s, wall time of the solver call
 
 
-def obstacle_margin(d, safety):
-    """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1."""
+def obstacle_margin(d, safety, exp=ca.exp):
+    """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1.
+
+    Symbolic with the default ``exp``; pass np.exp for numbers.
+    """
     d_saf, d_det = safety.obstacle_distance, safety.detection_range
-    return ca.exp(-(d - d_saf) / (d_det - d_saf) + 1.0) - 1.0
+    return exp(-(d - d_saf) / (d_det - d_saf) + 1.0) - 1.0
 
 
 @contextlib.contextmanager
@@ -264,9 +267,7 @@ class LocalMPC:
         xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
         obs = p[-1 - 2 * self._n_obs:-1].reshape(1, self._n_obs, 2)
         d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
-        saf = self.problem.safety
-        margin = np.exp((saf.obstacle_distance - d) / (saf.detection_range - saf.obstacle_distance) + 1.0) - 1.0
-        return np.maximum(margin, 0.0).ravel()
+        return np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel()
 
     def _run(self, solver, w0, p):
         n = self._n

@@ -55,6 +55,13 @@ class RunRecord:
     def add_metrics(self, tick, value):
         self.metrics.append(metrics_row(tick, self.dt, value))
 
+    @classmethod
+    def read(cls, folder, dt):
+        """The rows of trajectories.csv and metrics.csv in ``folder``."""
+        folder = Path(folder)
+        return cls(dt, [tuple(r[c] for c in TRAJECTORY_COLUMNS) for r in read_csv(folder / 'trajectories.csv')],
+                   [tuple(r[c] for c in METRICS_COLUMNS) for r in read_csv(folder / 'metrics.csv')])
+
     def write(self, out_dir):
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -45,12 +45,11 @@ class AgentNode(SwarmNode):
         for j in nbrs:
             self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(j), self.on_neighbour,
                                                  TICK_QOS), 1)
-        self.leader_plans = {}      # tick -> (states, monotonic arrival time)
+        self.leader_plans = {}      # tick -> (states, monotonic arrival time, header stamp)
         self.next_tick = 0
         self.late_count = 0
         self.deadline_timer = None
         self.start_heartbeat()
-        self.exit_code = 0
 
     def on_exit(self):
         if self.finished and self.get_parameter('debug_hang_on_exit').value:

@@ -15,7 +15,7 @@ from ..core.parameters import config_text
 from . import topics
 from .conversions import plan_to_msg
 from .qos import LATCHED_QOS, STATUS_QOS, TICK_QOS
-from .swarm_node import SwarmNode, run_node, wall_ns
+from .swarm_node import SwarmNode, run_node
 
 
 class LeaderNode(SwarmNode):
@@ -59,7 +59,7 @@ class LeaderNode(SwarmNode):
         if self.t0 is None:
             if self.matched() and self.expected_nodes <= self.ready_nodes:
                 self.t0 = time.monotonic()
-                self.epoch_ns = wall_ns()
+                self.epoch_ns = time.time_ns()
                 self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
                 self.get_logger().info(f'all {len(self.expected_nodes)} nodes ready after '
                                        f'{self.t0 - self.started_at:.2f} s: tick 0')

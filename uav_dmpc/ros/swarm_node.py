@@ -3,7 +3,6 @@ matching handshake before tick 0, life-cycle status, and the main() wrapper."""
 import faulthandler
 import os
 import sys
-import time
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -27,7 +26,7 @@ _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, '
 
 
 class SwarmNode(Node):
-    """A node of a run: loads the run's configuration from its ``config_file`` parameter."""
+    """A node of a run: the swarm configuration from its parameters (or a ``config_file``)."""
 
     def __init__(self, name, uav_id=0):
         super().__init__(name)
@@ -66,6 +65,9 @@ class SwarmNode(Node):
         """Read-only parameters that show what this node flies (e.g. ros2 param get /uav3 neighbours)."""
         for name, (value, description) in facts.items():
             self._declare(name, value, description, read_only=True)
+
+    def on_exit(self):
+        """Called once before DDS shuts down, however the node ends: write what it owes to disk."""
 
     def expect(self, entity, count):
         """``entity`` (a publisher or subscription) must match ``count`` peers before tick 0."""
@@ -139,7 +141,6 @@ def run_node(factory, args=None):
         node = factory()
         while rclpy.ok() and not node.finished:
             rclpy.spin_once(node, timeout_sec=0.05)
-        code = getattr(node, 'exit_code', 0)
     except ConfigError as exc:
         print(f'uav_dmpc {factory.__name__}: error: {exc}', file=sys.stderr)
         code = 2
@@ -148,11 +149,8 @@ def run_node(factory, args=None):
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
     finally:
-        if node is not None and hasattr(node, 'on_exit'):
+        if node is not None:
             node.on_exit()
         shutdown_rclpy(node)
     return code
 
-
-def wall_ns():
-    return time.time_ns()

@@ -10,7 +10,7 @@ MSG_SRC := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/packa
 RUN_ARGS ?=
 TEST_ARGS ?=
 
-.PHONY: setup run test bench reproduce lock clean check-tools
+.PHONY: setup run test lint bench reproduce lock clean check-tools
 
 setup: check-tools $(VENV)/.stamp-uav_dmpc
 
@@ -48,6 +48,9 @@ run: setup
 test: setup
 	$(PY) -m pytest $(TEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+lint: setup   # also part of `make test` (test/test_lint.py)
+	$(VENV)/bin/ruff check . && $(VENV)/bin/mypy
 
 bench: setup
 	$(PY) bench/solver_backends.py

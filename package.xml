@@ -14,10 +14,17 @@
   <depend>visualization_msgs</depend>
   <depend>uav_dmpc_msgs</depend>
 
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- rosdep has no dependable key for these two: skip them in `rosdep install`
+       (skip-keys "python3-casadi python3-rosbags") and install them with pip, see README. -->
+  <exec_depend>python3-casadi</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

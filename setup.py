@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy', 'casadi', 'pyyaml', 'rosbags'],
+    install_requires=['setuptools', 'numpy', 'casadi', 'pyyaml', 'rosbags', 'matplotlib'],
     zip_safe=True,
     maintainer='uav_dmpc developers',
     maintainer_email='uav-dmpc@example.org',

@@ -48,7 +48,8 @@ def main():
     sim, problems = record_problems(ref_cfg, ns.ticks)
     sample = problems[::ns.every]
     print(f'{len(problems)} local problems recorded ({ns.ticks} ticks, {len(cfg.uavs)} UAVs); re-solving {len(sample)}')
-    print(f'{"backend":40s} {"median ms":>10s} {"p95 ms":>8s} {"max ms":>8s} {"vs ipopt":>9s} {"fails":>6s} {"max |dp| m":>11s}')
+    print(f'{"backend":40s} {"median ms":>10s} {"p95 ms":>8s} {"max ms":>8s} {"vs ipopt":>9s} {"fails":>6s} '
+          f'{"max |dp| m":>11s}')
     base = None
     for name, options in BACKENDS:
         solvers, times, errs, fails = {}, [], [], 0

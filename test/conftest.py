@@ -1,5 +1,4 @@
 """Test-session set-up: an isolated DDS domain per session, localhost discovery only."""
-import fcntl
 import os
 import sys
 from pathlib import Path
@@ -8,23 +7,9 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-_LOCKS = []   # keep the domain lock files open for the whole session
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-
-def allocate_domain_id():
-    """A ROS_DOMAIN_ID no other live process on this machine holds (flock on /tmp files)."""
-    lock_dir = Path('/tmp/uav_dmpc_domains')
-    lock_dir.mkdir(exist_ok=True)
-    for domain in range(1 + os.getpid() % 50, 101):
-        f = open(lock_dir / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        _LOCKS.append(f)
-        return domain
-    raise RuntimeError('no free ROS_DOMAIN_ID in 1..100')
+from helpers.domains import allocate_domain_id  # noqa: E402 - after the path set-up above
 
 
 def pytest_configure(config):
@@ -43,8 +28,3 @@ def domain_factory():
 @pytest.fixture(scope='session')
 def repo():
     return REPO
-
-
-@pytest.fixture
-def venv_python():
-    return sys.executable

@@ -65,7 +65,8 @@ def test_sqp_backend_matches_tight_ipopt(cfg, obstacle_problems):
 def neighbour_inputs(cfg, agent):
     leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon).plan(0).states
     from uav_dmpc.core.model import zero_input_prediction
-    return leader, {j: zero_input_prediction(cfg.uav(j).initial_state, cfg.horizon, cfg.dt) for j in agent.neighbour_ids}
+    return leader, {j: zero_input_prediction(cfg.uav(j).initial_state, cfg.horizon, cfg.dt)
+                    for j in agent.neighbour_ids}
 
 
 def test_failed_solve_flies_the_shifted_previous_plan(cfg):

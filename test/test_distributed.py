@@ -1,5 +1,7 @@
-"""The swarm as separate OS processes over ROS 2: equal to the simulator, robust to delays,
-crashes and signals, isolated by domain id."""
+"""The swarm as separate OS processes over ROS 2.
+
+Equal to the simulator, robust to delays, crashes and signals, isolated by domain id.
+"""
 import os
 import signal
 import subprocess
@@ -8,61 +10,9 @@ import time
 from pathlib import Path
 
 import pytest
+from helpers.runs import assert_bag_opens, assert_same_run, bringup, live_children, simulate
 
-from uav_dmpc.core.records import read_csv
-
-STATE_COLUMNS = ('px', 'py', 'pz', 'vx', 'vy', 'vz', 'ux', 'uy', 'uz')
-METRIC_COLUMNS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety',
-                  'velocity_alignment_baseline', 'position_matching_baseline',
-                  'min_inter_uav_distance', 'min_obstacle_distance')
-
-
-def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', record=None):
-    """A bringup run; it records to ``record`` (default OUT/../<name>-bag, never into the repo)."""
-    record = record or Path(out).parent / f'{Path(out).name}-bag'
-    cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(repo / config), '--domain-id', str(domain),
-           '--out', str(out), '--no-progress', '--record', str(record), *extra]
-    proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    if wait:
-        try:
-            stdout, stderr = proc.communicate(timeout=300)
-        except subprocess.TimeoutExpired:
-            proc.send_signal(signal.SIGINT)     # bringup stops its children; never leave a run behind
-            stdout, stderr = proc.communicate(timeout=30)
-            pytest.fail(f'bringup did not finish within 300 s:\n{stderr}')
-        return proc.returncode, stdout, stderr
-    return proc
-
-
-def simulate(repo, out, ticks, config='config/paper.yaml'):
-    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(repo / config), '--steps', str(ticks),
-                    '--out', str(out), '--quiet'], cwd=repo, check=True, capture_output=True, timeout=600)
-
-
-def assert_same_run(a, b):
-    ta = {(r['tick'], r['uav']): r for r in read_csv(a / 'trajectories.csv')}
-    tb = {(r['tick'], r['uav']): r for r in read_csv(b / 'trajectories.csv')}
-    assert ta.keys() == tb.keys()
-    worst = max(abs(ta[k][c] - tb[k][c]) for k in ta for c in STATE_COLUMNS)
-    assert worst <= 1e-6, worst
-    assert all(ta[k]['status'] == tb[k]['status'] for k in ta)
-    ma, mb = read_csv(a / 'metrics.csv'), read_csv(b / 'metrics.csv')
-    assert [m['tick'] for m in ma] == [m['tick'] for m in mb]
-    for x, y in zip(ma, mb):
-        for c in METRIC_COLUMNS:
-            assert x[c] == y[c] or abs(x[c] - y[c]) <= 1e-9, (x['tick'], c, x[c], y[c])
-
-
-def assert_bag_opens(path, min_ticks):
-    from rosbags.highlevel import AnyReader
-    with AnyReader([path]) as reader:
-        conns = [c for c in reader.connections if c.topic == '/swarm/metrics']
-        assert sum(1 for _ in reader.messages(connections=conns)) >= min_ticks
-
-
-def live_children(tag):
-    out = subprocess.run(['pgrep', '-f', tag], capture_output=True, text=True)
-    return [int(p) for p in out.stdout.split()]
+from uav_dmpc.storage.records import read_csv
 
 
 @pytest.fixture(scope='module')
@@ -109,7 +59,7 @@ def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, doma
         assert 'plans of [3] late, extrapolated with eq. (8)' in text
     assert 'late' not in (logs / 'uav9.log').read_text()   # not a neighbour of 3
     # and flagged in the published messages (read back from the run's bag)
-    from uav_dmpc.bag import deserialize, read_bag
+    from uav_dmpc.storage.bag import deserialize, read_bag
     flags = {}
     for _, msgtype, _, raw in read_bag(tmp_path / "run-bag", {'/uav1/predicted_trajectory',
                                                                  '/uav9/predicted_trajectory'}):

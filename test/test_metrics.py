@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from uav_dmpc.core import metrics as M
 from uav_dmpc.core.config import Communication, Safety
 from uav_dmpc.core.graph import Graph
-from uav_dmpc.core import metrics as M
 
 SAFETY = Safety(1.2, 2.5, 4.0)
 COMM = Communication(10, -80, -20, 1e6)
@@ -65,8 +65,8 @@ def test_velocity_alignment_baseline_ignores_magnitude():
     assert M.velocity_alignment_baseline({1: [3, 0, 0], 2: [0, 1, 0]}, graph) == pytest.approx(0.0)
 
 
-@pytest.mark.parametrize('d, score', [(2.0, 0.0), (2.5, 0.0), (3.0, 2 * 0.5 / 1.5), (3.25, 1.0), (3.2499, 2 * 0.7499 / 1.5),
-                                      (10.0, 1.0)])
+@pytest.mark.parametrize('d, score', [(2.0, 0.0), (2.5, 0.0), (3.0, 2 * 0.5 / 1.5), (3.25, 1.0),
+                                      (3.2499, 2 * 0.7499 / 1.5), (10.0, 1.0)])
 def test_safety_layers_eq_22(d, score):
     assert M.safety_score(d, SAFETY) == pytest.approx(score)
 
@@ -100,7 +100,8 @@ def test_metrics_are_in_range_and_translation_invariant(xs, leader, c):
     moved = M.SwarmEvaluator(moved_cfg).evaluate(leader + move, {i: x + move for i, x in states.items()})
     for name in M.MetricsValue.FIELDS[:6]:
         value = getattr(base, name)
-        assert -1e-12 <= value <= 1 + 1e-12 or name == 'velocity_alignment_baseline' and -1 - 1e-12 <= value
+        lowest = -1.0 if name == 'velocity_alignment_baseline' else 0.0   # eq. (23) averages cosines
+        assert lowest - 1e-12 <= value <= 1 + 1e-12, (name, value)
         assert getattr(moved, name) == pytest.approx(value, abs=1e-9)
     assert moved.min_inter_uav_distance == pytest.approx(base.min_inter_uav_distance, abs=1e-9)
 

@@ -1,5 +1,8 @@
-"""Runs recorded to rosbag2: complete, readable without uav_dmpc, replayable to the byte,
-exportable to the simulator's CSVs, and plotted."""
+"""Runs recorded to rosbag2.
+
+Complete, readable without uav_dmpc, replayable to the byte, exportable to the simulator's
+CSVs, and plotted.
+"""
 import hashlib
 import json
 import os
@@ -8,9 +11,10 @@ import sys
 import textwrap
 
 import pytest
+from helpers.domains import allocate_domain_id
+from helpers.runs import STATE_COLUMNS, bringup, simulate
 
-from uav_dmpc.core.records import read_csv
-from test_distributed import STATE_COLUMNS, bringup, simulate
+from uav_dmpc.storage.records import read_csv
 
 TICKS = 40
 HELPERS = os.path.join(os.path.dirname(__file__), 'helpers')
@@ -18,7 +22,6 @@ HELPERS = os.path.join(os.path.dirname(__file__), 'helpers')
 
 @pytest.fixture(scope='module')
 def recorded(repo, tmp_path_factory):
-    from conftest import allocate_domain_id
     base = tmp_path_factory.mktemp('recorded')
     code, stdout, stderr = bringup(repo, base / 'run', allocate_domain_id(), '--rate', 'max', '--ticks', str(TICKS),
                                    record=base / 'bag')
@@ -73,7 +76,7 @@ def test_export_equals_the_simulator(repo, recorded, tmp_path):
 
 
 def test_replay_republishes_the_recorded_bytes(repo, recorded, domain_factory):
-    from uav_dmpc.bag import read_bag
+    from uav_dmpc.storage.bag import read_bag
     topics = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics',
               '/uav3/predicted_trajectory': 'uav_dmpc_msgs/msg/PredictedTrajectory',
               '/swarm/markers': 'visualization_msgs/msg/MarkerArray', '/swarm/config': 'std_msgs/msg/String'}
@@ -112,3 +115,25 @@ def test_plot_writes_the_papers_figures_from_a_bag_and_from_folders(repo, record
     bad = subprocess.run([sys.executable, '-m', 'uav_dmpc.plot', str(tmp_path / 'nothing'), '--out', str(out)],
                          cwd=repo, capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and 'no such bag or folder' in bad.stderr
+
+
+def test_the_bag_records_each_topic_with_the_qos_its_publishers_use(recorded):
+    from rosbags.rosbag2 import Reader
+
+    from uav_dmpc.ros import interface
+    with Reader(recorded / 'bag') as reader:
+        offered = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
+    for topic in interface.run_topics(range(1, 11)):
+        qos = offered[topic.name]
+        assert qos.depth == topic.qos.depth, topic.name
+        assert (qos.durability.name == 'TRANSIENT_LOCAL') == topic.qos.latched, topic.name
+        assert qos.reliability.name == 'RELIABLE'
+    assert offered['/swarm/status'].depth == 20 and offered['/swarm/config'].depth == 1
+
+
+def test_export_answers_an_out_that_is_a_file_with_one_line(repo, recorded, tmp_path):
+    target = tmp_path / 'a_file'
+    target.write_text('x')
+    proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.export', str(recorded / 'bag'), '--out', str(target)],
+                          cwd=repo, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and proc.stderr.count('\n') == 1 and 'is not a directory' in proc.stderr

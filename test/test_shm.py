@@ -3,7 +3,7 @@ import fcntl
 import os
 import time
 
-from uav_dmpc.ros.shm import clean_zombies
+from uav_dmpc.ros.shm import SHM, clean_zombies
 
 
 def touch(d, name, age=10.0):
@@ -30,13 +30,30 @@ def test_unlocked_segments_and_ports_go_locked_ones_stay(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ['fastrtps_fedcba9876543210', 'fastrtps_fedcba9876543210_el', 'unrelated']
 
 
-def test_lockless_file_goes_unless_open_and_fresh_files_stay(tmp_path):
+def test_lockless_files_go_but_fresh_ones_stay(tmp_path):
     touch(tmp_path, 'fastrtps_port7410')
     touch(tmp_path, 'fastrtps_port7412')
     touch(tmp_path, 'fastrtps_port7414', age=0.0)   # being created by a peer right now
-    # /proc shows files under /dev/shm only; a file open elsewhere is judged by its name there
     assert set(clean_zombies(tmp_path)) == {'fastrtps_port7410', 'fastrtps_port7412'}
     assert os.listdir(tmp_path) == ['fastrtps_port7414']
+
+
+def test_a_lockless_file_a_process_holds_open_stays():
+    # /proc/<pid>/fd shows which /dev/shm files are open, so this runs in the real /dev/shm, with
+    # port numbers far below the ones Fast DDS uses (7400+): only these two names are ours
+    port = 100 + os.getpid() % 800
+    held, loose = f'fastrtps_port{port}', f'fastrtps_port{port + 1000}'
+    for name in (held, loose):
+        touch(SHM, name)
+    holder = open(SHM / held, 'rb')
+    try:
+        removed = clean_zombies(SHM)
+        assert loose in removed and held not in removed
+        assert (SHM / held).exists() and not (SHM / loose).exists()
+    finally:
+        holder.close()
+        for name in (held, loose):
+            (SHM / name).unlink(missing_ok=True)
 
 
 def test_a_fresh_zombie_is_reported_for_a_second_pass(tmp_path):

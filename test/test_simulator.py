@@ -6,7 +6,7 @@ import pytest
 
 from uav_dmpc.core.checks import check_rows
 from uav_dmpc.core.config import load_config
-from uav_dmpc.core.records import read_csv
+from uav_dmpc.storage.records import read_csv, read_record
 
 
 def run_sim(repo, tmp_path, config, *extra):
@@ -20,13 +20,13 @@ def run_sim(repo, tmp_path, config, *extra):
 @pytest.fixture(scope='module')
 def paper_run(repo, tmp_path_factory):
     out, stdout = run_sim(repo, tmp_path_factory.mktemp('paper'), 'config/paper.yaml')
-    return load_config(repo / 'config' / 'paper.yaml'), read_csv(out / 'trajectories.csv'), \
-        read_csv(out / 'metrics.csv'), stdout, out
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    return cfg, read_record(out, cfg.dt).trajectories, read_csv(out / 'metrics.csv'), stdout, out
 
 
 def test_paper_scenario_is_safe_and_feasible_for_150_ticks(paper_run):
     cfg, traj, metrics, _, _ = paper_run
-    first = [r for r in traj if r['tick'] <= 150]
+    first = [r for r in traj if r.tick <= 150]
     report = check_rows(cfg, first)
     assert report.ok(1e-6), report.worst
     assert report.min_inter_uav >= 1.2
@@ -43,7 +43,7 @@ def test_paper_formation_recovers_after_the_obstacles(paper_run):
     assert worst < 0.8                                           # the obstacles do disturb the formation
     assert by_tick[200]['position_matching'] > 0.98 and by_tick[200]['velocity_consistency'] > 0.99
     tail = [by_tick[k]['position_matching'] for k in range(170, 201)]
-    assert all(b >= a - 1e-6 for a, b in zip(tail, tail[1:]))    # still converging, not oscillating
+    assert all(b >= a - 1e-6 for a, b in zip(tail, tail[1:], strict=False))    # still converging, not oscillating
 
 
 def test_summary_reports_constraints_distances_and_solve_times(paper_run):
@@ -60,8 +60,8 @@ def test_csv_columns(paper_run):
     assert (out / 'metrics.csv').read_text().splitlines()[0] == (
         'tick,t,velocity_consistency,position_matching,communication_equilibrium,safety,'
         'velocity_alignment_baseline,position_matching_baseline,min_inter_uav_distance,min_obstacle_distance')
-    leader = [r for r in paper_run[1] if r['uav'] == 0]
-    assert all(r['ux'] == r['uy'] == r['uz'] == 0 and r['status'] == 'reference' for r in leader)
+    leader = [r for r in paper_run[1] if r.uav == 0]
+    assert leader and all(r.ux == r.uy == r.uz == 0 and r.status == 'reference' for r in leader)
 
 
 def test_without_obstacles_the_formation_converges(repo, tmp_path):
@@ -77,7 +77,7 @@ def test_without_obstacles_the_formation_converges(repo, tmp_path):
 def test_table_3_scenarios_are_safe(repo, tmp_path, scenario):
     out, _ = run_sim(repo, tmp_path, f'config/scenarios/{scenario}.yaml')
     cfg = load_config(repo / 'config' / 'scenarios' / f'{scenario}.yaml')
-    report = check_rows(cfg, read_csv(out / 'trajectories.csv'))
+    report = check_rows(cfg, read_record(out, cfg.dt).trajectories)
     assert report.ok(1e-6) and report.fallbacks == 0
     assert report.min_inter_uav >= 1.2 and report.min_obstacle > 3.25
     assert all(m['safety'] == 1.0 for m in read_csv(out / 'metrics.csv'))
@@ -92,7 +92,8 @@ def test_two_runs_write_identical_csvs(repo, tmp_path):
     b, _ = run_sim(repo, tmp_path / 'b', 'config/paper.yaml', '--steps', '60')
     assert (a / 'metrics.csv').read_bytes() == (b / 'metrics.csv').read_bytes()
     # solve_time is a wall-clock measurement; every other column is identical to the byte
-    assert strip_solve_time((a / 'trajectories.csv').read_text()) == strip_solve_time((b / 'trajectories.csv').read_text())
+    assert strip_solve_time((a / 'trajectories.csv').read_text()) == \
+        strip_solve_time((b / 'trajectories.csv').read_text())
 
 
 def test_lambda_override_and_bad_config_message(repo, tmp_path):

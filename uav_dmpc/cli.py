@@ -1,27 +1,106 @@
-"""What every command-line tool of uav_dmpc shares: errors as messages, Ctrl-C as exit 130."""
+"""What every command-line tool of uav_dmpc shares.
+
+One wrapper from errors to exit codes, an argument parser whose errors are one line, and
+the options several tools take.
+
+Exit codes (``core.errors``): 0 success, 1 the run failed, 2 bad input (configuration,
+arguments, paths), 128 + N when stopped by signal N (130 Ctrl-C, 143 SIGTERM).
+"""
+from __future__ import annotations
+
+import argparse
 import functools
+import signal
 import sys
-from datetime import datetime, timezone
+from collections.abc import Callable, Sequence
+from types import FrameType
+from typing import NoReturn
 
-from .core.errors import ConfigError
+from .core.errors import EXIT_SIGNAL_BASE, InputError, UavDmpcError
+
+Main = Callable[[argparse.Namespace], int]
 
 
-def default_run_dir(kind):
-    return f'runs/{datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")}-{kind}'
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (or another stop signal) raised like Ctrl-C, so every clean-up path for Ctrl-C runs."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
-def guarded(prog):
-    """Wrap a main(): a ConfigError or bad input prints one line and exits 2; Ctrl-C exits 130."""
-    def wrap(fn):
-        @functools.wraps(fn)
-        def inner(*args, **kwargs):
+_received: list[int] = []   # the stop signals seen: an exception raised inside C code may come back as another
+
+
+def _raise_terminated(signum: int, _frame: FrameType | None) -> None:
+    _received.append(signum)
+    raise Terminated(signum)
+
+
+def signal_exit_code(exc: KeyboardInterrupt) -> int:
+    """128 + N for the signal that stopped the tool (Ctrl-C is SIGINT, 2)."""
+    if isinstance(exc, Terminated):
+        return EXIT_SIGNAL_BASE + exc.signum
+    return EXIT_SIGNAL_BASE + (_received[-1] if _received else signal.SIGINT)
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse whose errors are a one-line InputError (exit 2) instead of usage text and SystemExit."""
+
+    def error(self, message: str) -> NoReturn:
+        raise InputError(f'{message} (see {self.prog} --help)')
+
+
+def parser(prog: str, doc: str | None) -> ArgumentParser:
+    """The tool's parser; the description is the second paragraph of its module docstring."""
+    parts = (doc or '').split('\n\n')
+    return ArgumentParser(prog=prog, description=parts[1] if len(parts) > 1 else parts[0],
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def add_config(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument('config', help='YAML configuration: a path, or a name of the installed configurations '
+                                   '(paper.yaml, scenarios/scenario2.yaml, ...)')
+
+
+def add_run_length(ap: argparse.ArgumentParser, what: str = 'fly') -> None:
+    ap.add_argument('--ticks', '--steps', dest='ticks', type=int, default=None, metavar='K',
+                    help=f'{what} ticks 0..K (default: the configured run length; --steps is an alias)')
+
+
+def add_lambda(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument('--lambda', dest='weight', type=float, default=None, metavar='L',
+                    help='obstacle weight lambda_{i,1} of eq. (10) (default: the configured one)')
+
+
+def positive(name: str, value: float) -> float:
+    if not value > 0:
+        raise InputError(f'{name} must be > 0, got {value:g}')
+    return value
+
+
+def tool(prog: str, doc: str | None, build: Callable[[ArgumentParser], None]) -> Callable[[Main], Callable[..., int]]:
+    """Turn ``run(ns) -> int`` into the tool's ``main(args=None) -> int``.
+
+    ``build`` adds the tool's arguments to its parser. Every UavDmpcError becomes one line
+    ``prog: error: ...`` on stderr and its exit code; Ctrl-C and SIGTERM become 130 and 143.
+    """
+    def wrap(run: Main) -> Callable[..., int]:
+        @functools.wraps(run)
+        def main(args: Sequence[str] | None = None) -> int:
+            previous = signal.signal(signal.SIGTERM, _raise_terminated)
             try:
-                return fn(*args, **kwargs)
-            except ConfigError as exc:
+                ap = parser(prog, doc)
+                build(ap)
+                return run(ap.parse_args(sys.argv[1:] if args is None else list(args)))
+            except UavDmpcError as exc:
                 print(f'{prog}: error: {exc}', file=sys.stderr)
-                return 2
-            except KeyboardInterrupt:
-                print(f'{prog}: interrupted', file=sys.stderr)
-                return 130
-        return inner
+                return exc.exit_code
+            except KeyboardInterrupt as exc:
+                code = signal_exit_code(exc)
+                print(f'{prog}: stopped by {signal.Signals(code - EXIT_SIGNAL_BASE).name}', file=sys.stderr)
+                return code
+            finally:
+                signal.signal(signal.SIGTERM, previous)
+        return main
     return wrap

@@ -1,54 +1,60 @@
-"""python -m uav_dmpc.sim CONFIG [--steps K] [--lambda L] [--out DIR]
+"""python -m uav_dmpc.sim CONFIG [--ticks K] [--lambda L] [--out DIR]
 
-Runs Algorithm 1 for the whole swarm in this one process and writes trajectories.csv
-and metrics.csv in DIR. Ctrl-C writes the ticks flown so far, then exits 130.
+Runs Algorithm 1 for the whole swarm in this one process and writes trajectories.csv,
+metrics.csv and config.yaml in DIR. Ctrl-C or SIGTERM writes the ticks flown so far, then exits 130 / 143.
 """
+from __future__ import annotations
+
 import argparse
 import sys
-from pathlib import Path
 
-from .cli import default_run_dir, guarded
+from .cli import add_config, add_lambda, add_run_length, tool
 from .core.config import load_config
-from .core.parameters import config_text
-from .core.simulator import Simulator
-from .summary import format_summary
+from .core.metrics import MetricsValue
+from .core.plan import Plan
+from .core.simulator import Simulator, TickCallback
+from .core.summary import format_summary
+from .storage.records import write_record
+from .storage.runs import ensure_output_dir, new_run_dir, write_config
+from .storage.share import find_config
+
+PROG = 'python -m uav_dmpc.sim'
 
 
-def parse_args(argv):
-    ap = argparse.ArgumentParser(prog='python -m uav_dmpc.sim', description=__doc__.split('\n\n')[1])
-    ap.add_argument('config', help='YAML configuration (e.g. config/paper.yaml)')
-    ap.add_argument('--steps', type=int, default=None, help='fly ticks 0..K (default: the config run length)')
-    ap.add_argument('--lambda', dest='weight', type=float, default=None, help='obstacle weight lambda_{i,1}')
+def build(ap: argparse.ArgumentParser) -> None:
+    add_config(ap)
+    add_run_length(ap)
+    add_lambda(ap)
     ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
-    return ap.parse_args(argv)
 
 
-@guarded('uav_dmpc.sim')
-def main(args=None):
-    ns = parse_args(sys.argv[1:] if args is None else args)
-    cfg = load_config(ns.config).with_overrides(obstacle_weight=ns.weight, ticks=ns.steps)
-    out = ns.out or default_run_dir('sim')
+def show_progress(ticks: int) -> TickCallback:
+    def progress(k: int, _plans: dict[int, Plan], value: MetricsValue) -> None:
+        print(f'\rtick {k}/{ticks}  E1,1 {value.velocity_consistency:.3f}  E1,2 {value.position_matching:.3f}  '
+              f'E2 {value.communication_equilibrium:.3f}  E3 {value.safety:.3f}', end='', file=sys.stderr, flush=True)
+    return progress
+
+
+@tool(PROG, __doc__, build)
+def main(ns: argparse.Namespace) -> int:
+    cfg = load_config(find_config(ns.config)).with_overrides(obstacle_weight=ns.weight, ticks=ns.ticks)
+    out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
     sim = Simulator(cfg)
-    progress = None
-    if not ns.quiet and sys.stderr.isatty():
-        def progress(k, plans, value):
-            print(f'\rtick {k}/{cfg.ticks}  E1,1 {value.velocity_consistency:.3f}  '
-                  f'E1,2 {value.position_matching:.3f}  E2 {value.communication_equilibrium:.3f}  '
-                  f'E3 {value.safety:.3f}', end='', file=sys.stderr, flush=True)
+    progress = show_progress(cfg.ticks) if not ns.quiet and sys.stderr.isatty() else None
     try:
-        result = sim.run(on_tick=progress)
-        record, code = result.record, 0
+        sim.run(on_tick=progress)
     except KeyboardInterrupt:
-        record, code = sim.partial_record, 130
-        print('\nuav_dmpc.sim: interrupted, writing the ticks flown so far', file=sys.stderr)
-    if progress:
-        print(file=sys.stderr)
-    record.write(out)
-    Path(out, 'config.yaml').write_text(config_text(cfg))
-    print(format_summary(cfg, record, 'simulation', getattr(sim, 'wall_time', None)))
-    print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv, {out}/config.yaml')
-    return code
+        print(f'\n{PROG}: stopped, writing the ticks flown so far', file=sys.stderr)
+        raise
+    finally:
+        if progress:
+            print(file=sys.stderr)
+        write_record(sim.partial_record, out)
+        write_config(cfg, out)
+        print(format_summary(cfg, sim.partial_record, 'simulation', sim.wall_time))
+        print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv, {out}/config.yaml')
+    return 0
 
 
 if __name__ == '__main__':

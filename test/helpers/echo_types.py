@@ -1,19 +1,23 @@
-"""Test helper process: publish (``pub``) or receive (``sub``) one PredictedTrajectory and one
-SwarmMetrics on /test/trajectory and /test/metrics, printing what arrived as JSON."""
+"""Test helper process: publish (``pub``) or receive (``sub``) two messages.
+
+One PredictedTrajectory and one SwarmMetrics on /test/trajectory and /test/metrics; the
+receiver prints what arrived as JSON.
+"""
 import json
 import sys
 import time
 
 import rclpy
 from rclpy.node import Node
-from uav_dmpc.ros.introspection import message_to_dict as message_to_ordereddict
 
-from uav_dmpc.ros.qos import TICK_QOS
+from uav_dmpc.ros.interface import TICK_QOS
+from uav_dmpc.ros.introspection import message_to_dict as message_to_ordereddict
 from uav_dmpc_msgs.msg import PredictedTrajectory, SwarmMetrics
 
 
 def sample_messages():
     import numpy as np
+
     from uav_dmpc.core.metrics import MetricsValue
     from uav_dmpc.core.plan import FALLBACK, Plan
     from uav_dmpc.ros.conversions import metrics_to_msg, plan_to_msg
@@ -30,8 +34,8 @@ def main(mode):
     node = Node(f'echo_types_{mode}')
     if mode == 'pub':
         traj, metrics = sample_messages()
-        pt = node.create_publisher(PredictedTrajectory, '/test/trajectory', TICK_QOS)
-        pm = node.create_publisher(SwarmMetrics, '/test/metrics', TICK_QOS)
+        pt = node.create_publisher(PredictedTrajectory, '/test/trajectory', TICK_QOS.profile())
+        pm = node.create_publisher(SwarmMetrics, '/test/metrics', TICK_QOS.profile())
         deadline = time.monotonic() + 30
         while (pt.get_subscription_count() < 1 or pm.get_subscription_count() < 1) and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -43,9 +47,9 @@ def main(mode):
     else:
         got = {}
         node.create_subscription(PredictedTrajectory, '/test/trajectory',
-                                 lambda m: got.__setitem__('trajectory', message_to_ordereddict(m)), TICK_QOS)
+                                 lambda m: got.__setitem__('trajectory', message_to_ordereddict(m)), TICK_QOS.profile())
         node.create_subscription(SwarmMetrics, '/test/metrics',
-                                 lambda m: got.__setitem__('metrics', message_to_ordereddict(m)), TICK_QOS)
+                                 lambda m: got.__setitem__('metrics', message_to_ordereddict(m)), TICK_QOS.profile())
         print('READY', flush=True)
         deadline = time.monotonic() + 30
         while len(got) < 2 and time.monotonic() < deadline:

@@ -1,5 +1,8 @@
-"""Test helper process: subscribe raw to TOPIC=TYPE pairs, print READY, then print JSON
-{topic: [sha256 of each message's serialized bytes, in arrival order]} once COUNT messages came."""
+"""Test helper process: subscribe raw to TOPIC=TYPE pairs, print READY, then what arrived.
+
+Once COUNT messages came it prints JSON {topic: [sha256 of each message's serialized
+bytes, in arrival order]}.
+"""
 import hashlib
 import json
 import sys
@@ -7,8 +10,7 @@ import time
 
 import rclpy
 
-from uav_dmpc.ros.qos import LATCHED_QOS, STATUS_QOS, TICK_QOS
-from uav_dmpc.topic import message_class
+from uav_dmpc.ros.interface import message_class, qos_of
 
 
 def main(count, pairs):
@@ -17,7 +19,7 @@ def main(count, pairs):
     got = {}
     for pair in pairs:
         topic, msgtype = pair.split('=')
-        qos = LATCHED_QOS if topic == '/swarm/config' else STATUS_QOS if topic == '/swarm/status' else TICK_QOS
+        qos = qos_of(topic).profile()
         node.create_subscription(message_class(msgtype), topic,
                                  lambda data, t=topic: got.setdefault(t, []).append(hashlib.sha256(data).hexdigest()),
                                  qos, raw=True)

@@ -3,36 +3,42 @@
 The ROS agent node and the in-process simulator both drive this class, so a
 distributed run and a simulated one compute the same numbers from the same inputs.
 """
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
 import numpy as np
 
+from .config import SwarmConfig
 from .controller import LocalMPC, local_problem
 from .model import INPUT_DIM, rollout, shifted_inputs
 from .plan import FALLBACK, OK, Plan
 
 
 class TrackingAgent:
-    def __init__(self, cfg, uav_id, form='epigraph'):
+    def __init__(self, cfg: SwarmConfig, uav_id: int, form: str = 'epigraph') -> None:
         self.cfg = cfg
         self.uav_id = uav_id
         self.problem = local_problem(cfg, uav_id)
         self.mpc = LocalMPC(self.problem, form=form)
         self.state = cfg.uav(uav_id).initial_state.copy()
-        self.previous = None
+        self.previous: Plan | None = None
         self.fallback_count = 0
         self.obstacles = cfg.obstacles
         self.weight = cfg.obstacle_weight
 
     @property
-    def neighbour_ids(self):
+    def neighbour_ids(self) -> tuple[int, ...]:
         return self.problem.neighbour_ids
 
-    def _guess(self):
+    def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""
         if self.previous is None:
             return np.zeros((self.problem.horizon, INPUT_DIM))
         return shifted_inputs(self.previous.inputs)
 
-    def plan(self, tick, leader_states, assumed, late_neighbours=(), late_count=0):
+    def plan(self, tick: int, leader_states: np.ndarray, assumed: Mapping[int, np.ndarray],
+             late_neighbours: Iterable[int] = (), late_count: int = 0) -> Plan:
         """Solve tick k from the leader's x_r(.|k) and the neighbours' x^_j(.|k) (a mapping j -> (Np+1, 6))."""
         neighbours = np.array([assumed[j] for j in self.neighbour_ids]).reshape(
             len(self.neighbour_ids), self.problem.horizon + 1, 6)
@@ -52,6 +58,7 @@ class TrackingAgent:
         self.previous = plan
         return plan
 
-    def advance(self):
+    def advance(self) -> None:
         """Apply u*(0|k): x_i(k+1) = A x_i(k) + B u*(0|k) (eq. 6) = x*(1|k)."""
+        assert self.previous is not None, 'advance() before plan()'
         self.state = self.previous.states[1].copy()

@@ -1,41 +1,47 @@
 """Checks of a flown run against the constraints (14c)-(14f) and the safety distances."""
+from __future__ import annotations
+
 from collections import defaultdict
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
+from .config import SwarmConfig
+from .records import TrajectoryRow
+
 
 @dataclass(frozen=True)
 class ConstraintReport:
-    worst: dict              # constraint name -> largest violation (0 = satisfied)
+    worst: dict[str, float]  # constraint name -> largest violation (0 = satisfied)
     min_inter_uav: float     # m, tracking UAVs and leader, every pair
     min_neighbour: float     # m, the pairs (14f) constrains
     min_obstacle: float      # m, horizontal, tracking UAVs
     fallbacks: int
 
-    def ok(self, tolerance=1e-6):
+    def ok(self, tolerance: float = 1e-6) -> bool:
         return all(v <= tolerance for v in self.worst.values())
 
 
-def check_rows(cfg, rows):
-    """Check trajectories.csv rows (dicts with the TRAJECTORY_COLUMNS keys)."""
+def check_rows(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> ConstraintReport:
+    """Check the trajectory rows of a run (the leader's rows count for distances only)."""
     lim, saf = cfg.limits, cfg.safety
     worst = dict.fromkeys(('speed (14c)', 'height (14d)', 'input (14e)', 'inter-UAV (14f)'), 0.0)
-    by_tick = defaultdict(dict)
+    by_tick: dict[int, dict[int, TrajectoryRow]] = defaultdict(dict)
     fallbacks = 0
     for r in rows:
-        by_tick[r['tick']][r['uav']] = r
-        if r['uav'] == 0:
+        by_tick[r.tick][r.uav] = r
+        if r.uav == 0:
             continue
-        fallbacks += r['status'] == 'fallback'
-        speed = float(np.linalg.norm([r['vx'], r['vy'], r['vz']]))
+        fallbacks += r.status == 'fallback'
+        speed = float(np.linalg.norm([r.vx, r.vy, r.vz]))
         worst['speed (14c)'] = max(worst['speed (14c)'], lim.speed_min - speed, speed - lim.speed_max)
-        worst['height (14d)'] = max(worst['height (14d)'], lim.height_min - r['pz'], r['pz'] - lim.height_max)
-        for c in ('ux', 'uy', 'uz'):
-            worst['input (14e)'] = max(worst['input (14e)'], lim.input_min - r[c], r[c] - lim.input_max)
+        worst['height (14d)'] = max(worst['height (14d)'], lim.height_min - r.pz, r.pz - lim.height_max)
+        for c in (r.ux, r.uy, r.uz):
+            worst['input (14e)'] = max(worst['input (14e)'], lim.input_min - c, c - lim.input_max)
     min_all = min_nb = min_obs = float('inf')
     for uavs in by_tick.values():
-        pos = {i: np.array([r['px'], r['py'], r['pz']]) for i, r in uavs.items()}
+        pos = {i: np.array([r.px, r.py, r.pz]) for i, r in uavs.items()}
         ids = sorted(pos)
         for a in range(len(ids)):
             for b in range(a + 1, len(ids)):

@@ -4,10 +4,14 @@ A file may ``include:`` another (a path relative to itself): the including file'
 mappings are merged over the included one key by key, lists and scalars replace.
 Every error names the file that set the offending key and the key's dotted path.
 """
+from __future__ import annotations
+
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
 import yaml
@@ -44,7 +48,7 @@ class Communication:
     bandwidth_hz: float         # B_ij
 
     @property
-    def snr_at_1m(self):
+    def snr_at_1m(self) -> float:
         """alpha_ij * d^2 = P rho / sigma^2 (linear), from eq. (20)'s definitions."""
         p_w = 10.0 ** (self.transmit_power_dbm / 10.0) * 1e-3
         noise_w = 10.0 ** (self.noise_power_dbm / 10.0) * 1e-3
@@ -75,34 +79,34 @@ class SwarmConfig:
     horizon: int
     obstacle_weight: float          # lambda_{i,1}, eq. (10)
     terminal_weight: np.ndarray = field(compare=False)   # P_i (6x6), eq. (11)
-    limits: Limits = None
-    safety: Safety = None
-    communication: Communication = None
-    solver: SolverOptions = None
-    leader_initial_state: np.ndarray = field(default=None, compare=False)
-    uavs: tuple = ()
-    graph: Graph = None
-    obstacles: np.ndarray = field(default=None, compare=False)   # (No, 2)
+    limits: Limits
+    safety: Safety
+    communication: Communication
+    solver: SolverOptions
+    leader_initial_state: np.ndarray = field(compare=False)
+    uavs: tuple[Uav, ...]
+    graph: Graph
+    obstacles: np.ndarray = field(compare=False)   # (No, 2)
     ticks: int = 0                  # the run flies ticks 0..ticks
     deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
-    raw: dict = field(default=None, compare=False, repr=False)    # the merged YAML
 
     @property
-    def ids(self):
+    def ids(self) -> tuple[int, ...]:
         return tuple(u.id for u in self.uavs)
 
-    def uav(self, uav_id):
+    def uav(self, uav_id: int) -> Uav:
         for u in self.uavs:
             if u.id == uav_id:
                 return u
         raise KeyError(f'no UAV {uav_id} in {self.source}')
 
-    def with_overrides(self, *, obstacle_weight=None, ticks=None):
+    def with_overrides(self, *, obstacle_weight: float | None = None, ticks: int | None = None) -> SwarmConfig:
         """A copy with the run-time overrides of the command-line tools."""
         out = self
         if obstacle_weight is not None:
             if not (math.isfinite(obstacle_weight) and obstacle_weight >= 0):
-                raise ConfigError('--lambda', 'mpc.obstacle_weight', f'must be a finite number >= 0, got {obstacle_weight}')
+                raise ConfigError('--lambda', 'mpc.obstacle_weight',
+                                  f'must be a finite number >= 0, got {obstacle_weight}')
             out = replace(out, obstacle_weight=float(obstacle_weight))
         if ticks is not None:
             if ticks < 0:
@@ -111,11 +115,16 @@ class SwarmConfig:
         return out
 
 
-def _read_yaml(path):
+def _read_yaml(path: Path) -> dict[str, Any]:
+    if path.is_dir():
+        raise ConfigError(path, None, 'is a directory, not a configuration file')
     try:
-        text = Path(path).read_text()
+        text = path.read_text(encoding='utf-8')
     except OSError as exc:
         raise ConfigError(path, None, f'cannot read: {exc.strerror or exc}') from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(path, None, f'not a YAML text file (not UTF-8: byte {exc.start} is '
+                                      f'{exc.object[exc.start]:#04x})') from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -127,7 +136,8 @@ def _read_yaml(path):
     return data
 
 
-def _merge(base, over, origins, source, prefix=''):
+def _merge(base: dict[str, Any], over: Mapping[str, Any], origins: dict[str, str], source: str,
+           prefix: str = '') -> None:
     """Merge ``over`` into ``base`` in place; record which file set each key."""
     for key, value in over.items():
         dotted = f'{prefix}{key}'
@@ -140,7 +150,7 @@ def _merge(base, over, origins, source, prefix=''):
             _record(value, dotted, origins, source)
 
 
-def _record(value, dotted, origins, source):
+def _record(value: object, dotted: str, origins: dict[str, str], source: str) -> None:
     """Note ``source`` as the setter of every leaf under ``dotted`` (newest setters come last)."""
     if isinstance(value, dict) and value:
         for key, child in value.items():
@@ -150,14 +160,15 @@ def _record(value, dotted, origins, source):
         origins[dotted] = source
 
 
-def load_raw(path, _stack=()):
+def load_raw(path: str | Path, _stack: tuple[Path, ...] = ()) -> tuple[dict[str, Any], dict[str, str]]:
     """The merged mapping of ``path`` and its includes, and which file set each key."""
     path = Path(path).resolve()
     if path in _stack:
         chain = ' -> '.join(str(p) for p in (*_stack, path))
         raise ConfigError(path, 'include', f'include cycle: {chain}')
     data = _read_yaml(path)
-    merged, origins = {}, {}
+    merged: dict[str, Any] = {}
+    origins: dict[str, str] = {}
     include = data.pop('include', None)
     if include is not None:
         if not isinstance(include, str):
@@ -173,7 +184,7 @@ def load_raw(path, _stack=()):
 _EXPONENT_FLOAT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$')
 
 
-def _yaml11_float(value):
+def _yaml11_float(value: object) -> object:
     """'1.0e6' is a string to YAML 1.1 (PyYAML wants '1.0e+6'); read it as the number meant."""
     if isinstance(value, str) and _EXPONENT_FLOAT.match(value.strip()):
         return float(value)
@@ -183,12 +194,12 @@ def _yaml11_float(value):
 class _Reader:
     """Typed access to the merged mapping, with errors that name file and key."""
 
-    def __init__(self, data, origins, default_source):
+    def __init__(self, data: Mapping[str, Any], origins: Mapping[str, str], default_source: str) -> None:
         self.data = data
         self.origins = origins
         self.default_source = default_source
 
-    def source(self, key):
+    def source(self, key: str) -> str:
         parts = re.sub(r'\[\d+\]', '', key).split('.')
         for n in range(len(parts), 0, -1):
             k = '.'.join(parts[:n])
@@ -200,10 +211,10 @@ class _Reader:
                     return children[-1]
         return self.default_source
 
-    def fail(self, key, message):
+    def fail(self, key: str, message: str) -> NoReturn:
         raise ConfigError(self.source(key), key, message)
 
-    def get(self, key, default=...):
+    def get(self, key: str, default: Any = ...) -> Any:
         node = self.data
         for part in key.split('.'):
             if not isinstance(node, dict) or part not in node:
@@ -213,7 +224,8 @@ class _Reader:
             node = node[part]
         return node
 
-    def number(self, key, default=..., *, minimum=None, positive=False, integer=False):
+    def number(self, key: str, default: Any = ..., *, minimum: float | None = None, positive: bool = False,
+               integer: bool = False) -> Any:
         value = _yaml11_float(self.get(key, default))
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(key, f'must be a number, got {value!r}')
@@ -227,7 +239,7 @@ class _Reader:
             self.fail(key, f'must be >= {minimum}, got {value!r}')
         return int(value) if integer else float(value)
 
-    def vector(self, key, length, value=...):
+    def vector(self, key: str, length: int, value: Any = ...) -> np.ndarray:
         if value is ...:
             value = self.get(key)
         if not isinstance(value, (list, tuple)) or len(value) != length:
@@ -238,14 +250,14 @@ class _Reader:
                 self.fail(key, f'must be a list of {length} finite numbers, got {value!r}')
         return np.array(value, dtype=float)
 
-    def interval(self, key):
+    def interval(self, key: str) -> tuple[float, float]:
         lo, hi = self.vector(key, 2)
         if lo > hi:
             self.fail(key, f'must be [min, max] with min <= max, got {[lo, hi]}')
         return lo, hi
 
 
-def _terminal_weight(r):
+def _terminal_weight(r: _Reader) -> np.ndarray:
     value = r.get('mpc.terminal_weight', 1.0)
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         p = r.number('mpc.terminal_weight', positive=True) * np.eye(6)
@@ -261,7 +273,7 @@ def _terminal_weight(r):
     return p
 
 
-def _uavs(r):
+def _uavs(r: _Reader) -> tuple[Uav, ...]:
     items = r.get('uavs')
     if not isinstance(items, list) or not items:
         r.fail('uavs', 'must be a non-empty list of tracking UAVs')
@@ -287,7 +299,7 @@ def _uavs(r):
     return tuple(sorted(uavs, key=lambda u: u.id))
 
 
-def _graph(r, ids):
+def _graph(r: _Reader, ids: list[int]) -> Graph:
     links = r.get('topology.leader_links')
     if not isinstance(links, list) or not links:
         r.fail('topology.leader_links', 'must be a non-empty list of UAV ids (b_i = 1)')
@@ -315,7 +327,7 @@ def _graph(r, ids):
     return graph
 
 
-def _obstacles(r):
+def _obstacles(r: _Reader) -> np.ndarray:
     items = r.get('obstacles', [])
     if items is None:
         items = []
@@ -325,7 +337,7 @@ def _obstacles(r):
     return np.array(rows, dtype=float).reshape(-1, 2)
 
 
-def _solver(r):
+def _solver(r: _Reader) -> SolverOptions:
     backend = r.get('mpc.solver.backend', 'ipopt')
     if backend not in BACKENDS:
         r.fail('mpc.solver.backend', f'must be one of {", ".join(BACKENDS)}, got {backend!r}')
@@ -344,7 +356,7 @@ KNOWN_TOP = {'run', 'dynamics', 'mpc', 'limits', 'safety', 'communication', 'lea
              'topology', 'obstacles'}
 
 
-def build_config(data, origins, source):
+def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: str) -> SwarmConfig:
     """Validate a merged mapping into a SwarmConfig."""
     r = _Reader(data, origins, source)
     for key in data:
@@ -385,7 +397,8 @@ def build_config(data, origins, source):
         for name, lo, hi, value in (('height', *height, u.initial_state[2]),
                                     ('speed', *speed, float(np.linalg.norm(u.initial_state[3:])))):
             if not lo <= value <= hi:
-                r.fail(f'uavs[{u.id - 1}].initial_state', f'initial {name} {value:g} is outside limits.{name} {[lo, hi]}')
+                r.fail(f'uavs[{u.id - 1}].initial_state',
+                       f'initial {name} {value:g} is outside limits.{name} {[lo, hi]}')
     return SwarmConfig(
         source=str(source), dt=dt, horizon=horizon,
         obstacle_weight=r.number('mpc.obstacle_weight', minimum=0.0),
@@ -393,10 +406,10 @@ def build_config(data, origins, source):
         limits=Limits(*speed, *height, *inputs), safety=safety, communication=comm,
         solver=_solver(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
-        uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline, raw=data)
+        uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline)
 
 
-def load_config(path):
+def load_config(path: str | Path) -> SwarmConfig:
     """Load, merge the includes of, and validate ``path``; raises ConfigError."""
     data, origins = load_raw(path)
     return build_config(data, origins, str(Path(path).resolve()))

@@ -11,20 +11,26 @@ lambda, the optimum sits; minimising lambda * s subject to s >= 0 and s >= g(d) 
 same problem (at the optimum s = max{g, 0}) with smooth functions only. The 'literal'
 form keeps the max{} in the cost; it exists to test that equivalence.
 """
+from __future__ import annotations
+
 import contextlib
 import os
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
+from .config import Limits, Safety, SolverOptions, SwarmConfig
 from .model import INPUT_DIM, STATE_DIM, prediction_matrices, system_matrices
 
 FORMS = ('epigraph', 'literal')
 # A returned plan must satisfy (14c)-(14f) to this tolerance, or it is not flown.
 FEASIBILITY_TOLERANCE = 1e-6
+_INTERRUPTED = 'KeyboardInterrupt'   # how CasADi reports a signal handler's exception raised during a call
 
 
 @dataclass(frozen=True)
@@ -34,18 +40,18 @@ class LocalProblem:
     uav_id: int
     dt: float
     horizon: int
-    limits: object           # config.Limits
-    safety: object           # config.Safety
+    limits: Limits
+    safety: Safety
     terminal_weight: np.ndarray
     leader_link: float       # b_i
     offset: np.ndarray       # p_ir
-    neighbour_ids: tuple     # N_i
+    neighbour_ids: tuple[int, ...]   # N_i
     neighbour_offsets: np.ndarray   # p_jr, one row per neighbour
     n_obstacles: int
-    solver: object           # config.SolverOptions
+    solver: SolverOptions
 
 
-def local_problem(cfg, uav_id):
+def local_problem(cfg: SwarmConfig, uav_id: int) -> LocalProblem:
     """UAV ``uav_id``'s LocalProblem from a SwarmConfig."""
     nbrs = cfg.graph.neighbours(uav_id)
     return LocalProblem(
@@ -67,7 +73,7 @@ class Solution:
     solve_time: float        # s, wall time of the solver call
 
 
-def obstacle_margin(d, safety, exp=ca.exp):
+def obstacle_margin(d: Any, safety: Safety, exp: Any = ca.exp) -> Any:
     """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1.
 
     Symbolic with the default ``exp``; pass np.exp for numbers.
@@ -77,7 +83,7 @@ def obstacle_margin(d, safety, exp=ca.exp):
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
+def _quiet_stdout() -> Iterator[None]:
     """Silence C-level stdout (qpOASES prints its licence banner when a solver is built)."""
     try:
         sys.stdout.flush()
@@ -94,13 +100,13 @@ def _quiet_stdout():
         os.close(saved)
 
 
-def solver_plugin(options):
+def solver_plugin(options: SolverOptions) -> tuple[str, dict[str, Any]]:
     """The CasADi nlpsol plugin and its options for a config.SolverOptions."""
     if options.backend == 'ipopt':
         return 'ipopt', {'error_on_fail': False, 'print_time': False, 'ipopt': {
             'print_level': 0, 'sb': 'yes', 'tol': options.tolerance,
             'constr_viol_tol': options.tolerance, 'max_iter': options.max_iterations}}
-    qp_opts = {'error_on_fail': False}
+    qp_opts: dict[str, Any] = {'error_on_fail': False}
     if options.qpsol == 'qrqp':
         qp_opts.update({'print_iter': False, 'print_header': False, 'print_info': False})
     elif options.qpsol == 'qpoases':
@@ -112,10 +118,27 @@ def solver_plugin(options):
         'max_iter': options.max_iterations, 'tol_pr': options.tolerance, 'tol_du': options.tolerance}
 
 
+@dataclass(frozen=True)
+class _Symbols:
+    """The CasADi symbols of one local problem: decision inputs and the per-tick parameters."""
+
+    x0: ca.SX                 # x_i(k)
+    ref: ca.SX                # r(0..Np|k) of eq. (7), see LocalMPC.parameters()
+    neighbours: list[ca.SX]   # the assumed positions p^_j(1..Np|k) of (14f), one 3 x Np matrix per j
+    obstacles: ca.SX          # 2 x No
+    weight: ca.SX             # lambda
+    inputs: ca.SX             # u(0..Np-1|k), 3 x Np
+
+    @property
+    def parameters(self) -> ca.SX:
+        return ca.vertcat(self.x0, ca.vec(self.ref), *[ca.vec(m) for m in self.neighbours], ca.vec(self.obstacles),
+                          self.weight)
+
+
 class LocalMPC:
     """min J_i(k) (13) subject to (14a)-(14f) for one tracking UAV."""
 
-    def __init__(self, problem, form='epigraph'):
+    def __init__(self, problem: LocalProblem, form: str = 'epigraph') -> None:
         if form not in FORMS:
             raise ValueError(f'form must be one of {FORMS}, got {form!r}')
         self.problem = problem
@@ -126,46 +149,73 @@ class LocalMPC:
         rows = [l * STATE_DIM + c for l in range(1, n + 1) for c in (0, 1)]
         self._xy_prediction = (phi[rows], gamma[rows])
         self._offsets_sum = np.concatenate([problem.neighbour_offsets.sum(axis=0), np.zeros(3)])   # sum_j x_jr
-        a, b = system_matrices(problem.dt)
 
-        # Parameters: x_i(k); the reference r(0..Np|k) of eq. (7) (see parameters()); the neighbours'
-        # assumed positions p^_j(1..Np|k) for (14f); the obstacle positions; lambda.
-        x0 = ca.SX.sym('x0', STATE_DIM)
-        ref = ca.SX.sym('r', STATE_DIM, n + 1)
-        pj = [ca.SX.sym(f'p{j}', 3, n) for j in problem.neighbour_ids]
-        obs = ca.SX.sym('obs', 2, n_obs)
-        lam = ca.SX.sym('lam')
-        p = ca.vertcat(x0, ca.vec(ref), *[ca.vec(m) for m in pj], ca.vec(obs), lam)
-        gain = problem.leader_link + n_nb    # b_i + N_i
-        u = ca.SX.sym('u', INPUT_DIM, n)
-
-        x = [x0]                                            # eq. (14a)
-        for l in range(n):
-            x.append(ca.mtimes(a, x[l]) + ca.mtimes(b, u[:, l]))   # eq. (14b)
-
-        def z(l):
-            # eq. (7): b_i (x - x_r - x_ir) + sum_j (x - x_ir - x^_j + x_jr) = (b_i + N_i) x - r
-            return gain * x[l] - ref[:, l]
-
-        j_for = 0                                           # eq. (11)
-        for l in range(n):
-            zl = z(l)
-            j_for = j_for + ca.dot(zl, zl)
-        zn = z(n)
-        j_for = j_for + ca.mtimes([zn.T, ca.DM(problem.terminal_weight), zn])
-
-        def dist(l, h):                                     # d_ih(l|k), horizontal
-            dp = x[l][0:2] - obs[:, h]
-            return ca.sqrt(ca.dot(dp, dp))
-
-        margins = [[obstacle_margin(dist(l, h), problem.safety) for h in range(n_obs)] for l in range(n + 1)]
+        sym = self._symbols()
+        x = self._predicted_states(sym)
+        j_for = self._formation_cost(x, sym)
+        margins = [[obstacle_margin(self._obstacle_distance(x[l], sym, h), problem.safety) for h in range(n_obs)]
+                   for l in range(n + 1)]
         h_literal = [[ca.fmax(mg, 0) for mg in row] for row in margins]   # eq. (9)
         j_obs_literal = sum((sum(row, ca.SX(0)) for row in h_literal), ca.SX(0))   # eq. (12)
-        cost_literal = j_for + lam * j_obs_literal          # eq. (10)
+        cost_literal = j_for + sym.weight * j_obs_literal   # eq. (10)
+        self._cost = ca.Function('J', [sym.inputs, sym.parameters], [cost_literal])
 
-        lim, saf = problem.limits, problem.safety
-        g, lbg, ubg = [], [], []
-        for l in range(1, n + 1):                           # x(0|k) is given: constrain l = 1..Np
+        g, lbg, ubg = self._physical_constraints(x, sym)
+        self._n_phys = len(g)
+        self._lbg_phys = np.array(lbg, dtype=float)
+        self._ubg_phys = np.array(ubg, dtype=float)
+        if form == 'epigraph':
+            w, cost, n_s = self._epigraph(j_for, h_literal, margins, sym, g, lbg, ubg)
+        else:
+            w, cost, n_s = ca.vec(sym.inputs), cost_literal, 0
+        self._n_s = n_s
+        self._set_bounds(lbg, ubg)
+        self._nlp = {'x': w, 'p': sym.parameters, 'f': cost, 'g': ca.vertcat(*g)}
+        self._solver, self._rescue = self._build_solvers()
+
+    def _symbols(self) -> _Symbols:
+        n, prob = self._n, self.problem
+        return _Symbols(x0=ca.SX.sym('x0', STATE_DIM), ref=ca.SX.sym('r', STATE_DIM, n + 1),
+                        neighbours=[ca.SX.sym(f'p{j}', 3, n) for j in prob.neighbour_ids],
+                        obstacles=ca.SX.sym('obs', 2, self._n_obs), weight=ca.SX.sym('lam'),
+                        inputs=ca.SX.sym('u', INPUT_DIM, n))
+
+    def _predicted_states(self, sym: _Symbols) -> list[ca.SX]:
+        """x(0..Np|k) as expressions of x_i(k) and the inputs."""
+        a, b = system_matrices(self.problem.dt)
+        x = [sym.x0]                                        # eq. (14a)
+        for l in range(self._n):
+            x.append(ca.mtimes(a, x[l]) + ca.mtimes(b, sym.inputs[:, l]))   # eq. (14b)
+        return x
+
+    def _formation_cost(self, x: list[ca.SX], sym: _Symbols) -> ca.SX:
+        """J_i,for(k) of eq. (11) over the formation errors z_i(l|k) of eq. (7)."""
+        gain = self.problem.leader_link + self._n_nb    # b_i + N_i
+
+        def z(l: int) -> ca.SX:
+            # eq. (7): b_i (x - x_r - x_ir) + sum_j (x - x_ir - x^_j + x_jr) = (b_i + N_i) x - r
+            return gain * x[l] - sym.ref[:, l]
+
+        j_for: ca.SX = ca.SX(0)                             # eq. (11)
+        for l in range(self._n):
+            zl = z(l)
+            j_for = j_for + ca.dot(zl, zl)
+        zn = z(self._n)
+        return j_for + ca.mtimes([zn.T, ca.DM(self.problem.terminal_weight), zn])
+
+    @staticmethod
+    def _obstacle_distance(x: ca.SX, sym: _Symbols, h: int) -> ca.SX:
+        """d_ih(l|k): the horizontal distance of the predicted position to obstacle h."""
+        dp = x[0:2] - sym.obstacles[:, h]
+        return ca.sqrt(ca.dot(dp, dp))
+
+    def _physical_constraints(self, x: list[ca.SX], sym: _Symbols) -> tuple[list[ca.SX], list[float], list[float]]:
+        """(14c), (14d), (14f) at l = 1..Np (x(0|k) is given), as g with its bounds."""
+        lim, saf = self.problem.limits, self.problem.safety
+        g: list[ca.SX] = []
+        lbg: list[float] = []
+        ubg: list[float] = []
+        for l in range(1, self._n + 1):
             v, pos = x[l][3:6], x[l][0:3]
             g.append(ca.dot(v, v))                          # eq. (14c), squared (smooth)
             lbg.append(lim.speed_min ** 2)
@@ -173,34 +223,30 @@ class LocalMPC:
             g.append(pos[2])                                # eq. (14d)
             lbg.append(lim.height_min)
             ubg.append(lim.height_max)
-            for m in pj:                                    # eq. (14f), squared
+            for m in sym.neighbours:                        # eq. (14f), squared
                 dp = pos - m[:, l - 1]
                 g.append(ca.dot(dp, dp))
                 lbg.append(saf.inter_uav_distance ** 2)
                 ubg.append(ca.inf)
-        n_phys = len(g)
-        self._cost = ca.Function('J', [u, p], [cost_literal])
-        self._lbg_phys = np.array(lbg, dtype=float)
-        self._ubg_phys = np.array(ubg, dtype=float)
+        return g, lbg, ubg
 
-        if form == 'epigraph':
-            s = ca.SX.sym('s', max(n_obs * n, 0))
-            j_obs = sum(h_literal[0], ca.SX(0))             # l = 0: no decision variable in it
-            for l in range(1, n + 1):
-                for h in range(n_obs):
-                    sl = s[(l - 1) * n_obs + h]
-                    j_obs = j_obs + sl
-                    g.append(sl - margins[l][h])           # s_lh >= g(d_lh), and s_lh >= 0 below
-                    lbg.append(0.0)
-                    ubg.append(ca.inf)
-            cost = j_for + lam * j_obs
-            w = ca.vertcat(ca.vec(u), s)
-            n_s = s.numel()
-        else:
-            cost = cost_literal
-            w = ca.vec(u)
-            n_s = 0
-        self._n_s = n_s
+    def _epigraph(self, j_for: ca.SX, h_literal: list[list[ca.SX]], margins: list[list[ca.SX]], sym: _Symbols,
+                  g: list[ca.SX], lbg: list[float], ubg: list[float]) -> tuple[ca.SX, ca.SX, int]:
+        """The smooth form of eq. (9): one slack s_lh >= max{g(d_lh), 0} per step and obstacle (appended to g)."""
+        n, n_obs = self._n, self._n_obs
+        s = ca.SX.sym('s', max(n_obs * n, 0))
+        j_obs = sum(h_literal[0], ca.SX(0))             # l = 0: no decision variable in it
+        for l in range(1, n + 1):
+            for h in range(n_obs):
+                sl = s[(l - 1) * n_obs + h]
+                j_obs = j_obs + sl
+                g.append(sl - margins[l][h])           # s_lh >= g(d_lh), and s_lh >= 0 in the bounds
+                lbg.append(0.0)
+                ubg.append(ca.inf)
+        return ca.vertcat(ca.vec(sym.inputs), s), j_for + sym.weight * j_obs, s.numel()
+
+    def _set_bounds(self, lbg: list[float], ubg: list[float]) -> None:
+        lim, n, n_s = self.problem.limits, self._n, self._n_s
         self._lbx = np.concatenate([np.full(INPUT_DIM * n, lim.input_min), np.zeros(n_s)])   # eq. (14e)
         self._ubx = np.concatenate([np.full(INPUT_DIM * n, lim.input_max), np.full(n_s, np.inf)])
         self._lbg = np.array(lbg, dtype=float)
@@ -208,18 +254,21 @@ class LocalMPC:
         # constant arguments as DM once: each numpy -> DM conversion costs a Python call per solve
         self._bounds = {k: ca.DM(v) for k, v in
                         (('lbx', self._lbx), ('ubx', self._ubx), ('lbg', self._lbg), ('ubg', self._ubg))}
-        self._n_phys = n_phys
-        self._nlp = {'x': w, 'p': p, 'f': cost, 'g': ca.vertcat(*g)}
-        with _quiet_stdout():
-            plugin, options = solver_plugin(problem.solver)
-            self._solver = ca.nlpsol(f'uav{problem.uav_id}', plugin, self._nlp, options)
-            # A second solver tried when the first fails, before the caller falls back.
-            self._rescue = None
-            if problem.solver.rescue and problem.solver.rescue != problem.solver.backend:
-                plugin, options = solver_plugin(replace(problem.solver, backend=problem.solver.rescue))
-                self._rescue = ca.nlpsol(f'uav{problem.uav_id}_rescue', plugin, self._nlp, options)
 
-    def parameters(self, x0, leader, neighbours, obstacles, weight):
+    def _build_solvers(self) -> tuple[ca.Function, ca.Function | None]:
+        """The solver of the configured backend, and the rescue backend's solver tried when it fails."""
+        solver_options, uav = self.problem.solver, self.problem.uav_id
+        with _quiet_stdout():
+            plugin, options = solver_plugin(solver_options)
+            solver = ca.nlpsol(f'uav{uav}', plugin, self._nlp, options)
+            rescue = None
+            if solver_options.rescue and solver_options.rescue != solver_options.backend:
+                plugin, options = solver_plugin(replace(solver_options, backend=solver_options.rescue))
+                rescue = ca.nlpsol(f'uav{uav}_rescue', plugin, self._nlp, options)
+        return solver, rescue
+
+    def parameters(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
+                   weight: float) -> np.ndarray:
         """The parameter vector of one solve (column-major, as ca.vec).
 
         r(l) = b_i (x_r(l) + x_ir) + sum_j (x_ir + x^_j(l) - x_jr), so that z_i(l) = (b_i + N_i) x_i(l) - r(l)
@@ -234,12 +283,14 @@ class LocalMPC:
         return np.concatenate([np.asarray(x0, dtype=float).ravel(), ref.ravel(), nb[:, 1:, :3].ravel(),
                                obstacles.ravel(), [float(weight)]])
 
-    def cost(self, x0, inputs, leader, neighbours, obstacles, weight):
+    def cost(self, x0: np.ndarray, inputs: np.ndarray, leader: np.ndarray, neighbours: np.ndarray,
+             obstacles: np.ndarray, weight: float) -> float:
         """J_i(k) of eq. (10) (literal form) at the given inputs."""
         p = self.parameters(x0, leader, neighbours, obstacles, weight)
         return float(self._cost(np.asarray(inputs, dtype=float).T, p))
 
-    def solve(self, x0, leader, neighbours, obstacles, weight, guess):
+    def solve(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
+              weight: float, guess: np.ndarray) -> Solution:
         """Solve (13)-(14) warm-started at the inputs ``guess`` (Np, 3)."""
         n = self._n
         p = self.parameters(x0, leader, neighbours, obstacles, weight)
@@ -261,7 +312,7 @@ class LocalMPC:
         return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
                         solve_time=elapsed)
 
-    def _slack_start(self, x0, guess, p):
+    def _slack_start(self, x0: np.ndarray, guess: np.ndarray, p: np.ndarray) -> np.ndarray:
         """max{g(d), 0} along the guess (numpy): the slacks of the epigraph form start on their bound."""
         phi, gamma = self._xy_prediction
         xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
@@ -269,9 +320,16 @@ class LocalMPC:
         d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
         return np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel()
 
-    def _run(self, solver, w0, p):
+    def _run(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
         n = self._n
-        out = solver(x0=w0, p=p, **self._bounds)
+        try:
+            out = solver(x0=w0, p=p, **self._bounds)
+        except RuntimeError as exc:
+            # CasADi runs Python's signal handlers inside the solve and reports the exception they
+            # raised (Ctrl-C, a stop signal) as this text: it is an interruption, not a solver failure
+            if _INTERRUPTED in str(exc):
+                raise KeyboardInterrupt(f'solve of UAV {self.problem.uav_id} interrupted') from None
+            raise
         try:
             stats = solver.stats()
         except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves

@@ -1,4 +1,6 @@
 """The communication graph of Section 2.1: adjacency a_ij, leader links b_i, N_i."""
+from __future__ import annotations
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -8,15 +10,15 @@ import numpy as np
 class Graph:
     """An undirected graph on the tracking UAVs 1..M plus the leader links b_i."""
 
-    ids: tuple            # tracking UAV ids, 1..M in order
-    edges: tuple          # ((i, j), ...) with i < j
-    leader_links: tuple   # ids with b_i = 1
+    ids: tuple[int, ...]                 # tracking UAV ids, 1..M in order
+    edges: tuple[tuple[int, int], ...]   # ((i, j), ...) with i < j
+    leader_links: tuple[int, ...]        # ids with b_i = 1
 
     @property
-    def size(self):
+    def size(self) -> int:
         return len(self.ids)
 
-    def adjacency(self):
+    def adjacency(self) -> np.ndarray:
         """A = [a_ij], symmetric (the graph is undirected); row/col r is UAV ids[r]."""
         index = {uav: r for r, uav in enumerate(self.ids)}
         a = np.zeros((self.size, self.size))
@@ -24,20 +26,20 @@ class Graph:
             a[index[i], index[j]] = a[index[j], index[i]] = 1.0
         return a
 
-    def neighbours(self, uav):
+    def neighbours(self, uav: int) -> tuple[int, ...]:
         """N_i, sorted."""
         out = [j for i, j in self.edges if i == uav] + [i for i, j in self.edges if j == uav]
         return tuple(sorted(out))
 
-    def in_degree(self, uav):
+    def in_degree(self, uav: int) -> int:
         """N_i = sum_j a_ij."""
         return len(self.neighbours(uav))
 
-    def b(self, uav):
+    def b(self, uav: int) -> float:
         """b_i: 1 if UAV i receives the tracked UAV's data."""
         return 1.0 if uav in self.leader_links else 0.0
 
-    def unreachable_from_leader(self):
+    def unreachable_from_leader(self) -> tuple[int, ...]:
         """Tracking UAVs with no path to a leader-linked UAV (their formation is undefined)."""
         seen = set(self.leader_links)
         frontier = list(seen)

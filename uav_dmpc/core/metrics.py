@@ -7,10 +7,22 @@ Conventions where the paper's formulas are undefined: a UAV with no (present)
 neighbour contributes 1 to eqs. (19), (23) and (24) (nothing to be unequal with);
 eq. (23) takes the cosine of a zero velocity as 1 against another zero one, else 0.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from .graph import Graph
+
+if TYPE_CHECKING:   # config imports nothing of metrics; the import is for the annotations only
+    from .config import Communication, Safety, SwarmConfig
+
+States = Mapping[int, ArrayLike]   # uav_id -> a state, position or velocity of the UAVs present
 
 _MIN_DISTANCE = 1e-9   # m; keeps eq. (20)'s SNR finite for co-located UAVs
 
@@ -27,16 +39,24 @@ class MetricsValue:
     min_obstacle_distance: float
     num_uavs: int
 
-    FIELDS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety',
+    FIELDS: ClassVar[tuple[str, ...]] = (
+              'velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety',
               'velocity_alignment_baseline', 'position_matching_baseline',
               'min_inter_uav_distance', 'min_obstacle_distance')
 
 
-def _present_neighbours(graph, uav, states):
+def _present_neighbours(graph: Graph, uav: int, states: States) -> list[int]:
     return [j for j in graph.neighbours(uav) if j in states]
 
 
-def formation_errors(leader_state, states, graph, offsets):
+def _mean_over_neighbourhoods(values: States, graph: Graph, term: Callable[[int, list[int]], float]) -> float:
+    """1/M sum_i term(i, N_i present), with 1 for a UAV without a present neighbour (see the module doc)."""
+    return float(np.mean([term(i, nbrs) if (nbrs := _present_neighbours(graph, i, values)) else 1.0
+                          for i in values]))
+
+
+def formation_errors(leader_state: ArrayLike, states: States, graph: Graph,
+                     offsets: Mapping[int, np.ndarray]) -> dict[int, np.ndarray]:
     """z_i(k) of eq. (7) with the neighbours' actual states; a mapping i -> (6,)."""
     leader_state = np.asarray(leader_state, dtype=float)
     out = {}
@@ -50,36 +70,31 @@ def formation_errors(leader_state, states, graph, offsets):
     return out
 
 
-def velocity_consistency(errors):
+def velocity_consistency(errors: Mapping[int, np.ndarray]) -> float:
     """E1,1 = 1/M sum_i exp(-||z_i,v||), eqs. (15), (16)."""
     return float(np.mean([math.exp(-np.linalg.norm(z[3:])) for z in errors.values()]))
 
 
-def position_matching(errors):
+def position_matching(errors: Mapping[int, np.ndarray]) -> float:
     """E1,2 = 1/M sum_i exp(-||z_i,p||), eqs. (17), (18)."""
     return float(np.mean([math.exp(-np.linalg.norm(z[:3])) for z in errors.values()]))
 
 
-def channel_capacity(p_i, p_j, comm):
+def channel_capacity(p_i: ArrayLike, p_j: ArrayLike, comm: Communication) -> float:
     """B_ij log2(1 + alpha_ij), alpha_ij = P h_ij^2 / sigma^2, h_ij^2 = rho / d^2 (eq. 20)."""
     d = max(float(np.linalg.norm(np.asarray(p_i) - np.asarray(p_j))), _MIN_DISTANCE)
     return comm.bandwidth_hz * math.log2(1.0 + comm.snr_at_1m / (d * d))
 
 
-def communication_equilibrium(positions, graph, comm):
+def communication_equilibrium(positions: States, graph: Graph, comm: Communication) -> float:
     """E2 = 1/M sum_i e_i,c / e_i,max, eqs. (19), (20)."""
-    ratios = []
-    for i, p in positions.items():
-        nbrs = _present_neighbours(graph, i, positions)
-        if not nbrs:
-            ratios.append(1.0)
-            continue
-        caps = [channel_capacity(p, positions[j], comm) for j in nbrs]
-        ratios.append((sum(caps) / len(caps)) / max(caps))
-    return float(np.mean(ratios))
+    def ratio(i: int, nbrs: list[int]) -> float:
+        caps = [channel_capacity(positions[i], positions[j], comm) for j in nbrs]
+        return (sum(caps) / len(caps)) / max(caps)
+    return _mean_over_neighbourhoods(positions, graph, ratio)
 
 
-def safety_score(d, safety):
+def safety_score(d: float, safety: Safety) -> float:
     """S_ih of eq. (22) at horizontal distance d."""
     d_saf, d_det = safety.obstacle_distance, safety.detection_range
     if d <= d_saf:
@@ -89,51 +104,43 @@ def safety_score(d, safety):
     return 1.0
 
 
-def obstacle_distances(positions, obstacles):
+def obstacle_distances(positions: States, obstacles: ArrayLike) -> np.ndarray:
     """d_ih(k) for every present tracking UAV i and obstacle h, shape (M, No)."""
+    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 2)
     if not len(obstacles) or not positions:
         return np.zeros((len(positions), 0))
     p = np.array([np.asarray(v)[:2] for v in positions.values()])
-    return np.linalg.norm(p[:, None, :] - np.asarray(obstacles)[None, :, :], axis=2)
+    return np.linalg.norm(p[:, None, :] - obstacles[None, :, :], axis=2)
 
 
-def swarm_safety(positions, obstacles, safety):
+def swarm_safety(positions: States, obstacles: ArrayLike, safety: Safety) -> float:
     """E3 = min_{i,h} S_ih (eq. 21); 1 without obstacles."""
     d = obstacle_distances(positions, obstacles)
     return min((safety_score(x, safety) for x in d.ravel()), default=1.0)
 
 
-def velocity_alignment_baseline(velocities, graph):
+def velocity_alignment_baseline(velocities: States, graph: Graph) -> float:
     """Eq. (23): mean over i of the mean cosine between v_i and its neighbours' v_j."""
-    terms = []
-    for i, v in velocities.items():
-        nbrs = _present_neighbours(graph, i, velocities)
-        if not nbrs:
-            terms.append(1.0)
-            continue
+    def mean_cosine(i: int, nbrs: list[int]) -> float:
         cos = []
         for j in nbrs:
-            a, b = np.asarray(v, dtype=float), np.asarray(velocities[j], dtype=float)
-            na, nb = np.linalg.norm(a), np.linalg.norm(b)
+            a, b = np.asarray(velocities[i], dtype=float), np.asarray(velocities[j], dtype=float)
+            na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
             cos.append(float(a @ b) / (na * nb) if na > 0 and nb > 0 else (1.0 if na == nb else 0.0))
-        terms.append(sum(cos) / len(cos))
-    return float(np.mean(terms))
+        return sum(cos) / len(cos)
+    return _mean_over_neighbourhoods(velocities, graph, mean_cosine)
 
 
-def position_matching_baseline(positions, graph, offsets):
+def position_matching_baseline(positions: States, graph: Graph, offsets: Mapping[int, np.ndarray]) -> float:
     """Eq. (24): mean over i of exp(-mean_j ||p_i - p_ir - p_j + p_jr||)."""
-    terms = []
-    for i, p in positions.items():
-        nbrs = _present_neighbours(graph, i, positions)
-        if not nbrs:
-            terms.append(1.0)
-            continue
-        dev = [np.linalg.norm(np.asarray(p) - offsets[i] - np.asarray(positions[j]) + offsets[j]) for j in nbrs]
-        terms.append(math.exp(-sum(dev) / len(dev)))
-    return float(np.mean(terms))
+    def matching(i: int, nbrs: list[int]) -> float:
+        p = np.asarray(positions[i])
+        dev = [np.linalg.norm(p - offsets[i] - np.asarray(positions[j]) + offsets[j]) for j in nbrs]
+        return math.exp(-sum(dev) / len(dev))
+    return _mean_over_neighbourhoods(positions, graph, matching)
 
 
-def min_pairwise_distance(points):
+def min_pairwise_distance(points: ArrayLike) -> float:
     pts = np.asarray(points, dtype=float)
     if len(pts) < 2:
         return math.inf
@@ -144,21 +151,21 @@ def min_pairwise_distance(points):
 class SwarmEvaluator:
     """All metrics of a snapshot for one swarm configuration."""
 
-    def __init__(self, cfg):
+    def __init__(self, cfg: SwarmConfig) -> None:
         self.graph = cfg.graph
         self.offsets = {u.id: u.offset for u in cfg.uavs}
         self.obstacles = cfg.obstacles
         self.safety = cfg.safety
         self.comm = cfg.communication
 
-    def evaluate(self, leader_state, states):
+    def evaluate(self, leader_state: ArrayLike, states: States) -> MetricsValue:
         """``states``: a mapping uav_id -> x_i(k) (6,) of the tracking UAVs present."""
         if not states:
             raise ValueError('a snapshot needs at least one tracking UAV')
-        states = {i: np.asarray(x, dtype=float) for i, x in sorted(states.items())}
-        positions = {i: x[:3] for i, x in states.items()}
-        velocities = {i: x[3:] for i, x in states.items()}
-        errors = formation_errors(leader_state, states, self.graph, self.offsets)
+        arrays = {i: np.asarray(x, dtype=float) for i, x in sorted(states.items())}
+        positions = {i: x[:3] for i, x in arrays.items()}
+        velocities = {i: x[3:] for i, x in arrays.items()}
+        errors = formation_errors(leader_state, arrays, self.graph, self.offsets)
         d_obs = obstacle_distances(positions, self.obstacles)
         return MetricsValue(
             velocity_consistency=velocity_consistency(errors),
@@ -167,6 +174,7 @@ class SwarmEvaluator:
             safety=swarm_safety(positions, self.obstacles, self.safety),
             velocity_alignment_baseline=velocity_alignment_baseline(velocities, self.graph),
             position_matching_baseline=position_matching_baseline(positions, self.graph, self.offsets),
-            min_inter_uav_distance=min_pairwise_distance([np.asarray(leader_state)[:3], *positions.values()]),
+            min_inter_uav_distance=min_pairwise_distance([np.asarray(leader_state, dtype=float)[:3],
+                                                          *positions.values()]),
             min_obstacle_distance=float(d_obs.min()) if d_obs.size else math.inf,
-            num_uavs=len(states))
+            num_uavs=len(arrays))

@@ -3,35 +3,41 @@
 Plans are kept by tick: a fast neighbour may publish its tick-k plan before UAV i has
 solved tick k, and tick k must still be solved from that neighbour's tick k-1 plan.
 """
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
 from .model import assumed_trajectory, zero_input_prediction
 
 INITIAL = -1   # the 'plan' of tick -1: the zero-input prediction from x_j(0), used as is at k = 0
 
 
 class NeighbourBook:
-    def __init__(self, initial_states, dt, horizon):
+    def __init__(self, initial_states: Mapping[int, np.ndarray], dt: float, horizon: int) -> None:
         self.dt = dt
-        self._plans = {j: {} for j in initial_states}
+        self._plans: dict[int, dict[int, np.ndarray]] = {j: {} for j in initial_states}
         self._initial = {j: zero_input_prediction(x0, horizon, dt) for j, x0 in initial_states.items()}
 
     @property
-    def ids(self):
+    def ids(self) -> tuple[int, ...]:
         return tuple(sorted(self._plans))
 
-    def receive(self, uav_id, tick, states):
+    def receive(self, uav_id: int, tick: int, states: np.ndarray) -> None:
         self._plans[uav_id][tick] = states
 
-    def has(self, uav_id, tick):
+    def has(self, uav_id: int, tick: int) -> bool:
         return tick in self._plans[uav_id] or tick == INITIAL
 
-    def forget_before(self, tick):
+    def forget_before(self, tick: int) -> None:
         """Drop plans older than ``tick`` (keeps the newest one of each neighbour)."""
         for plans in self._plans.values():
             keep = max((t for t in plans if t < tick), default=None)
             for t in [t for t in plans if t < tick and t != keep]:
                 del plans[t]
 
-    def assumed(self, uav_id, tick):
+    def assumed(self, uav_id: int, tick: int) -> tuple[np.ndarray, bool]:
         """x^_j(0..Np|k) and whether it was extrapolated because the tick k-1 plan is missing."""
         older = [t for t in self._plans[uav_id] if t < tick]
         if not older:

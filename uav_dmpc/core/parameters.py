@@ -5,9 +5,16 @@ carries them. Lists that can be empty travel with a count (an empty list in a RO
 file arrives as an unset parameter). The way back goes through the same validation as a
 YAML file, so a node started with hand-written parameters gets the same clear errors.
 """
-import numpy as np
+from __future__ import annotations
 
-from .config import build_config
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .config import SwarmConfig, build_config
+from .errors import ConfigError
 
 # name -> (kind, description); kind is one of float, int, str, float[], int[]
 SCHEMA = {
@@ -45,13 +52,12 @@ SCHEMA = {
 EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
 
 
-def to_parameters(cfg):
+def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
     """The flat parameters of a validated SwarmConfig."""
     lim, saf, com, sol = cfg.limits, cfg.safety, cfg.communication, cfg.solver
-    f = lambda a: [float(x) for x in np.asarray(a, dtype=float).ravel()]   # noqa: E731
     out = {
         'dt': float(cfg.dt), 'horizon': int(cfg.horizon), 'obstacle_weight': float(cfg.obstacle_weight),
-        'terminal_weight': f(cfg.terminal_weight),
+        'terminal_weight': _floats(cfg.terminal_weight),
         'speed_limits': [lim.speed_min, lim.speed_max], 'height_limits': [lim.height_min, lim.height_max],
         'input_limits': [lim.input_min, lim.input_max],
         'inter_uav_distance': saf.inter_uav_distance, 'obstacle_distance': saf.obstacle_distance,
@@ -61,29 +67,37 @@ def to_parameters(cfg):
         'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline),
-        'leader_initial_state': f(cfg.leader_initial_state),
+        'leader_initial_state': _floats(cfg.leader_initial_state),
         'uav_ids': [int(u.id) for u in cfg.uavs],
-        'uav_initial_states': f([u.initial_state for u in cfg.uavs]),
-        'uav_offsets': f([u.offset for u in cfg.uavs]),
+        'uav_initial_states': _floats([u.initial_state for u in cfg.uavs]),
+        'uav_offsets': _floats([u.offset for u in cfg.uavs]),
         'leader_links': [int(x) for x in cfg.graph.leader_links],
         'edge_count': len(cfg.graph.edges), 'edges': [int(x) for e in cfg.graph.edges for x in e],
-        'obstacle_count': len(cfg.obstacles), 'obstacles': f(cfg.obstacles),
+        'obstacle_count': len(cfg.obstacles), 'obstacles': _floats(cfg.obstacles),
     }
-    plain = lambda v: [plain(x) for x in v] if isinstance(v, list) else (v.item() if isinstance(v, np.generic) else v)  # noqa: E731
-    return {k: plain(v) for k, v in out.items() if not (k in EMPTYABLE and not v)}
+    return {k: _plain(v) for k, v in out.items() if not (k in EMPTYABLE and not v)}
 
 
-def _chunks(values, n, name, source):
-    from .errors import ConfigError
+def _floats(values: object) -> list[float]:
+    return [float(x) for x in np.asarray(values, dtype=float).ravel()]
+
+
+def _plain(value: Any) -> Any:
+    """Python scalars instead of numpy ones, so a params file holds plain YAML numbers."""
+    if isinstance(value, list):
+        return [_plain(x) for x in value]
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _chunks(values: Iterable[Any], n: int, name: str, source: str) -> list[list[Any]]:
     values = list(values)
     if len(values) % n:
         raise ConfigError(source, name, f'must hold {n} numbers per entry, got {len(values)}')
     return [values[i:i + n] for i in range(0, len(values), n)]
 
 
-def from_parameters(params, source):
+def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
     """A SwarmConfig from flat parameters (a mapping; unset ones absent), validated."""
-    from .errors import ConfigError
     missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE]
     if missing:
         raise ConfigError(source, missing[0], 'parameter is not set')
@@ -111,7 +125,7 @@ def from_parameters(params, source):
         'communication': {'transmit_power_dbm': p['transmit_power_dbm'], 'noise_power_dbm': p['noise_power_dbm'],
                           'channel_gain_db': p['channel_gain_db'], 'bandwidth_hz': p['bandwidth_hz']},
         'leader': {'initial_state': list(p['leader_initial_state'])},
-        'uavs': [{'id': i, 'initial_state': s, 'offset': o} for i, s, o in zip(ids, states, offsets)],
+        'uavs': [{'id': i, 'initial_state': s, 'offset': o} for i, s, o in zip(ids, states, offsets, strict=True)],
         'topology': {'leader_links': list(p['leader_links']),
                      'edges': _chunks(p.get('edges', []), 2, 'edges', source)},
         'obstacles': _chunks(p.get('obstacles', []), 2, 'obstacles', source),
@@ -119,13 +133,17 @@ def from_parameters(params, source):
     return build_config(data, {}, source)
 
 
-def config_text(cfg):
+def config_text(cfg: SwarmConfig) -> str:
     """The run's configuration as YAML text (its flat parameters): what /swarm/config carries."""
-    import yaml
     return yaml.safe_dump(to_parameters(cfg), sort_keys=False, default_flow_style=None, width=10 ** 6)
 
 
-def config_from_text(text, source):
-    """The inverse of config_text."""
-    import yaml
-    return from_parameters(yaml.safe_load(text), source)
+def config_from_text(text: str, source: str) -> SwarmConfig:
+    """The inverse of config_text; ConfigError if ``text`` is not such a configuration."""
+    try:
+        params = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(source, None, f'not valid YAML: {exc}') from None
+    if not isinstance(params, dict):
+        raise ConfigError(source, None, 'not a uav_dmpc configuration (expected a mapping of parameters)')
+    return from_parameters(params, source)

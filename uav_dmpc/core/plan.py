@@ -1,4 +1,6 @@
 """A UAV's plan at one tick: what a node publishes and the simulator records."""
+from __future__ import annotations
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,15 +22,15 @@ class Plan:
     cost: float = 0.0
     iterations: int = 0
     fallback_count: int = 0
-    late_neighbours: tuple = ()
+    late_neighbours: tuple[int, ...] = ()
     late_count: int = 0
 
     @property
-    def state(self):
+    def state(self) -> np.ndarray:
         """x(k): the UAV's state at this tick."""
         return self.states[0]
 
     @property
-    def applied_input(self):
+    def applied_input(self) -> np.ndarray:
         """u*(0|k): the input flown from tick k to k+1."""
         return self.inputs[0]

@@ -1,98 +1,98 @@
-"""The run records shared by the simulator, bringup and export: trajectories.csv and metrics.csv.
+"""The rows of a run, in memory: one per UAV and tick, and one of metrics per tick.
 
-Floats are written with repr() so a CSV reads back to the very same float64 values.
+The simulator, the metrics node and the bag reader fill a RunRecord; ``storage.records``
+writes and reads it as trajectories.csv and metrics.csv.
 """
-import csv
-import math
-from dataclasses import dataclass
-from pathlib import Path
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from .metrics import MetricsValue
-from .plan import REFERENCE
-
-TRAJECTORY_COLUMNS = ('tick', 't', 'uav', 'px', 'py', 'pz', 'vx', 'vy', 'vz', 'ux', 'uy', 'uz',
-                      'status', 'solve_time')
-METRICS_COLUMNS = ('tick', 't') + MetricsValue.FIELDS
+from .plan import REFERENCE, Plan
 
 
-def _fmt(x):
-    if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
-        return str(int(x))
-    if isinstance(x, str):
-        return x
-    x = float(x)
-    return repr(x) if math.isfinite(x) else ('inf' if x > 0 else '-inf' if x < 0 else 'nan')
+class TrajectoryRow(NamedTuple):
+    """One UAV at one tick: x(k) and the input u*(0|k) flown from it (the leader's is 0)."""
+
+    tick: int
+    t: float
+    uav: int
+    px: float
+    py: float
+    pz: float
+    vx: float
+    vy: float
+    vz: float
+    ux: float
+    uy: float
+    uz: float
+    status: str
+    solve_time: float
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.array([self.px, self.py, self.pz])
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return np.array([self.vx, self.vy, self.vz])
+
+    @property
+    def input(self) -> np.ndarray:
+        return np.array([self.ux, self.uy, self.uz])
 
 
-def trajectory_row(plan, dt):
-    """One row of trajectories.csv for a plan (x(k) and u*(0|k); the leader's input is 0)."""
+class MetricsRow(NamedTuple):
+    """The metrics of one tick (the fields of MetricsValue, without num_uavs)."""
+
+    tick: int
+    t: float
+    velocity_consistency: float
+    position_matching: float
+    communication_equilibrium: float
+    safety: float
+    velocity_alignment_baseline: float
+    position_matching_baseline: float
+    min_inter_uav_distance: float
+    min_obstacle_distance: float
+
+
+TRAJECTORY_COLUMNS: tuple[str, ...] = TrajectoryRow._fields
+METRICS_COLUMNS: tuple[str, ...] = MetricsRow._fields
+
+
+def trajectory_row(plan: Plan, dt: float) -> TrajectoryRow:
+    """The row of a plan: x(k) and u*(0|k) (the leader's input is 0)."""
     x = plan.state
     u = plan.applied_input if plan.status != REFERENCE else np.zeros(3)
-    return (plan.tick, plan.tick * dt, plan.uav_id, *x, *u, plan.status, plan.solve_time)
+    return TrajectoryRow(plan.tick, plan.tick * dt, plan.uav_id, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1], u[2],
+                         plan.status, plan.solve_time)
 
 
-def metrics_row(tick, dt, value):
-    return (tick, tick * dt, *(getattr(value, f) for f in MetricsValue.FIELDS))
+def metrics_row(tick: int, dt: float, value: MetricsValue) -> MetricsRow:
+    return MetricsRow(tick, tick * dt, *(getattr(value, f) for f in MetricsValue.FIELDS))
 
 
 @dataclass
 class RunRecord:
-    """The rows of one run, in memory."""
+    """The rows of one run, in the order they were added."""
 
     dt: float
-    trajectories: list
-    metrics: list
+    trajectories: list[TrajectoryRow] = field(default_factory=list)
+    metrics: list[MetricsRow] = field(default_factory=list)
 
-    @classmethod
-    def empty(cls, dt):
-        return cls(dt, [], [])
-
-    def add_plan(self, plan):
+    def add_plan(self, plan: Plan) -> None:
         self.trajectories.append(trajectory_row(plan, self.dt))
 
-    def add_metrics(self, tick, value):
+    def add_metrics(self, tick: int, value: MetricsValue) -> None:
         self.metrics.append(metrics_row(tick, self.dt, value))
 
-    @classmethod
-    def read(cls, folder, dt):
-        """The rows of trajectories.csv and metrics.csv in ``folder``."""
-        folder = Path(folder)
-        return cls(dt, [tuple(r[c] for c in TRAJECTORY_COLUMNS) for r in read_csv(folder / 'trajectories.csv')],
-                   [tuple(r[c] for c in METRICS_COLUMNS) for r in read_csv(folder / 'metrics.csv')])
+    def sorted_trajectories(self) -> list[TrajectoryRow]:
+        """By tick, then UAV (the leader 0 first)."""
+        return sorted(self.trajectories, key=lambda r: (r.tick, r.uav))
 
-    def write(self, out_dir):
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        rows = sorted(self.trajectories, key=lambda r: (r[0], r[2]))
-        _write(out / 'trajectories.csv', TRAJECTORY_COLUMNS, rows)
-        _write(out / 'metrics.csv', METRICS_COLUMNS, sorted(self.metrics, key=lambda r: r[0]))
-        return out
-
-
-def _write(path, columns, rows):
-    tmp = path.with_name(path.name + '.part')
-    with open(tmp, 'w', newline='') as f:
-        w = csv.writer(f, lineterminator='\n')
-        w.writerow(columns)
-        for row in rows:
-            w.writerow([_fmt(x) for x in row])
-    tmp.replace(path)
-
-
-def read_csv(path):
-    """A CSV of this module as a list of dicts with numbers parsed (status stays text)."""
-    with open(path, newline='') as f:
-        out = []
-        for row in csv.DictReader(f):
-            parsed = {}
-            for k, v in row.items():
-                if k == 'status':
-                    parsed[k] = v
-                elif k in ('tick', 'uav'):
-                    parsed[k] = int(v)
-                else:
-                    parsed[k] = float(v)
-            out.append(parsed)
-        return out
+    def sorted_metrics(self) -> list[MetricsRow]:
+        return sorted(self.metrics, key=lambda r: r.tick)

@@ -4,50 +4,57 @@ At every tick k all UAVs solve from the leader's tick-k prediction and their
 neighbours' tick k-1 plans (eq. 8), then all apply u*(0|k). This is the reference the
 distributed run must reproduce.
 """
-import time
-from dataclasses import dataclass, field
+from __future__ import annotations
 
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 from .agent import TrackingAgent
+from .config import SwarmConfig
+from .controller import Solution
 from .leader import Leader
-from .metrics import SwarmEvaluator
+from .metrics import MetricsValue, SwarmEvaluator
 from .neighbours import NeighbourBook
+from .plan import Plan
 from .records import RunRecord
+
+TickCallback = Callable[[int, dict[int, Plan], MetricsValue], None]
 
 
 @dataclass
 class SimResult:
     record: RunRecord
-    plans: dict = field(default_factory=dict)   # tick -> {uav_id: Plan}, the leader as 0
-    metrics: dict = field(default_factory=dict)  # tick -> MetricsValue
-    wall_time: float = 0.0
+    plans: dict[int, dict[int, Plan]] = field(default_factory=dict)   # tick -> {uav_id: Plan}, the leader as 0
+    metrics: dict[int, MetricsValue] = field(default_factory=dict)
 
 
 class Simulator:
-    def __init__(self, cfg):
+    def __init__(self, cfg: SwarmConfig) -> None:
         self.cfg = cfg
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
         self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
                       for i, a in self.agents.items()}
         self.evaluator = SwarmEvaluator(cfg)
-        self.partial_record = RunRecord.empty(cfg.dt)   # the ticks completed so far, even if interrupted
-        self.wall_time = None
+        self.partial_record = RunRecord(cfg.dt)   # the ticks completed so far, even if interrupted
+        self.wall_time: float | None = None      # s, of the last run()
 
-    def record_solves(self):
+    def record_solves(self) -> list[tuple[int, tuple[Any, ...], Solution]]:
         """A list that fills, as the run goes, with (uav_id, solve arguments, Solution) of every local solve."""
-        log = []
+        log: list[tuple[int, tuple[Any, ...], Solution]] = []
         for i, agent in self.agents.items():
             solve = agent.mpc.solve
 
-            def recording(*args, _solve=solve, _i=i):
+            def recording(*args: Any, _solve: Callable[..., Solution] = solve, _i: int = i) -> Solution:
                 sol = _solve(*args)
                 log.append((_i, args, sol))
                 return sol
-            agent.mpc.solve = recording
+            agent.mpc.solve = recording   # type: ignore[method-assign,assignment]
         return log
 
-    def run(self, ticks=None, on_tick=None):
+    def run(self, ticks: int | None = None, on_tick: TickCallback | None = None) -> SimResult:
         """Fly ticks 0..K (K = cfg.ticks unless given); ``on_tick(k, plans, metrics)`` after each."""
         ticks = self.cfg.ticks if ticks is None else ticks
         result = SimResult(self.partial_record)
@@ -73,5 +80,5 @@ class Simulator:
             for agent in self.agents.values():             # step (3): apply u*(0|k)
                 agent.advance()
             self.leader.advance()
-        result.wall_time = self.wall_time = time.perf_counter() - start
+        self.wall_time = time.perf_counter() - start
         return result

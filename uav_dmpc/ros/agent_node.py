@@ -1,32 +1,37 @@
-"""Tracking UAV i as its own process: every tick it takes the leader's tick-k prediction
-and its neighbours' tick k-1 plans, solves its local MPC with the core, applies
-u*(0|k) and publishes its horizon on /uav{i}/predicted_trajectory.
+"""Tracking UAV i as its own process.
+
+Every tick it takes the leader's tick-k prediction and its neighbours' tick k-1 plans,
+solves its local MPC with the core, applies u*(0|k) and publishes its horizon on /uav{i}/predicted_trajectory.
 
 It never mixes ticks: tick k waits for the plans of tick k-1. In real time a plan still
 missing ``run.deadline`` * dt after the leader's tick-k message is replaced by the last
 one received extrapolated with eq. (8), and flagged in the published message.
 """
-import time
+from __future__ import annotations
 
-from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
+import time
+from typing import Any
+
+from builtin_interfaces.msg import Time
+
+from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.agent import TrackingAgent
+from ..core.errors import ConfigError
 from ..core.neighbours import NeighbourBook
-from . import topics
+from . import interface
 from .conversions import msg_to_plan, plan_to_msg
-from .qos import TICK_QOS
 from .swarm_node import SwarmNode, run_node
 
 
 class AgentNode(SwarmNode):
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__('agent', 1)
         self._declare('debug_solve_delay', 0.0, 'testing: extra seconds spent in every solve')
         self._declare('debug_crash_tick', -1, 'testing: exit with an error at this tick (-1: never)')
         self._declare('debug_hang_on_exit', False, 'testing: hang after the last tick, as a DDS shutdown deadlock does')
         cfg = self.cfg
         if self.uav_id not in cfg.ids:
-            from ..core.errors import ConfigError
             raise ConfigError(cfg.source, 'uav_id', f'{self.uav_id} is not a tracking UAV of this configuration')
         self.agent = TrackingAgent(cfg, self.uav_id)
         nbrs = self.agent.neighbour_ids
@@ -39,32 +44,31 @@ class AgentNode(SwarmNode):
         self.delay = float(self.get_parameter('debug_solve_delay').value)
         self.crash_tick = int(self.get_parameter('debug_crash_tick').value)
         self.book = NeighbourBook({j: cfg.uav(j).initial_state for j in nbrs}, cfg.dt, cfg.horizon)
-        self.pub = self.create_publisher(PredictedTrajectory, topics.trajectory(self.uav_id), TICK_QOS)
+        self.pub = self.publisher(interface.trajectory(self.uav_id))
         self.expect(self.pub, len(nbrs) + 2 + self.extra_subscribers)   # neighbours, leader, metrics
-        self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(0), self.on_leader, TICK_QOS), 1)
+        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
         for j in nbrs:
-            self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(j), self.on_neighbour,
-                                                 TICK_QOS), 1)
-        self.leader_plans = {}      # tick -> (states, monotonic arrival time, header stamp)
+            self.expect(self.subscribe(interface.trajectory(j), self.on_neighbour), 1)
+        self.leader_plans: dict[int, tuple[Any, float, Time]] = {}   # tick -> (states, arrival, header stamp)
         self.next_tick = 0
         self.late_count = 0
-        self.deadline_timer = None
+        self.deadline_timer: Any = None
         self.start_heartbeat()
 
-    def on_exit(self):
+    def on_exit(self) -> None:
         if self.finished and self.get_parameter('debug_hang_on_exit').value:
             self.get_logger().warning('debug_hang_on_exit: hanging after the last tick as asked')
             time.sleep(3600)
 
-    def on_leader(self, msg):
+    def on_leader(self, msg: Any) -> None:
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
         self.try_solve()
 
-    def on_neighbour(self, msg):
+    def on_neighbour(self, msg: Any) -> None:
         self.book.receive(msg.uav_id, msg.tick, msg_to_plan(msg).states)
         self.try_solve()
 
-    def try_solve(self, deadline_passed=False):
+    def try_solve(self, deadline_passed: bool = False) -> None:
         while not self.finished and self.next_tick in self.leader_plans:
             k = self.next_tick
             missing = [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
@@ -77,12 +81,12 @@ class AgentNode(SwarmNode):
             self.solve(k)
             deadline_passed = False
 
-    def on_deadline(self):
+    def on_deadline(self) -> None:
         self.destroy_timer(self.deadline_timer)
         self.deadline_timer = None
         self.try_solve(deadline_passed=True)
 
-    def solve(self, k):
+    def solve(self, k: int) -> None:
         if self.deadline_timer is not None:
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
@@ -91,7 +95,8 @@ class AgentNode(SwarmNode):
             raise SystemExit(3)
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)
-        assumed, late = {}, []
+        assumed: dict[int, Any] = {}
+        late: list[int] = []
         for j in self.agent.neighbour_ids:
             assumed[j], was_late = self.book.assumed(j, k)
             if was_late:
@@ -114,7 +119,7 @@ class AgentNode(SwarmNode):
             self.finish(f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} late plans', [self.pub])
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     return run_node(AgentNode, args)
 
 

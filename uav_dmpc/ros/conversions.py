@@ -1,29 +1,40 @@
-"""Core objects <-> uav_dmpc_msgs messages. The only place that knows both."""
+"""Core objects <-> uav_dmpc_msgs messages: the only place that knows both.
+
+The decoders read fields by name only, so they serve the rclpy messages of the nodes and
+the messages a bag reader deserializes (rosbags' classes have the same fields) alike.
+"""
+from __future__ import annotations
+
 import math
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Vector3
-from std_msgs.msg import Header
+from std_msgs.msg import Header, String
+
 from uav_dmpc_msgs.msg import PredictedTrajectory, SwarmMetrics
 
+from ..core.config import SwarmConfig
+from ..core.errors import MessageError
 from ..core.metrics import MetricsValue
+from ..core.parameters import config_from_text, config_text
 from ..core.plan import STATUS_CODES, STATUS_NAMES, Plan
 
-FRAME_ID = 'world'
+FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
 
 
-def tick_stamp(tick, dt, epoch_ns=0):
+def tick_stamp(tick: int, dt: float, epoch_ns: int = 0) -> Time:
     """The header stamp of tick k: the run's epoch + k dt (deterministic, not the wall clock)."""
     ns = int(epoch_ns) + int(round(tick * dt * 1e9))
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def header(tick, dt, epoch_ns=0):
+def header(tick: int, dt: float, epoch_ns: int = 0) -> Header:
     return Header(stamp=tick_stamp(tick, dt, epoch_ns), frame_id=FRAME_ID)
 
 
-def plan_to_msg(plan, dt, epoch_ns=0):
+def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0) -> PredictedTrajectory:
     msg = PredictedTrajectory()
     msg.header = header(plan.tick, dt, epoch_ns)
     msg.uav_id = int(plan.uav_id)
@@ -43,20 +54,22 @@ def plan_to_msg(plan, dt, epoch_ns=0):
     return msg
 
 
-def msg_to_plan(msg):
+def msg_to_plan(msg: Any) -> Plan:
+    """The Plan of a PredictedTrajectory (rclpy or deserialized from a bag); MessageError if malformed."""
     if len(msg.positions) != len(msg.velocities) or len(msg.accelerations) != len(msg.positions) - 1:
-        raise ValueError(f'malformed PredictedTrajectory from uav {msg.uav_id}: {len(msg.positions)} positions, '
-                         f'{len(msg.velocities)} velocities, {len(msg.accelerations)} accelerations')
-    states = np.array([[p.x, p.y, p.z, v.x, v.y, v.z] for p, v in zip(msg.positions, msg.velocities)], dtype=float)
+        raise MessageError(f'malformed PredictedTrajectory from uav {msg.uav_id}: {len(msg.positions)} positions, '
+                           f'{len(msg.velocities)} velocities, {len(msg.accelerations)} accelerations')
+    states = np.array([[p.x, p.y, p.z, v.x, v.y, v.z] for p, v in zip(msg.positions, msg.velocities, strict=True)],
+                      dtype=float)
     inputs = np.array([[a.x, a.y, a.z] for a in msg.accelerations], dtype=float).reshape(-1, 3)
-    return Plan(uav_id=msg.uav_id, tick=msg.tick, states=states, inputs=inputs,
-                status=STATUS_NAMES.get(msg.status, 'unknown'), solver_status=msg.solver_status,
-                solve_time=msg.solve_time, cost=msg.cost, iterations=msg.iterations,
-                fallback_count=msg.fallback_count, late_neighbours=tuple(msg.late_neighbours),
-                late_count=msg.late_count)
+    return Plan(uav_id=int(msg.uav_id), tick=int(msg.tick), states=states, inputs=inputs,
+                status=STATUS_NAMES.get(int(msg.status), 'unknown'), solver_status=str(msg.solver_status),
+                solve_time=float(msg.solve_time), cost=float(msg.cost), iterations=int(msg.iterations),
+                fallback_count=int(msg.fallback_count), late_neighbours=tuple(int(j) for j in msg.late_neighbours),
+                late_count=int(msg.late_count))
 
 
-def metrics_to_msg(tick, dt, value, expected, epoch_ns=0):
+def metrics_to_msg(tick: int, dt: float, value: MetricsValue, expected: int, epoch_ns: int = 0) -> SwarmMetrics:
     msg = SwarmMetrics()
     msg.header = header(tick, dt, epoch_ns)
     msg.tick = int(tick)
@@ -65,3 +78,17 @@ def metrics_to_msg(tick, dt, value, expected, epoch_ns=0):
     msg.num_uavs = int(value.num_uavs)
     msg.num_uavs_expected = int(expected)
     return msg
+
+
+def msg_to_metrics(msg: Any) -> MetricsValue:
+    """The MetricsValue of a SwarmMetrics message (rclpy or deserialized from a bag)."""
+    return MetricsValue(**{f: float(getattr(msg, f)) for f in MetricsValue.FIELDS}, num_uavs=int(msg.num_uavs))
+
+
+def config_to_msg(cfg: SwarmConfig) -> String:
+    """/swarm/config: the run's configuration as the YAML of its flat parameters."""
+    return String(data=config_text(cfg))
+
+
+def msg_to_config(msg: Any, source: str) -> SwarmConfig:
+    return config_from_text(str(msg.data), source)

@@ -1,20 +1,22 @@
 """The DDS environment every uav_dmpc process runs in (set before rclpy starts)."""
+from __future__ import annotations
+
 import os
-from pathlib import Path
+from collections.abc import Mapping
 
-FASTDDS_PROFILE = Path(__file__).resolve().parent.parent.parent / 'config' / 'fastdds.xml'
+from ..storage.share import share_file
 
 
-def dds_environment(env=None, domain_id=None):
+def dds_environment(env: Mapping[str, str] | None = None, domain_id: int | None = None) -> dict[str, str]:
     """A copy of ``env`` with the defaults uav_dmpc needs; what the user set is kept.
 
     - ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: never multicast discovery onto the LAN.
-    - FASTRTPS_DEFAULT_PROFILES_FILE: the fast-discovery profile in config/fastdds.xml.
+    - FASTRTPS_DEFAULT_PROFILES_FILE: the fast-discovery profile config/fastdds.xml.
     - ROS_DOMAIN_ID: ``domain_id`` when given (else as set, else ROS' default 0).
     """
     out = dict(os.environ if env is None else env)
     out.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    profile = _installed_profile()
+    profile = share_file('uav_dmpc', 'config/fastdds.xml')
     if profile:
         out.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
     if domain_id is not None:
@@ -23,17 +25,6 @@ def dds_environment(env=None, domain_id=None):
     return out
 
 
-def _installed_profile():
-    if FASTDDS_PROFILE.exists():
-        return FASTDDS_PROFILE
-    try:   # a colcon install: share/uav_dmpc/config/fastdds.xml
-        from ament_index_python.packages import get_package_share_directory
-        p = Path(get_package_share_directory('uav_dmpc')) / 'config' / 'fastdds.xml'
-        return p if p.exists() else None
-    except Exception:   # noqa: BLE001 - no ament index: run without the profile
-        return None
-
-
-def apply_dds_environment(domain_id=None):
+def apply_dds_environment(domain_id: int | None = None) -> None:
     """Set the defaults in this process (call before rclpy.init)."""
     os.environ.update(dds_environment(domain_id=domain_id))

@@ -1,61 +1,62 @@
-"""The tracked UAV 0: flies at constant velocity, publishes its predicted horizon on
-/uav0/predicted_trajectory, and keeps the tick clock of the run.
+"""The tracked UAV 0, and the tick clock of the run.
+
+It flies at constant velocity and publishes its predicted horizon on /uav0/predicted_trajectory.
 
 Tick 0 starts once every node of the run reported READY (all its publishers and
 subscriptions matched), so no tick is lost to discovery. Real time: tick k at
 t0 + k dt. --rate max: tick k+1 as soon as every agent's tick-k plan has arrived.
 """
-import time
+from __future__ import annotations
 
-from std_msgs.msg import String
-from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
+import time
+from typing import Any
+
+from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.leader import Leader
-from ..core.parameters import config_text
-from . import topics
-from .conversions import plan_to_msg
-from .qos import LATCHED_QOS, STATUS_QOS, TICK_QOS
+from . import interface
+from .conversions import config_to_msg, plan_to_msg
 from .swarm_node import SwarmNode, run_node
 
 
 class LeaderNode(SwarmNode):
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__('leader', 0)
         self._declare('expected_nodes', ['metrics'], 'nodes besides the agents that must be READY before tick 0')
         cfg = self.cfg
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
-        self.pub = self.create_publisher(PredictedTrajectory, topics.trajectory(0), TICK_QOS)
+        self.pub = self.publisher(interface.trajectory(0))
         self.expect(self.pub, len(cfg.uavs) + 1 + self.extra_subscribers)
-        self.received = {}   # tick -> set of agent ids whose plan arrived
+        self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
         for u in cfg.uavs:
-            sub = self.create_subscription(PredictedTrajectory, topics.trajectory(u.id), self.on_plan, TICK_QOS)
-            self.expect(sub, 1)
+            self.expect(self.subscribe(interface.trajectory(u.id), self.on_plan), 1)
         self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
-        self.ready_nodes = set()
-        self.create_subscription(AgentStatus, topics.STATUS, self.on_status, STATUS_QOS)
+        self.ready_nodes: set[str] = set()
+        self.subscribe(interface.STATUS, self.on_status)
         self.next_tick = 0
-        self.t0 = None
+        self.t0: float | None = None
+        self.last_publish = 0.0
         self.epoch_ns = 0
         # the configuration of the run, latched, so a bag holds what was flown
-        self.config_pub = self.create_publisher(String, topics.CONFIG, LATCHED_QOS)
-        self.config_pub.publish(String(data=config_text(cfg)))
+        self.config_pub = self.publisher(interface.CONFIG)
+        self.config_pub.publish(config_to_msg(cfg))
         self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
         self.started_at = time.monotonic()
 
-    def on_status(self, msg):
+    def on_status(self, msg: Any) -> None:
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING):
             self.ready_nodes.add(msg.node_name)
 
-    def on_plan(self, msg):
+    def on_plan(self, msg: Any) -> None:
         self.received.setdefault(msg.tick, set()).add(msg.uav_id)
         if self.rate == 'max' and self.t0 is not None:
             self.maybe_publish()
         self.maybe_finish()
 
-    def all_in(self, tick):
+    def all_in(self, tick: int) -> bool:
         return len(self.received.get(tick, ())) == len(self.cfg.uavs)
 
-    def on_timer(self):
+    def on_timer(self) -> None:
         if self.t0 is None:
             if self.matched() and self.expected_nodes <= self.ready_nodes:
                 self.t0 = time.monotonic()
@@ -68,9 +69,9 @@ class LeaderNode(SwarmNode):
         self.maybe_publish()
         self.maybe_finish()
 
-    def maybe_publish(self):
+    def maybe_publish(self) -> None:
         k = self.next_tick
-        if k > self.cfg.ticks:
+        if k > self.cfg.ticks or self.t0 is None:
             return
         if self.rate == 'realtime':
             if time.monotonic() < self.t0 + k * self.cfg.dt:
@@ -85,16 +86,16 @@ class LeaderNode(SwarmNode):
         self.leader.advance()
         self.next_tick = k + 1
 
-    def maybe_finish(self):
+    def maybe_finish(self) -> None:
         k = self.cfg.ticks
-        if self.next_tick <= k or self.finished:
+        if self.next_tick <= k or self.finished or self.t0 is None:
             return
         late_limit = self.t0 + (k + 2) * self.cfg.dt
         if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
             self.finish(f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s', [self.pub])
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     return run_node(LeaderNode, args)
 
 

@@ -1,7 +1,15 @@
 """visualization_msgs/MarkerArray of the swarm for RViz / Foxglove: UAVs, horizons, obstacles."""
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
 from geometry_msgs.msg import Point
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
+
+from ..core.config import Safety
+from ..core.plan import Plan
 
 LEADER = ColorRGBA(r=0.9, g=0.2, b=0.1, a=1.0)
 TRACKER = ColorRGBA(r=0.1, g=0.4, b=0.9, a=1.0)
@@ -10,7 +18,8 @@ SAFE = ColorRGBA(r=0.8, g=0.1, b=0.1, a=0.5)
 DETECT = ColorRGBA(r=0.9, g=0.7, b=0.1, a=0.2)
 
 
-def swarm_markers(header, plans, obstacles, safety, height=2.0):
+def swarm_markers(header: Header, plans: Mapping[int, Plan], obstacles: np.ndarray, safety: Safety,
+                  height: float = 2.0) -> MarkerArray:
     """One marker array for a tick: ``plans`` maps uav_id -> core Plan (0 = leader)."""
     out = MarkerArray()
     for uav, plan in sorted(plans.items()):

@@ -1,42 +1,50 @@
-"""Scores the swarm live: E1,1, E1,2, E2, E3 and the comparison metrics of each tick from
-the UAVs' published states on /swarm/metrics, the swarm as markers on /swarm/markers,
-and (parameter out_dir) the run's trajectories.csv and metrics.csv, written also on Ctrl-C.
+"""Scores the swarm live.
+
+E1,1, E1,2, E2, E3 and the comparison metrics of each tick from the UAVs' published states
+on /swarm/metrics, the swarm as markers on /swarm/markers, and (parameter out_dir) the
+run's trajectories.csv and metrics.csv, written also on Ctrl-C.
 
 A tick is scored when the leader's and every agent's tick-k message are in. In real
 time, a tick still incomplete when tick k+2 begins is scored with the UAVs present
 (num_uavs < num_uavs_expected says so).
 """
-from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
-from visualization_msgs.msg import MarkerArray
+from __future__ import annotations
+
+from typing import Any
+
+from std_msgs.msg import Header
+
+from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.metrics import SwarmEvaluator
+from ..core.plan import Plan
 from ..core.records import RunRecord
-from . import topics
+from ..storage.records import write_record
+from . import interface
 from .conversions import metrics_to_msg, msg_to_plan
 from .markers import swarm_markers
-from .qos import TICK_QOS
 from .swarm_node import SwarmNode, run_node
 
 
 class MetricsNode(SwarmNode):
-    def __init__(self):
+    def __init__(self) -> None:
         super().__init__('metrics', 0)
         self._declare('out_dir', '', 'write trajectories.csv and metrics.csv here at the end ("" = none)')
         cfg = self.cfg
         self.out_dir = self.get_parameter('out_dir').value
         self.evaluator = SwarmEvaluator(cfg)
-        self.record = RunRecord.empty(cfg.dt)
-        self.pub = self.create_publisher(SwarmMetrics, topics.METRICS, TICK_QOS)
-        self.marker_pub = self.create_publisher(MarkerArray, topics.MARKERS, TICK_QOS)
+        self.record = RunRecord(cfg.dt)
+        self.pub = self.publisher(interface.METRICS)
+        self.marker_pub = self.publisher(interface.MARKERS)
         self.expect(self.pub, self.extra_subscribers)
         self.expect(self.marker_pub, self.extra_subscribers)
         for uav in (0, *cfg.ids):
-            self.expect(self.create_subscription(PredictedTrajectory, topics.trajectory(uav), self.on_plan, TICK_QOS), 1)
-        self.pending = {}     # tick -> {uav: (Plan, stamp)}
+            self.expect(self.subscribe(interface.trajectory(uav), self.on_plan), 1)
+        self.pending: dict[int, dict[int, tuple[Plan, Header]]] = {}   # tick -> {uav: (Plan, header)}
         self.scored = -1
         self.start_heartbeat()
 
-    def on_plan(self, msg):
+    def on_plan(self, msg: Any) -> None:
         if msg.tick <= self.scored:
             # its tick was already scored without it: keep its row, say that the metric misses it
             self.record.add_plan(msg_to_plan(msg))
@@ -55,7 +63,7 @@ class MetricsNode(SwarmNode):
             else:
                 break
 
-    def score(self, tick):
+    def score(self, tick: int) -> None:
         got = self.pending.pop(tick)
         plans = {uav: p for uav, (p, _) in got.items()}
         hdr = got[0][1] if 0 in got else next(iter(got.values()))[1]
@@ -79,12 +87,12 @@ class MetricsNode(SwarmNode):
         if tick >= self.cfg.ticks:
             self.finish(f'{tick + 1} ticks scored', [self.pub, self.marker_pub])
 
-    def on_exit(self):
+    def on_exit(self) -> None:
         if self.out_dir:
-            self.record.write(self.out_dir)
+            write_record(self.record, self.out_dir)
 
 
-def main(args=None):
+def main(args: list[str] | None = None) -> int:
     return run_node(MetricsNode, args)
 
 

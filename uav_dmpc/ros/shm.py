@@ -6,6 +6,8 @@ closes the same port, leaves /dev/shm/fastrtps_* behind. As `fastdds shm clean` 
 can be locked; a file without a lock file is one when no process maps or holds it open.
 Files younger than ``min_age`` seconds are left alone: a peer may be creating them.
 """
+from __future__ import annotations
+
 import fcntl
 import os
 import re
@@ -17,7 +19,7 @@ _LOCK = re.compile(r'^(fastrtps_(?:port\d{1,5}|[0-9a-z]{16}))_(el|sl)$')
 _FILE = re.compile(r'^(?:sem\.)?(fastrtps_(?:port\d{1,5}|[0-9a-z]{16}))(?:_el|_sl|_mutex)?$')
 
 
-def _locked(path):
+def _locked(path: Path) -> bool:
     try:
         with open(path, 'ab') as fd:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -26,7 +28,7 @@ def _locked(path):
         return True
 
 
-def _in_use():
+def _in_use() -> set[str]:
     """Names of /dev/shm files some process maps or holds open."""
     names = set()
     for pid in filter(str.isdigit, os.listdir('/proc')):
@@ -43,7 +45,7 @@ def _in_use():
     return names
 
 
-def clean_zombies(shm=SHM, min_age=1.0, young=None):
+def clean_zombies(shm: Path = SHM, min_age: float = 1.0, young: list[str] | None = None) -> list[str]:
     """Delete zombie Fast DDS files in ``shm``; returns the names deleted.
 
     Groups that would be zombies but were modified less than ``min_age`` ago are kept and,
@@ -54,12 +56,12 @@ def clean_zombies(shm=SHM, min_age=1.0, young=None):
     except FileNotFoundError:
         return []
     now = time.time()
-    groups = {}
+    groups: dict[str, list[str]] = {}
     for name in files:
         m = _FILE.match(name)
         if m:
             groups.setdefault(m.group(1), []).append(name)
-    used = None
+    used: set[str] | None = None
     removed = []
     for names in groups.values():
         try:
@@ -86,9 +88,9 @@ def clean_zombies(shm=SHM, min_age=1.0, young=None):
     return removed
 
 
-def clean_after_exit(min_age=1.0):
+def clean_after_exit(min_age: float = 1.0) -> list[str]:
     """After this run's processes are gone: remove their zombies, waiting once for fresh ones to age."""
-    young = []
+    young: list[str] = []
     removed = clean_zombies(min_age=min_age, young=young)
     if young:
         time.sleep(min_age)

@@ -1,24 +1,35 @@
-"""What the leader, agent and metrics nodes share: parameters, configuration, the
-matching handshake before tick 0, life-cycle status, and the main() wrapper."""
+"""What every node of a run shares.
+
+Parameters, configuration, the matching handshake before tick 0, life-cycle status, and
+the main() wrapper.
+"""
+from __future__ import annotations
+
 import faulthandler
 import os
 import sys
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
-from rclpy.parameter import Parameter
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
+
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.config import load_config
+from ..core.errors import ConfigError, UavDmpcError
 from ..core.parameters import SCHEMA, from_parameters
-from ..core.errors import ConfigError
-from . import topics
+from ..storage.share import find_config
+from . import interface
 from .conversions import header
 from .environment import apply_dds_environment
-from .qos import STATUS_QOS
 
 RATES = ('realtime', 'max')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
@@ -28,19 +39,20 @@ _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, '
 class SwarmNode(Node):
     """A node of a run: the swarm configuration from its parameters (or a ``config_file``)."""
 
-    def __init__(self, name, uav_id=0):
+    def __init__(self, name: str, uav_id: int = 0) -> None:
         super().__init__(name)
         self._declare('config_file', '', 'a YAML configuration to read instead of the swarm parameters')
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
-        self._declare('rate', 'realtime', "'realtime' (one tick per dt of wall time) or 'max' (as fast as the slowest agent)")
+        self._declare('rate', 'realtime',
+                      "'realtime' (one tick per dt of wall time) or 'max' (as fast as the slowest agent)")
         self._declare('extra_subscribers', 0, 'subscribers besides the swarm expected on every topic (the recorder)')
         for name, (kind, description) in SCHEMA.items():
             self.declare_parameter(name, _PARAM_TYPES[kind], ParameterDescriptor(description=description))
         path = self.get_parameter('config_file').value
         if path:
-            self.cfg = load_config(path)
+            self.cfg = load_config(find_config(path))
         else:
-            values = {}
+            values: dict[str, Any] = {}
             for name in SCHEMA:
                 try:
                     values[name] = self.get_parameter(name).value
@@ -52,28 +64,36 @@ class SwarmNode(Node):
         if self.rate not in RATES:
             raise ConfigError('parameter rate', 'rate', f'must be one of {RATES}, got {self.rate!r}')
         self.extra_subscribers = int(self.get_parameter('extra_subscribers').value)
-        self._status_pub = self.create_publisher(AgentStatus, topics.STATUS, STATUS_QOS)
+        self._status_pub = self.publisher(interface.STATUS)
         self.state = AgentStatus.STATE_STARTING
         self.last_tick = 0
-        self._expected = []   # (entity, count) pairs that must match before the node is READY
+        self._expected: list[tuple[Any, int]] = []   # (entity, count) pairs that must match before READY
         self.finished = False
 
-    def _declare(self, name, default, description, read_only=False):
+    def publisher(self, topic: interface.Topic) -> Publisher:
+        """A publisher of ``topic`` with the interface's type and QoS."""
+        return self.create_publisher(topic.msg_class, topic.name, topic.profile())
+
+    def subscribe(self, topic: interface.Topic, callback: Callable[[Any], None], raw: bool = False) -> Subscription:
+        """A subscription to ``topic`` with the interface's type and QoS (``raw``: the serialized bytes)."""
+        return self.create_subscription(topic.msg_class, topic.name, callback, topic.profile(), raw=raw)
+
+    def _declare(self, name: str, default: Any, description: str, read_only: bool = False) -> None:
         self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
 
-    def declare_facts(self, facts):
+    def declare_facts(self, facts: dict[str, tuple[Any, str]]) -> None:
         """Read-only parameters that show what this node flies (e.g. ros2 param get /uav3 neighbours)."""
         for name, (value, description) in facts.items():
             self._declare(name, value, description, read_only=True)
 
-    def on_exit(self):
+    def on_exit(self) -> None:
         """Called once before DDS shuts down, however the node ends: write what it owes to disk."""
 
-    def expect(self, entity, count):
+    def expect(self, entity: Any, count: int) -> None:
         """``entity`` (a publisher or subscription) must match ``count`` peers before tick 0."""
         self._expected.append((entity, count))
 
-    def matched(self):
+    def matched(self) -> bool:
         for entity, count in self._expected:
             have = entity.get_subscription_count() if hasattr(entity, 'get_subscription_count') \
                 else entity.get_publisher_count()
@@ -81,7 +101,7 @@ class SwarmNode(Node):
                 return False
         return True
 
-    def publish_status(self, state=None, message=''):
+    def publish_status(self, state: int | None = None, message: str = '') -> None:
         if state is not None:
             self.state = state
         msg = AgentStatus(header=header(self.last_tick, self.cfg.dt), node_name=self.get_name(),
@@ -89,24 +109,23 @@ class SwarmNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
 
-    def start_heartbeat(self, period=0.1):
+    def start_heartbeat(self, period: float = 0.1) -> None:
         """Publish STARTING / READY every ``period`` until the node runs (the leader waits on READY)."""
-        def beat():
+        def beat() -> None:
             if self.state == AgentStatus.STATE_STARTING and self.matched():
                 self.state = AgentStatus.STATE_READY
             if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
                 self.publish_status()
         self.create_timer(period, beat)
 
-    def finish(self, message, publishers):
+    def finish(self, message: str, publishers: Sequence[Publisher]) -> None:
         """Report DONE, wait until every subscriber has the last messages, and stop spinning."""
         self.publish_status(AgentStatus.STATE_DONE, message)
         self.flush([*publishers, self._status_pub])
         self.finished = True
 
-    def flush(self, publishers, timeout=1.0):
+    def flush(self, publishers: Iterable[Publisher], timeout: float = 1.0) -> None:
         """Wait until every reliable subscriber acknowledged what was published."""
-        from rclpy.duration import Duration
         for pub in publishers:
             pub.wait_for_all_acked(Duration(seconds=timeout))
 
@@ -114,7 +133,7 @@ class SwarmNode(Node):
 SHUTDOWN_WATCHDOG = 8.0   # s; Fast DDS can deadlock destroying a participant while peers leave
 
 
-def shutdown_rclpy(node):
+def shutdown_rclpy(node: Node | None) -> None:
     """Destroy ``node`` and shut rclpy down; if DDS hangs in there, exit the process (code 1).
 
     faulthandler's watchdog runs in C, so it fires even while the hung call holds the GIL.
@@ -131,8 +150,12 @@ def shutdown_rclpy(node):
             faulthandler.cancel_dump_traceback_later()
 
 
-def run_node(factory, args=None):
-    """rclpy's main() pattern: init, spin until the node finishes, shut down; errors as one line."""
+def run_node(factory: Callable[[], SwarmNode], args: list[str] | None = None) -> int:
+    """Rclpy's main() pattern: init, spin until the node finishes, shut down; errors as one line.
+
+    Exit codes as the tools' (core.errors): 2 for bad parameters or configuration; a stop
+    requested with Ctrl-C or SIGTERM is a normal end (0), as for any ROS node under a launcher.
+    """
     apply_dds_environment()
     rclpy.init(args=args)
     node = None
@@ -141,9 +164,9 @@ def run_node(factory, args=None):
         node = factory()
         while rclpy.ok() and not node.finished:
             rclpy.spin_once(node, timeout_sec=0.05)
-    except ConfigError as exc:
-        print(f'uav_dmpc {factory.__name__}: error: {exc}', file=sys.stderr)
-        code = 2
+    except UavDmpcError as exc:
+        print(f'uav_dmpc {getattr(factory, "__name__", "node")}: error: {exc}', file=sys.stderr)
+        code = exc.exit_code
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
     except SystemExit as exc:

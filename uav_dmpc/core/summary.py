@@ -1,27 +1,28 @@
 """The end-of-run summary printed by the simulator and by bringup."""
+from __future__ import annotations
+
 import numpy as np
 
-from .core.checks import check_rows
-from .core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS
+from .checks import check_rows
+from .config import SwarmConfig
+from .records import RunRecord, TrajectoryRow
+
+HEADLINE_METRICS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety')
 
 
-def as_dicts(columns, rows):
-    return [dict(zip(columns, r)) for r in rows]
-
-
-def solve_time_stats(traj_rows):
-    """Median, p95 and max of the tracking UAVs' per-tick solve times (s)."""
-    t = np.array([r['solve_time'] for r in traj_rows if r['uav'] != 0], dtype=float)
+def solve_time_stats(rows: list[TrajectoryRow]) -> tuple[float, float, float, int] | None:
+    """Median, p95 and max of the tracking UAVs' per-tick solve times (s), and their count."""
+    t = np.array([r.solve_time for r in rows if r.uav != 0], dtype=float)
     if not t.size:
         return None
     return float(np.median(t)), float(np.percentile(t, 95)), float(t.max()), int(t.size)
 
 
-def format_summary(cfg, record, title, wall_time=None):
-    traj = as_dicts(TRAJECTORY_COLUMNS, record.trajectories)
-    metrics = sorted(as_dicts(METRICS_COLUMNS, record.metrics), key=lambda m: m['tick'])
+def format_summary(cfg: SwarmConfig, record: RunRecord, title: str, wall_time: float | None = None) -> str:
+    traj = record.trajectories
+    metrics = record.sorted_metrics()
     report = check_rows(cfg, traj)
-    lines = [f'{title}: {cfg.source}', f'  ticks 0..{metrics[-1]["tick"] if metrics else "-"}, '
+    lines = [f'{title}: {cfg.source}', f'  ticks 0..{metrics[-1].tick if metrics else "-"}, '
              f'{len(cfg.uavs)} tracking UAVs, {len(cfg.obstacles)} obstacles, lambda = {cfg.obstacle_weight:g}']
     status = 'all hold' if report.ok() else 'VIOLATED'
     lines.append(f'  constraints (14c)-(14f): {status} ' + ', '.join(
@@ -32,10 +33,8 @@ def format_summary(cfg, record, title, wall_time=None):
     lines.append(f'  fallback plans: {report.fallbacks}')
     if metrics:
         last = metrics[-1]
-        lines.append('  final metrics: ' + ', '.join(
-            f'{k} {last[k]:.4f}' for k in ('velocity_consistency', 'position_matching',
-                                           'communication_equilibrium', 'safety')))
-        lines.append(f'  min safety E3 over the run: {min(m["safety"] for m in metrics):.4f}')
+        lines.append('  final metrics: ' + ', '.join(f'{k} {getattr(last, k):.4f}' for k in HEADLINE_METRICS))
+        lines.append(f'  min safety E3 over the run: {min(m.safety for m in metrics):.4f}')
     stats = solve_time_stats(traj)
     if stats:
         lines.append(f'  solve time per UAV-tick: median {stats[0] * 1e3:.3f} ms, p95 {stats[1] * 1e3:.3f} ms, '

@@ -1,0 +1,62 @@
+"""Running the tools as a user does (separate processes) and comparing what they wrote."""
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uav_dmpc.storage.records import read_csv
+
+STATE_COLUMNS = ('px', 'py', 'pz', 'vx', 'vy', 'vz', 'ux', 'uy', 'uz')
+METRIC_COLUMNS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety',
+                  'velocity_alignment_baseline', 'position_matching_baseline',
+                  'min_inter_uav_distance', 'min_obstacle_distance')
+
+
+def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', record=None):
+    """A bringup run; it records to ``record`` (default OUT/../<name>-bag, never into the repo)."""
+    record = record or Path(out).parent / f'{Path(out).name}-bag'
+    cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(repo / config), '--domain-id', str(domain),
+           '--out', str(out), '--no-progress', '--record', str(record), *extra]
+    proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    if wait:
+        try:
+            stdout, stderr = proc.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGINT)     # bringup stops its children; never leave a run behind
+            stdout, stderr = proc.communicate(timeout=30)
+            pytest.fail(f'bringup did not finish within 300 s:\n{stderr}')
+        return proc.returncode, stdout, stderr
+    return proc
+
+
+def simulate(repo, out, ticks, config='config/paper.yaml'):
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(repo / config), '--ticks', str(ticks),
+                    '--out', str(out), '--quiet'], cwd=repo, check=True, capture_output=True, timeout=600)
+
+
+def assert_same_run(a, b):
+    ta = {(r['tick'], r['uav']): r for r in read_csv(a / 'trajectories.csv')}
+    tb = {(r['tick'], r['uav']): r for r in read_csv(b / 'trajectories.csv')}
+    assert ta.keys() == tb.keys()
+    worst = max(abs(ta[k][c] - tb[k][c]) for k in ta for c in STATE_COLUMNS)
+    assert worst <= 1e-6, worst
+    assert all(ta[k]['status'] == tb[k]['status'] for k in ta)
+    ma, mb = read_csv(a / 'metrics.csv'), read_csv(b / 'metrics.csv')
+    assert [m['tick'] for m in ma] == [m['tick'] for m in mb]
+    for x, y in zip(ma, mb, strict=True):
+        for c in METRIC_COLUMNS:
+            assert x[c] == y[c] or abs(x[c] - y[c]) <= 1e-9, (x['tick'], c, x[c], y[c])
+
+
+def assert_bag_opens(path, min_ticks):
+    from rosbags.highlevel import AnyReader
+    with AnyReader([path]) as reader:
+        conns = [c for c in reader.connections if c.topic == '/swarm/metrics']
+        assert sum(1 for _ in reader.messages(connections=conns)) >= min_ticks
+
+
+def live_children(tag):
+    out = subprocess.run(['pgrep', '-f', tag], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split()]

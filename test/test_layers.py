@@ -1,0 +1,105 @@
+"""The package's imports point one way: core <- storage <- ros <- tool libraries <- command-line tools.
+
+- ``core`` (model, controller, metrics, simulator ...) knows nothing else of the package, and no ROS.
+- ``storage`` (CSV, rosbag2 through rosbags, run folders, share files) knows the core.
+- ``ros`` (interface, conversions, nodes) knows storage and core.
+- the tool libraries (cli, supervisor, figures, reproduction) know all of those; the
+  command-line modules sit on top and nothing imports them.
+"""
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / 'uav_dmpc'
+TOOLS = {'sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce'}
+LIBRARIES = {'cli', 'supervisor', 'figures', 'reproduction', '__init__'}
+RANK = {'core': 0, 'storage': 1, 'ros': 2, 'library': 3, 'tool': 4}
+
+
+def layer(module: str) -> str:
+    """'uav_dmpc.ros.interface' -> 'ros'."""
+    parts = module.split('.')
+    if len(parts) > 2 or parts[1] in RANK:
+        return parts[1]
+    if parts[1] in TOOLS:
+        return 'tool'
+    assert parts[1] in LIBRARIES, f'{module} is in no layer: add it to test_layers.py and README'
+    return 'library'
+
+
+def modules():
+    for path in sorted(PACKAGE.rglob('*.py')):
+        rel = path.relative_to(PACKAGE.parent).with_suffix('')
+        yield '.'.join(rel.parts), path
+
+
+def imported(module: str, path: Path):
+    """The uav_dmpc modules ``module`` imports, anywhere in the file (lazy imports count)."""
+    package = module.rsplit('.', 1)[0] if path.name != '__init__.py' else module
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split('.')[:len(package.split('.')) - node.level + 1]
+                names = ['.'.join(base + ([node.module] if node.module else []))]
+            else:
+                names = [node.module or '']
+        else:
+            continue
+        for name in names:
+            if name == 'uav_dmpc' or name.startswith('uav_dmpc.'):
+                yield name, node.lineno
+
+
+ALL = list(modules())
+
+
+def test_every_module_has_a_layer():
+    assert len(ALL) > 30
+    for module, _ in ALL:
+        if module != 'uav_dmpc.__init__':
+            layer(module)
+
+
+@pytest.mark.parametrize('module, path', ALL, ids=[m for m, _ in ALL])
+def test_imports_point_down(module, path):
+    if module == 'uav_dmpc.__init__':
+        return
+    own = RANK[layer(module)]
+    for name, line in imported(module, path):
+        if name == 'uav_dmpc':
+            continue
+        target = layer(name)
+        assert RANK[target] <= own, f'{path}:{line} imports {name} ({target}) from the {layer(module)} layer'
+        assert target != 'tool', f'{path}:{line} imports the command-line module {name}'
+
+
+def test_core_and_storage_import_no_rclpy():
+    checked = 0
+    for module, path in ALL:
+        if module == 'uav_dmpc.__init__' or layer(module) not in ('core', 'storage'):
+            continue
+        checked += 1
+        tree = ast.parse(path.read_text())
+        roots = {a.name.split('.')[0] for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        roots |= {(n.module or '').split('.')[0] for n in ast.walk(tree)
+                  if isinstance(n, ast.ImportFrom) and not n.level}
+        assert not roots & {'rclpy', 'rosidl_runtime_py', 'uav_dmpc_msgs', 'std_msgs', 'geometry_msgs'}, path
+    assert checked > 15
+
+
+def test_readme_layout_names_every_module():
+    import re
+    readme = (PACKAGE.parent / 'README.md').read_text()
+    layout = readme[readme.index('## Layout'):]
+    layout = layout[:layout.index('\n## ', 1)]
+    for module, path in ALL:
+        parts = module.split('.')[1:]
+        if parts[-1] == '__init__':
+            continue
+        if len(parts) == 2:
+            assert f'{parts[0]}/{parts[1]}.py' in layout, f'README layout does not list {path}'
+        else:
+            assert re.search(rf'\b{parts[0]}\b', layout), f'README layout does not list {path}'

@@ -1,0 +1,31 @@
+"""The run record: named rows, and CSVs that read back to the very same values."""
+import math
+
+import numpy as np
+
+from uav_dmpc.core.metrics import MetricsValue
+from uav_dmpc.core.plan import FALLBACK, Plan
+from uav_dmpc.core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, RunRecord
+from uav_dmpc.storage.records import read_record, write_record
+
+
+def test_columns_are_the_metrics_fields():
+    assert METRICS_COLUMNS == ('tick', 't') + MetricsValue.FIELDS
+    assert TRAJECTORY_COLUMNS[:3] == ('tick', 't', 'uav') and TRAJECTORY_COLUMNS[-2:] == ('status', 'solve_time')
+
+
+def test_a_record_reads_back_bit_for_bit(tmp_path):
+    rng = np.random.default_rng(3)
+    record = RunRecord(0.2)
+    for tick in (1, 0):          # added out of order: the CSVs are sorted by tick, then UAV
+        for uav in (2, 0, 1):
+            record.add_plan(Plan(uav_id=uav, tick=tick, states=rng.normal(size=(6, 6)) / 3,
+                                 inputs=rng.normal(size=(5, 3)), status=FALLBACK if uav == 2 else 'ok',
+                                 solve_time=1e-4 * uav))
+        record.add_metrics(tick, MetricsValue(0.1, 1 / 3, 0.99, 1.0, -0.5, 0.7, 5.88, math.inf, 2))
+    write_record(record, tmp_path)
+    back = read_record(tmp_path, 0.2)
+    assert back.trajectories == record.sorted_trajectories()
+    assert back.metrics == record.sorted_metrics()
+    assert [(r.tick, r.uav) for r in back.trajectories] == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2)]
+    assert back.trajectories[2].status == 'fallback' and back.metrics[0].min_obstacle_distance == math.inf

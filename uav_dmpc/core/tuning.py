@@ -1,0 +1,65 @@
+"""The lambda study of Section 5.3.
+
+The smallest obstacle weight lambda_{i,1} that keeps E3 = 1 over a whole run, found by
+bisection; each probe is a full in-process simulation.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import SwarmConfig
+from .simulator import Simulator
+from .summary import HEADLINE_METRICS
+
+REFERENCE_WEIGHT = 100.0
+
+
+@dataclass(frozen=True)
+class Probe:
+    weight: float
+    min_safety: float
+    metrics: dict[str, tuple[float, float]]    # name -> (min, mean) over the run
+
+    @property
+    def safe(self) -> bool:
+        return self.min_safety >= 1.0
+
+
+def probe(cfg: SwarmConfig, weight: float, ticks: int | None = None) -> Probe:
+    """One simulation at lambda = ``weight``: min E3 and the (min, mean) of the headline metrics."""
+    result = Simulator(cfg.with_overrides(obstacle_weight=weight, ticks=ticks)).run()
+    values = list(result.metrics.values())
+    stats = {name: (min(getattr(v, name) for v in values), float(np.mean([getattr(v, name) for v in values])))
+             for name in HEADLINE_METRICS}
+    return Probe(weight, stats['safety'][0], stats)
+
+
+def bisect(cfg: SwarmConfig, low: float, high: float, resolution: float, ticks: int | None = None,
+           log: Callable[[str], None] = print) -> tuple[float | None, dict[float, Probe]]:
+    """The smallest safe lambda in [low, high] to ``resolution``, assuming safety is monotone in lambda."""
+    probes: dict[float, Probe] = {}
+
+    def run(w: float) -> Probe:
+        if w not in probes:
+            probes[w] = probe(cfg, w, ticks)
+            log(f'  lambda {w:8.3f}: min E3 {probes[w].min_safety:.4f} ({"safe" if probes[w].safe else "unsafe"})')
+        return probes[w]
+
+    if not run(high).safe:
+        return None, probes
+    if run(low).safe:
+        return low, probes
+    while high - low > resolution:
+        mid = 0.5 * (low + high)
+        if resolution >= 1:
+            mid = float(round(mid))
+            if mid in (low, high):
+                break
+        if run(mid).safe:
+            high = mid
+        else:
+            low = mid
+    return high, probes

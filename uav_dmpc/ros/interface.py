@@ -1,0 +1,113 @@
+"""The ROS interface of a uav_dmpc run, written once: every topic's name, message type and QoS.
+
+The nodes, the recorder (and so the bag's metadata), replay, `topic echo`, bringup and the
+tests all take their topics from here; ``conversions`` turns their messages into core
+objects and back. Names follow the ROS conventions (lower case, one namespace per UAV).
+
+| topic                         | type                                  | QoS                          |
+| ----------------------------- | ------------------------------------- | ---------------------------- |
+| /uav{i}/predicted_trajectory  | uav_dmpc_msgs/msg/PredictedTrajectory | reliable, volatile, depth 100 |
+| /swarm/metrics                | uav_dmpc_msgs/msg/SwarmMetrics        | reliable, volatile, depth 100 |
+| /swarm/markers                | visualization_msgs/msg/MarkerArray    | reliable, volatile, depth 100 |
+| /swarm/status                 | uav_dmpc_msgs/msg/AgentStatus         | reliable, transient local, 20 |
+| /swarm/config                 | std_msgs/msg/String                   | reliable, transient local, 1  |
+"""
+from __future__ import annotations
+
+import functools
+import importlib
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import Qos as BagQos
+
+from ..core.errors import InputError
+from ..storage.bag import offered_qos
+
+
+@dataclass(frozen=True)
+class TopicQos:
+    """A reliable QoS: its history depth and whether it is latched (transient local)."""
+
+    depth: int
+    latched: bool
+
+    def profile(self) -> QoSProfile:
+        """The rclpy profile, for publishers and subscriptions."""
+        return _profile(self.depth, self.latched)
+
+    def offered(self) -> BagQos:
+        """The same QoS as rosbag2 records it for a connection."""
+        return offered_qos(self.depth, self.latched)
+
+
+@functools.lru_cache(maxsize=None)
+def _profile(depth: int, latched: bool) -> QoSProfile:
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+# Per-tick plans and metrics: nothing may be lost (a --rate max run must equal the simulator's).
+TICK_QOS = TopicQos(depth=100, latched=False)
+# /swarm/status: latched, so a subscriber that matches late (the leader waiting for READY, a
+# recorder) still gets each node's latest states instead of missing a one-off transition.
+STATUS_QOS = TopicQos(depth=20, latched=True)
+# /swarm/config: latched, one message, so a late subscriber still gets what is flown.
+CONFIG_QOS = TopicQos(depth=1, latched=True)
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type_name: str     # 'package/msg/Name'
+    qos: TopicQos
+    per_tick: bool     # one message per tick 0..K (a finished run holds K+1 of them)
+
+    @property
+    def msg_class(self) -> Any:
+        return message_class(self.type_name)
+
+    def profile(self) -> QoSProfile:
+        return self.qos.profile()
+
+
+TRAJECTORY_TYPE = 'uav_dmpc_msgs/msg/PredictedTrajectory'
+METRICS_TYPE = 'uav_dmpc_msgs/msg/SwarmMetrics'
+STATUS_TYPE = 'uav_dmpc_msgs/msg/AgentStatus'
+MARKERS_TYPE = 'visualization_msgs/msg/MarkerArray'
+CONFIG_TYPE = 'std_msgs/msg/String'
+
+STATUS = Topic('/swarm/status', STATUS_TYPE, STATUS_QOS, per_tick=False)
+METRICS = Topic('/swarm/metrics', METRICS_TYPE, TICK_QOS, per_tick=True)
+MARKERS = Topic('/swarm/markers', MARKERS_TYPE, TICK_QOS, per_tick=True)
+CONFIG = Topic('/swarm/config', CONFIG_TYPE, CONFIG_QOS, per_tick=False)
+SWARM_TOPICS = (METRICS, MARKERS, STATUS, CONFIG)
+
+
+def trajectory(uav_id: int) -> Topic:
+    """/uav{i}/predicted_trajectory; uav 0 is the tracked UAV (the leader)."""
+    return Topic(f'/uav{int(uav_id)}/predicted_trajectory', TRAJECTORY_TYPE, TICK_QOS, per_tick=True)
+
+
+def run_topics(uav_ids: Iterable[int]) -> list[Topic]:
+    """Every topic of a run of the tracking UAVs ``uav_ids`` (the leader's trajectory first)."""
+    return [trajectory(0), *(trajectory(i) for i in uav_ids), *SWARM_TOPICS]
+
+
+def qos_of(topic_name: str) -> TopicQos:
+    """The QoS of a topic of a run by its name (a per-tick QoS for topics that are not the run's)."""
+    for t in SWARM_TOPICS:
+        if t.name == topic_name:
+            return t.qos
+    return TICK_QOS
+
+
+def message_class(type_name: str) -> Any:
+    """'uav_dmpc_msgs/msg/SwarmMetrics' -> the rclpy message class; InputError if there is none."""
+    try:
+        package, kind, name = type_name.split('/')
+        return getattr(importlib.import_module(f'{package}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError):
+        raise InputError(f'no message type {type_name!r} is installed') from None

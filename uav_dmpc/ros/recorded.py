@@ -1,0 +1,81 @@
+"""A finished run read back from its rosbag2 bag or its run folder.
+
+A bag is decoded through the run's interface (no rclpy needed); its recorded metrics can be
+checked against the ones recomputed from its states.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..core.config import SwarmConfig
+from ..core.errors import BagError, InputError
+from ..core.metrics import MetricsValue, SwarmEvaluator
+from ..core.plan import Plan
+from ..core.records import RunRecord
+from ..storage.bag import deserialize, is_bag, read_bag
+from ..storage.runs import Run, load_folder
+from . import interface
+from .conversions import msg_to_config, msg_to_metrics, msg_to_plan
+
+
+def load_bag(path: str | Path, label: str | None = None) -> Run:
+    """The run of a bag: its configuration, its plans, and metrics recomputed from the recorded states."""
+    config: SwarmConfig | None = None
+    plans_by_tick: dict[int, dict[int, Plan]] = {}
+    recorded_metrics: dict[int, MetricsValue] = {}
+    for topic, msgtype, _, raw in read_bag(path):
+        if topic == interface.CONFIG.name:
+            config = msg_to_config(deserialize(raw, msgtype), f'{path} {interface.CONFIG.name}')
+        elif msgtype == interface.TRAJECTORY_TYPE:
+            p = msg_to_plan(deserialize(raw, msgtype))
+            plans_by_tick.setdefault(p.tick, {})[p.uav_id] = p
+        elif msgtype == interface.METRICS_TYPE:
+            m = deserialize(raw, msgtype)
+            recorded_metrics[int(m.tick)] = msg_to_metrics(m)
+    if config is None:
+        raise BagError(f'{path}: the bag has no {interface.CONFIG.name} message (not a uav_dmpc run?)')
+    evaluator = SwarmEvaluator(config)
+    record = RunRecord(config.dt)
+    for tick in sorted(plans_by_tick):
+        for p in plans_by_tick[tick].values():
+            record.add_plan(p)
+        states = {i: p.state for i, p in plans_by_tick[tick].items() if i}
+        if 0 in plans_by_tick[tick] and states:
+            record.add_metrics(tick, evaluator.evaluate(plans_by_tick[tick][0].state, states))
+    return Run(label or Path(path).name, config, record, recorded_metrics)
+
+
+def load_run(path: str | Path, label: str | None = None) -> Run:
+    """A run from a bag or from a run folder (trajectories.csv, metrics.csv, config.yaml)."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f'{path}: no such bag or folder')
+    return load_bag(path, label) if is_bag(path) else load_folder(path, label)
+
+
+@dataclass
+class MetricsComparison:
+    """Where the metrics recomputed from a bag's states differ from the ones published live."""
+
+    lines: list[str] = field(default_factory=list)
+    disagreements: int = 0
+
+
+def compare_recorded_metrics(run: Run, tolerance: float) -> MetricsComparison:
+    recomputed = {r.tick: r for r in run.metrics()}
+    out = MetricsComparison()
+    missing = sorted(set(recomputed) ^ set(run.recorded_metrics))
+    if missing:
+        out.lines.append(f'  ticks in only one of recorded / recomputed: {missing[:10]}'
+                         f'{" ..." if len(missing) > 10 else ""}')
+        out.disagreements += len(missing)
+    for name in MetricsValue.FIELDS:
+        diffs = [abs(getattr(recomputed[t], name) - getattr(v, name)) for t, v in run.recorded_metrics.items()
+                 if t in recomputed and getattr(recomputed[t], name) != getattr(v, name)]
+        worst = max(diffs, default=0.0)
+        if worst > tolerance:
+            count = sum(d > tolerance for d in diffs)
+            out.disagreements += count
+            out.lines.append(f'  {name}: differs by up to {worst:.3g} at {count} ticks')
+    return out

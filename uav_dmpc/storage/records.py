@@ -1,0 +1,65 @@
+"""trajectories.csv and metrics.csv: the run records of the simulator, bringup and export.
+
+Floats are written with repr() so a CSV reads back to the very same float64 values.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..core.errors import InputError
+from ..core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, MetricsRow, RunRecord, TrajectoryRow
+
+TRAJECTORIES_CSV = 'trajectories.csv'
+METRICS_CSV = 'metrics.csv'
+_TEXT_COLUMNS = {'status'}
+_INT_COLUMNS = {'tick', 'uav'}
+
+
+def _fmt(x: object) -> str:
+    if isinstance(x, (int, np.integer)) and not isinstance(x, bool):
+        return str(int(x))
+    if isinstance(x, str):
+        return x
+    x = float(x)   # type: ignore[arg-type]
+    return repr(x) if math.isfinite(x) else ('inf' if x > 0 else '-inf' if x < 0 else 'nan')
+
+
+def write_record(record: RunRecord, out_dir: str | Path) -> Path:
+    """Write ``record`` as OUT/trajectories.csv and OUT/metrics.csv (each atomically); returns OUT."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _write(out / TRAJECTORIES_CSV, TRAJECTORY_COLUMNS, record.sorted_trajectories())
+    _write(out / METRICS_CSV, METRICS_COLUMNS, record.sorted_metrics())
+    return out
+
+
+def read_record(folder: str | Path, dt: float) -> RunRecord:
+    """The RunRecord of the two CSVs in ``folder``."""
+    folder = Path(folder)
+    return RunRecord(dt, [TrajectoryRow(**r) for r in read_csv(folder / TRAJECTORIES_CSV)],   # type: ignore[arg-type]
+                     [MetricsRow(**r) for r in read_csv(folder / METRICS_CSV)])   # type: ignore[arg-type]
+
+
+def _write(path: Path, columns: Sequence[str], rows: Iterable[Sequence[object]]) -> None:
+    tmp = path.with_name(path.name + '.part')
+    with open(tmp, 'w', newline='') as f:
+        w = csv.writer(f, lineterminator='\n')
+        w.writerow(columns)
+        for row in rows:
+            w.writerow([_fmt(x) for x in row])
+    tmp.replace(path)
+
+
+def read_csv(path: str | Path) -> list[dict[str, int | float | str]]:
+    """A CSV of this module as a list of dicts with numbers parsed (status stays text)."""
+    try:
+        with open(path, newline='') as f:
+            return [{k: v if k in _TEXT_COLUMNS else int(v) if k in _INT_COLUMNS else float(v) for k, v in row.items()}
+                    for row in csv.DictReader(f)]
+    except (OSError, ValueError, TypeError, UnicodeDecodeError) as exc:
+        raise InputError(f'{path}: not a readable run record ({exc})') from None

@@ -1,0 +1,319 @@
+"""The processes of a distributed run, started and supervised until the run ends.
+
+The leader, one agent per tracking UAV, the metrics node and the recorder are each their
+own rclpy process.
+
+Supervision: tick 0 waits until every node reported READY on /swarm/status; a child that
+dies is reported by name, exit code and the tail of its log, and the others are stopped; a
+child that finished its run (DONE) but hangs in DDS shutdown is killed and the run kept; a
+start-up that does not complete within the timeout names the nodes not READY.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import IO, Any
+
+import yaml
+
+from .core.config import load_config
+from .core.errors import BagError, InputError, RunFailed
+from .core.parameters import to_parameters
+from .ros.environment import dds_environment
+from .storage.runs import ensure_output_dir, new_run_dir, write_config
+from .storage.share import find_config
+
+EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is killed (DDS shutdown hang)
+STOP_GRACE = 3.0   # s between SIGINT and SIGKILL; with the shm clean-up the whole stop stays under 5 s
+MAX_DOMAIN_ID = 232   # the largest ROS_DOMAIN_ID Fast DDS maps to valid UDP ports on Linux
+
+
+class Child:
+    """One node's process, its output going to LOG_DIR/<name>.log."""
+
+    def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
+                 log_dir: Path) -> None:
+        self.name = name
+        self.log_path = log_dir / f'{name}.log'
+        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '--params-file', str(params_file)]
+        for key, value in params.items():
+            cmd += ['-p', f'{key}:={value}']
+        self.log: IO[bytes] = open(self.log_path, 'wb')
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def kill(self, sig: int) -> None:
+        try:
+            os.killpg(self.proc.pid, sig)
+        except ProcessLookupError:
+            pass
+
+    def tail(self, lines: int = 6) -> str:
+        try:
+            text = self.log_path.read_text(errors='replace').strip().splitlines()
+        except OSError:
+            return ''
+        return '\n'.join(f'    {line}' for line in text[-lines:])
+
+
+def uav_values(items: list[str], option: str, cast: type) -> dict[int, Any]:
+    """``['3:0.06', ...]`` of a testing option as {uav: value}."""
+    out = {}
+    for item in items:
+        try:
+            uav, value = item.split(':')
+            out[int(uav)] = cast(value)
+        except ValueError:
+            raise InputError(f'{option} takes UAV:VALUE, got {item!r}') from None
+    return out
+
+
+class Bringup:
+    """A run's configuration, folders and processes, from bringup's arguments (checked before any start)."""
+
+    def __init__(self, ns: argparse.Namespace) -> None:
+        self.ns = ns
+        self.cfg = load_config(find_config(ns.config)).with_overrides(obstacle_weight=ns.weight, ticks=ns.ticks)
+        if ns.domain_id is not None and not 0 <= ns.domain_id <= MAX_DOMAIN_ID:
+            raise InputError(f'--domain-id must be in 0..{MAX_DOMAIN_ID}, got {ns.domain_id}')
+        self.delays = uav_values(ns.inject_delay, '--inject-delay', float)
+        self.crashes = uav_values(ns.inject_crash, '--inject-crash', int)
+        for uav in (*self.delays, *self.crashes, *ns.inject_exit_hang):
+            if uav not in self.cfg.ids:
+                raise InputError(f'no tracking UAV {uav} in {self.cfg.source}')
+        self.env = dds_environment(domain_id=ns.domain_id)
+        self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
+        if self.bag is not None and self.bag.exists():
+            raise BagError(f'the bag folder {self.bag} exists already')
+        # the CSVs, config, logs and (by default) the bag of a run share one folder
+        self.out = ensure_output_dir(ns.out) if ns.out else new_run_dir('bringup')
+        if not ns.no_record and self.bag is None:
+            self.bag = self.out / 'bag'
+            if self.bag.exists():
+                raise BagError(f'the bag folder {self.bag} exists already (give --record or another --out)')
+        if self.bag is not None:
+            ensure_output_dir(self.bag.parent)
+        self.log_dir = ensure_output_dir(Path(ns.log_dir) if ns.log_dir else self.out / 'logs')
+        self.children: list[Child] = []
+        self.excused: set[str] = set()    # children that finished their run but did not exit cleanly
+        self.stop_signal: int | None = None
+
+    @property
+    def process_count(self) -> int:
+        return len(self.cfg.uavs) + 2 + (self.bag is not None)
+
+    def write_parameters(self) -> Path:
+        """The run's ROS params file: the validated configuration as every node's parameters."""
+        path = self.out / 'params.yaml'
+        text = yaml.safe_dump({'/**': {'ros__parameters': to_parameters(self.cfg)}}, sort_keys=False,
+                              default_flow_style=None, width=10 ** 6)
+        path.write_text(f'# ROS 2 parameters of the run of {self.cfg.source}\n{text}')
+        return path
+
+    def agent_parameters(self, uav: int) -> dict[str, Any]:
+        extra: dict[str, Any] = {'uav_id': uav}
+        if uav in self.delays:
+            extra['debug_solve_delay'] = self.delays[uav]
+        if uav in self.crashes:
+            extra['debug_crash_tick'] = self.crashes[uav]
+        if uav in self.ns.inject_exit_hang:
+            extra['debug_hang_on_exit'] = 'true'
+        return extra
+
+    def start(self) -> None:
+        common = {'rate': self.ns.rate, 'extra_subscribers': 0 if self.bag is None else 1}
+        params_file = self.write_parameters()
+        write_config(self.cfg, self.out)
+
+        def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
+            self.children.append(Child(name, module, params_file, {**common, **extra}, self.env, self.log_dir))
+
+        if self.bag is not None:
+            spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
+        spawn('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(self.out.resolve())})
+        for uav in self.cfg.ids:
+            spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', self.agent_parameters(uav))
+        spawn('leader', 'uav_dmpc.ros.leader_node',
+              {'expected_nodes': '[metrics, recorder]' if self.bag is not None else '[metrics]'})
+
+    def on_signal(self, signum: int, _frame: FrameType | None) -> None:
+        self.stop_signal = signum
+
+    def stop_all(self) -> list[str]:
+        """SIGINT every live child, SIGKILL what is left after STOP_GRACE; returns the names killed."""
+        for c in self.children:
+            if c.poll() is None:
+                c.kill(signal.SIGINT)
+        end = time.monotonic() + STOP_GRACE
+        while time.monotonic() < end and any(c.poll() is None for c in self.children):
+            time.sleep(0.05)
+        killed = []
+        for c in self.children:
+            if c.poll() is None:
+                c.kill(signal.SIGKILL)
+                c.proc.wait()
+                killed.append(c.name)
+        for c in self.children:
+            c.log.close()
+        return killed
+
+
+class Progress:
+    """One line per tick on a terminal (a bar), every tenth of the run otherwise."""
+
+    def __init__(self, ticks: int, enabled: bool) -> None:
+        self.ticks = ticks
+        self.enabled = enabled
+        self.tty = sys.stdout.isatty()
+        self.last_print = -1
+
+    def show(self, msg: Any) -> None:
+        if not self.enabled:
+            return
+        k = msg.tick
+        text = (f'tick {k}/{self.ticks}  E1,1 {msg.velocity_consistency:.3f}  E1,2 {msg.position_matching:.3f}  '
+                f'E2 {msg.communication_equilibrium:.3f}  E3 {msg.safety:.3f}')
+        if self.tty:
+            done = int(30 * (k + 1) / (self.ticks + 1))
+            print(f'\r[{"#" * done}{"." * (30 - done)}] {text}', end='', flush=True)
+        elif k == self.ticks or k - self.last_print >= max(1, self.ticks // 10):
+            print(text, flush=True)
+            self.last_print = k
+
+    def end(self) -> None:
+        if self.enabled and self.tty:
+            print()
+
+
+@dataclass
+class Timing:
+    """Monotonic times of the run's milestones, and the leader's own report of its tick span."""
+
+    start: float = field(default_factory=time.monotonic)
+    tick0: float | None = None
+    end: float | None = None
+    leader: str = 'leader reported no tick span'
+
+    def startup(self) -> float:
+        return (self.tick0 if self.tick0 is not None else self.finished()) - self.start
+
+    def ticking(self) -> float:
+        return self.finished() - (self.tick0 if self.tick0 is not None else self.finished())
+
+    def finished(self) -> float:
+        return self.end if self.end is not None else time.monotonic()
+
+
+class Supervisor:
+    """Watches a started Bringup from its own rclpy node until the run ends; ``run()`` returns the exit code."""
+
+    def __init__(self, bringup: Bringup) -> None:
+        self.b = bringup
+        self.progress = Progress(bringup.cfg.ticks, not bringup.ns.no_progress)
+        self.timing = Timing()
+        self.ready: set[str] = set()
+        self.done: dict[str, float] = {}      # node name -> when it reported DONE
+
+    def on_status(self, msg: Any) -> None:
+        from uav_dmpc_msgs.msg import AgentStatus
+        if msg.state == AgentStatus.STATE_DONE:
+            self.done.setdefault(msg.node_name, time.monotonic())
+        if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING, AgentStatus.STATE_DONE):
+            self.ready.add(msg.node_name)
+        if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and self.timing.tick0 is None:
+            self.timing.tick0 = time.monotonic()
+        if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_DONE:
+            self.timing.leader = msg.message
+
+    def excuse_exit_hangs(self) -> None:
+        """A child that finished its run, then hung or watchdog-exited in DDS shutdown, keeps the run."""
+        for c in self.b.children:
+            if c.name not in self.done or c.name in self.b.excused:
+                continue
+            hung = c.poll() is None and time.monotonic() - self.done[c.name] > EXIT_GRACE
+            if hung:
+                c.kill(signal.SIGKILL)
+                c.proc.wait()
+            if hung or c.poll() not in (None, 0):
+                self.b.excused.add(c.name)
+                print(f'uav_dmpc.bringup: {c.name} finished its run but hung in DDS shutdown '
+                      f'({"killed" if hung else f"exit code {c.poll()}"}); its results are complete', file=sys.stderr)
+
+    def dead_children(self) -> list[Child]:
+        return [c for c in self.b.children if c.poll() not in (None, 0) and c.name not in self.b.excused]
+
+    def all_exited(self) -> bool:
+        return all(c.poll() == 0 or (c.name in self.b.excused and c.poll() is not None) for c in self.b.children)
+
+    def startup_timed_out(self) -> bool:
+        return self.timing.tick0 is None and time.monotonic() - self.timing.start > self.b.ns.startup_timeout
+
+    def check(self) -> int | None:
+        """One look at the run: None while it goes on, else the exit code it ended with."""
+        if self.b.stop_signal is not None:
+            self.progress.end()
+            print(f'uav_dmpc.bringup: {signal.Signals(self.b.stop_signal).name}: stopping {len(self.b.children)} '
+                  f'processes', file=sys.stderr)
+            return 128 + self.b.stop_signal
+        self.excuse_exit_hangs()
+        dead = self.dead_children()
+        if dead:
+            self.progress.end()
+            for c in dead:
+                print(f'uav_dmpc.bringup: {c.name} (pid {c.proc.pid}) died with exit code {c.poll()}; '
+                      f'log {c.log_path}:\n{c.tail()}', file=sys.stderr)
+            print('uav_dmpc.bringup: stopping the others', file=sys.stderr)
+            return RunFailed.exit_code
+        if self.all_exited():
+            return 0
+        if self.startup_timed_out():
+            self.progress.end()
+            waiting = sorted(c.name for c in self.b.children if c.name != 'leader' and c.name not in self.ready)
+            print(f'uav_dmpc.bringup: tick 0 did not start within {self.b.ns.startup_timeout:g} s; not READY '
+                  f'(publishers and subscriptions unmatched): {", ".join(waiting) or "none; the leader"}; '
+                  f'logs in {self.b.log_dir}', file=sys.stderr)
+            return RunFailed.exit_code
+        return None
+
+    def run(self) -> int:
+        """Start the children and watch them until the run ends; every child is gone when this returns."""
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        from .ros import interface
+        from .ros.shm import clean_after_exit
+        from .ros.swarm_node import shutdown_rclpy
+
+        os.environ.update(self.b.env)
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        node = rclpy.create_node('bringup')
+        node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,
+                                 interface.STATUS.profile())
+        node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,
+                                 interface.METRICS.profile())
+        self.b.start()
+        code = None
+        try:
+            while code is None:
+                rclpy.spin_once(node, timeout_sec=0.05)
+                code = self.check()
+        finally:
+            self.timing.end = time.monotonic()
+            killed = self.b.stop_all()
+            shutdown_rclpy(node)
+            # a killed child, and now and then two participants closing at once, leave Fast DDS files behind
+            clean_after_exit()
+        if killed:
+            print(f'uav_dmpc.bringup: killed after {STOP_GRACE:g} s: {", ".join(killed)}', file=sys.stderr)
+        self.progress.end()
+        return code

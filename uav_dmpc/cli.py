@@ -21,20 +21,31 @@ from .core.errors import EXIT_SIGNAL_BASE, InputError, UavDmpcError
 Main = Callable[[argparse.Namespace], int]
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 class Terminated(KeyboardInterrupt):
-    """SIGTERM (or another stop signal) raised like Ctrl-C, so every clean-up path for Ctrl-C runs."""
+    """Ctrl-C or SIGTERM, raised like Ctrl-C so every clean-up path for Ctrl-C runs."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
 
 
-_received: list[int] = []   # the stop signals seen: an exception raised inside C code may come back as another
+# The stop signals received. A handler's exception can be lost: CasADi runs Python's signal
+# handlers inside a solve and, inside its QP solver, takes the exception for a failed QP step.
+_received: list[int] = []
 
 
-def _raise_terminated(signum: int, _frame: FrameType | None) -> None:
+def _on_stop_signal(signum: int, _frame: FrameType | None) -> None:
     _received.append(signum)
     raise Terminated(signum)
+
+
+def raise_if_stopped() -> None:
+    """Raise the stop again if a signal came and its exception was lost in C code; call it between steps."""
+    if _received:
+        raise Terminated(_received[-1])
 
 
 def signal_exit_code(exc: KeyboardInterrupt) -> int:
@@ -88,7 +99,8 @@ def tool(prog: str, doc: str | None, build: Callable[[ArgumentParser], None]) ->
     def wrap(run: Main) -> Callable[..., int]:
         @functools.wraps(run)
         def main(args: Sequence[str] | None = None) -> int:
-            previous = signal.signal(signal.SIGTERM, _raise_terminated)
+            previous = {s: signal.signal(s, _on_stop_signal) for s in STOP_SIGNALS}
+            _received.clear()
             try:
                 ap = parser(prog, doc)
                 build(ap)
@@ -101,6 +113,7 @@ def tool(prog: str, doc: str | None, build: Callable[[ArgumentParser], None]) ->
                 print(f'{prog}: stopped by {signal.Signals(code - EXIT_SIGNAL_BASE).name}', file=sys.stderr)
                 return code
             finally:
-                signal.signal(signal.SIGTERM, previous)
+                for s, handler in previous.items():
+                    signal.signal(s, handler)
         return main
     return wrap

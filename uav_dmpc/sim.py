@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import add_config, add_lambda, add_run_length, tool
+from .cli import add_config, add_lambda, add_run_length, raise_if_stopped, tool
 from .core.config import load_config
 from .core.metrics import MetricsValue
 from .core.plan import Plan
@@ -29,10 +29,14 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--quiet', action='store_true', help='no progress line')
 
 
-def show_progress(ticks: int) -> TickCallback:
+def after_tick(ticks: int, show: bool) -> TickCallback:
+    """Between ticks: the progress line on a terminal, and a stop signal that C code may have swallowed."""
     def progress(k: int, _plans: dict[int, Plan], value: MetricsValue) -> None:
-        print(f'\rtick {k}/{ticks}  E1,1 {value.velocity_consistency:.3f}  E1,2 {value.position_matching:.3f}  '
-              f'E2 {value.communication_equilibrium:.3f}  E3 {value.safety:.3f}', end='', file=sys.stderr, flush=True)
+        if show:
+            print(f'\rtick {k}/{ticks}  E1,1 {value.velocity_consistency:.3f}  E1,2 {value.position_matching:.3f}  '
+                  f'E2 {value.communication_equilibrium:.3f}  E3 {value.safety:.3f}', end='', file=sys.stderr,
+                  flush=True)
+        raise_if_stopped()
     return progress
 
 
@@ -41,14 +45,14 @@ def main(ns: argparse.Namespace) -> int:
     cfg = load_config(find_config(ns.config)).with_overrides(obstacle_weight=ns.weight, ticks=ns.ticks)
     out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
     sim = Simulator(cfg)
-    progress = show_progress(cfg.ticks) if not ns.quiet and sys.stderr.isatty() else None
+    show = not ns.quiet and sys.stderr.isatty()
     try:
-        sim.run(on_tick=progress)
+        sim.run(on_tick=after_tick(cfg.ticks, show))
     except KeyboardInterrupt:
         print(f'\n{PROG}: stopped, writing the ticks flown so far', file=sys.stderr)
         raise
     finally:
-        if progress:
+        if show:
             print(file=sys.stderr)
         write_record(sim.partial_record, out)
         write_config(cfg, out)

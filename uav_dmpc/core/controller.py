@@ -33,6 +33,21 @@ FEASIBILITY_TOLERANCE = 1e-6
 _INTERRUPTED = 'KeyboardInterrupt'   # how CasADi reports a signal handler's exception raised during a call
 
 
+def _interruption(exc: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C or stop signal behind an error raised from inside CasADi, if that is what it is.
+
+    CasADi runs Python's signal handlers inside a solve (and calls Python from C to convert its
+    results), so a handler's KeyboardInterrupt comes back as a RuntimeError naming it, or as a
+    SystemError caused by it: an interruption, not a solver failure.
+    """
+    seen: BaseException | None = exc
+    while seen is not None:
+        if isinstance(seen, KeyboardInterrupt):
+            return seen
+        seen = seen.__cause__ or seen.__context__
+    return KeyboardInterrupt('interrupted during a solve') if _INTERRUPTED in str(exc) else None
+
+
 @dataclass(frozen=True)
 class LocalProblem:
     """What UAV i's problem (13)-(14) fixes for a whole run."""
@@ -320,26 +335,30 @@ class LocalMPC:
         d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
         return np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel()
 
-    def _run(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
-        n = self._n
-        try:
-            out = solver(x0=w0, p=p, **self._bounds)
-        except RuntimeError as exc:
-            # CasADi runs Python's signal handlers inside the solve and reports the exception they
-            # raised (Ctrl-C, a stop signal) as this text: it is an interruption, not a solver failure
-            if _INTERRUPTED in str(exc):
-                raise KeyboardInterrupt(f'solve of UAV {self.problem.uav_id} interrupted') from None
-            raise
+    def _call(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
+                                                                            float]:
+        """One solver call: the solution w, the constraints g at it, the solver's stats, the objective."""
+        out = solver(x0=w0, p=p, **self._bounds)
         try:
             stats = solver.stats()
         except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves
             stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
-        w = np.asarray(out['x']).ravel()
+        return np.asarray(out['x']).ravel(), np.asarray(out['g']).ravel(), stats, float(out['f'])
+
+    def _run(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
+        n = self._n
+        try:
+            w, g_all, stats, objective = self._call(solver, w0, p)
+        except (RuntimeError, SystemError) as exc:
+            stop = _interruption(exc)
+            if stop is None:
+                raise
+            raise stop from None
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
         ok = bool(stats.get('success', False)) and bool(np.all(np.isfinite(w)))
         if ok:
-            g = np.asarray(out['g']).ravel()[:self._n_phys]    # (14c), (14d), (14f) at the solution
+            g = g_all[:self._n_phys]                            # (14c), (14d), (14f) at the solution
             lim = self.problem.limits
             worst = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0),
                         np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
@@ -348,4 +367,4 @@ class LocalMPC:
             else:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
                 inputs = np.clip(inputs, self.problem.limits.input_min, self.problem.limits.input_max)
         # at the optimum s = max{g, 0}, so the solver's objective is J_i(k) of eq. (10)
-        return ok, inputs, status, int(stats.get('iter_count', 0)), float(out['f'])
+        return ok, inputs, status, int(stats.get('iter_count', 0)), objective

@@ -3,6 +3,8 @@ import textwrap
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_dmpc.core.config import load_config
 from uav_dmpc.core.errors import ConfigError
@@ -99,3 +101,49 @@ def test_overrides_validate(repo):
     assert cfg.with_overrides(obstacle_weight=43, ticks=10).obstacle_weight == 43
     with pytest.raises(ConfigError, match='--lambda'):
         cfg.with_overrides(obstacle_weight=float('nan'))
+
+
+@pytest.mark.parametrize('override, key, words', [
+    ('mpc: {horizn: 7}', 'mpc.horizn', "did you mean 'mpc.horizon'?"),
+    ('mpc: {solver: {backnd: sqp}}', 'mpc.solver.backnd', "did you mean 'mpc.solver.backend'?"),
+    ('safety: {obstacle_distanse: 2.5}', 'safety.obstacle_distanse', "did you mean 'safety.obstacle_distance'?"),
+    ('run: {tiks: 10}', 'run.tiks', "did you mean 'run.ticks'?"),
+])
+def test_a_typo_at_any_depth_names_the_closest_key(repo, tmp_path, override, key, words):
+    path = write(tmp_path, 'typo.yaml', f'include: {repo}/config/paper.yaml\n{override}\n')
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert err.value.key == key and words in str(err.value) and err.value.source == str(path.resolve())
+
+
+@pytest.mark.parametrize('override, key, words', [
+    ('mpc: {horizon: 100000}', 'mpc.horizon', 'GiB of memory'),     # numpy would ask for 1.3 TiB
+    ('mpc: {horizon: 300}', 'mpc.horizon', 'h of solver time'),
+    ('run: {duration: 400000}', 'run', 'GiB of memory'),
+])
+def test_a_run_too_large_for_the_machine_is_refused_before_it_allocates(repo, tmp_path, override, key, words):
+    import time
+    path = write(tmp_path, 'huge.yaml', f'include: {repo}/config/paper.yaml\n{override}\n')
+    start = time.monotonic()
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert time.monotonic() - start < 5
+    assert err.value.key == key and words in str(err.value) and 'the limit is' in str(err.value)
+    assert err.value.source == str(path.resolve())
+
+
+def test_too_many_ticks_on_the_command_line_are_refused(repo):
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    with pytest.raises(ConfigError, match='GiB of memory'):
+        cfg.with_overrides(ticks=10 ** 8)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.binary(max_size=300))
+def test_any_bytes_as_a_config_file_are_a_config_error(tmp_path_factory, data):
+    path = tmp_path_factory.mktemp('bytes') / 'any.yaml'
+    path.write_bytes(data)
+    try:
+        load_config(path)
+    except ConfigError as exc:
+        assert str(path.resolve()) in str(exc)

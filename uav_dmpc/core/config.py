@@ -6,6 +6,7 @@ Every error names the file that set the offending key and the key's dotted path.
 """
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Mapping
@@ -16,6 +17,7 @@ from typing import Any, NoReturn
 import numpy as np
 import yaml
 
+from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
 
@@ -112,6 +114,9 @@ class SwarmConfig:
             if ticks < 0:
                 raise ConfigError('--ticks', 'run.ticks', f'must be >= 0, got {ticks}')
             out = replace(out, ticks=int(ticks))
+            degree = max((out.graph.in_degree(u) for u in out.ids), default=0)
+            for _, message in budget_problems(len(out.uavs), out.horizon, out.ticks, degree, len(out.obstacles)):
+                raise ConfigError('--ticks', 'run.ticks', message)
         return out
 
 
@@ -352,16 +357,45 @@ def _solver(r: _Reader) -> SolverOptions:
                          max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1))
 
 
-KNOWN_TOP = {'run', 'dynamics', 'mpc', 'limits', 'safety', 'communication', 'leader', 'uavs',
-             'topology', 'obstacles'}
+# Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
+SCHEMA: dict[str, Any] = {
+    'run': {'duration': None, 'ticks': None, 'deadline': None},
+    'dynamics': {'dt': None},
+    'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None,
+            'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None}},
+    'limits': {'speed': None, 'height': None, 'input': None},
+    'safety': {'inter_uav_distance': None, 'obstacle_distance': None, 'detection_range': None},
+    'communication': {'transmit_power_dbm': None, 'noise_power_dbm': None, 'channel_gain_db': None,
+                      'bandwidth_hz': None},
+    'leader': {'initial_state': None},
+    'uavs': None,        # a list, checked entry by entry in _uavs
+    'topology': {'leader_links': None, 'edges': None},
+    'obstacles': None,
+}
+
+
+def _check_keys(r: _Reader, data: Mapping[str, Any], schema: Mapping[str, Any], prefix: str = '') -> None:
+    """Fail on the first key no schema entry names, with the closest known key (a typo is an error)."""
+    for key, value in data.items():
+        dotted = f'{prefix}{key}'
+        if key not in schema:
+            close = difflib.get_close_matches(str(key), list(schema), n=1, cutoff=0.5)
+            hint = f"did you mean '{prefix}{close[0]}'?" if close else f'expected one of {", ".join(sorted(schema))}'
+            r.fail(dotted, f'unknown key ({hint})')
+        if isinstance(schema[key], dict) and isinstance(value, dict):
+            _check_keys(r, value, schema[key], dotted + '.')
+
+
+def _check_budget(r: _Reader, cfg: SwarmConfig) -> None:
+    degree = max((cfg.graph.in_degree(u) for u in cfg.ids), default=0)
+    for key, message in budget_problems(len(cfg.uavs), cfg.horizon, cfg.ticks, degree, len(cfg.obstacles)):
+        r.fail(key, message)
 
 
 def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: str) -> SwarmConfig:
     """Validate a merged mapping into a SwarmConfig."""
     r = _Reader(data, origins, source)
-    for key in data:
-        if key not in KNOWN_TOP:
-            r.fail(key, f'unknown key (expected one of {", ".join(sorted(KNOWN_TOP))})')
+    _check_keys(r, data, SCHEMA)
     dt = r.number('dynamics.dt', positive=True)
     horizon = r.number('mpc.horizon', integer=True, minimum=1)
     speed = r.interval('limits.speed')
@@ -399,7 +433,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
             if not lo <= value <= hi:
                 r.fail(f'uavs[{u.id - 1}].initial_state',
                        f'initial {name} {value:g} is outside limits.{name} {[lo, hi]}')
-    return SwarmConfig(
+    cfg = SwarmConfig(
         source=str(source), dt=dt, horizon=horizon,
         obstacle_weight=r.number('mpc.obstacle_weight', minimum=0.0),
         terminal_weight=_terminal_weight(r),
@@ -407,6 +441,8 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         solver=_solver(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline)
+    _check_budget(r, cfg)
+    return cfg
 
 
 def load_config(path: str | Path) -> SwarmConfig:

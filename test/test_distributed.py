@@ -171,3 +171,59 @@ def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo
     assert 'uav6 finished its run but hung in DDS shutdown (killed); its results are complete' in stderr
     assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) == 11
     assert not live_children(str(tmp_path))
+
+
+def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tmp_path, sim60, domain_factory):
+    # one of each kind every 0.1 s on /uav3 for the whole run: 500 points, uav_id 99, NaN,
+    # UAV 5's plan, tick 10**9, the wrong dt (what used to crash agents or stall the metrics).
+    # UAV 3's 50 ms per solve stretches the 60 ticks to ~4 s: time for every node to discover the
+    # publisher, and the tick barrier keeps the result the simulator's.
+    domain = domain_factory()
+    helpers = Path(__file__).resolve().parent / 'helpers'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    hostile = subprocess.Popen([sys.executable, str(helpers / 'hostile.py'), '5'], env=env, stdout=subprocess.PIPE,
+                               text=True)
+    run = bringup(repo, tmp_path / 'run', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
+                  wait=False)
+    try:
+        assert hostile.stdout.readline().strip() == 'READY'   # uav1, uav5, leader, metrics, recorder subscribed
+        stdout, stderr = run.communicate(timeout=300)
+    finally:
+        hostile.kill()
+        hostile.wait()
+    assert run.returncode == 0, stderr
+    assert 'Traceback' not in stderr
+    assert_same_run(sim60, tmp_path / 'run')      # nothing foreign in trajectories.csv or metrics.csv
+    dropped = stdout[stdout.index('  invalid messages dropped: by 5 nodes'):]
+    for node in ('leader', 'metrics', 'recorder', 'uav1', 'uav5'):
+        assert f'    {node}: dropped ' in dropped, dropped
+    line = next(x for x in dropped.splitlines() if x.startswith('    metrics:'))
+    for kind in ('shape', 'uav_id', 'not-finite', 'tick', 'dt'):
+        assert kind in line, line
+    from uav_dmpc.storage.bag import deserialize, read_bag
+    plans = [deserialize(raw, t) for _, t, _, raw in read_bag(tmp_path / 'run-bag', {'/uav3/predicted_trajectory'})]
+    assert len(plans) == 61 and {p.uav_id for p in plans} == {3} and sorted(p.tick for p in plans) == list(range(61))
+
+
+def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_factory):
+    # bringup cannot clean up after SIGKILL: the nodes see their supervisor die (PR_SET_PDEATHSIG)
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', wait=False)
+    deadline = time.monotonic() + 60
+    log = Path(tag) / 'logs' / 'leader.log'
+    while not (log.exists() and 'tick 0' in log.read_text()):
+        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
+        time.sleep(0.2)
+    time.sleep(1.0)                              # five real-time ticks, scored and recorded
+    pids = [p for p in live_children(tag) if p != proc.pid]
+    assert len(pids) == 13                       # leader, 10 agents, metrics, recorder
+    proc.kill()
+    proc.wait()
+    killed = time.monotonic()
+    while any(os.path.exists(f'/proc/{p}') and not Path(f'/proc/{p}/stat').read_text().split()[2] == 'Z'
+              for p in pids):
+        assert time.monotonic() - killed < 2.0, f'left running: {live_children(tag)}'
+        time.sleep(0.05)
+    # and they stopped cleanly: the ticks scored so far are on disk, the bag is closed and valid
+    assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) >= 3
+    assert_bag_opens(tmp_path / 'run-bag', min_ticks=3)

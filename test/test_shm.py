@@ -30,12 +30,16 @@ def test_unlocked_segments_and_ports_go_locked_ones_stay(tmp_path):
     assert sorted(os.listdir(tmp_path)) == ['fastrtps_fedcba9876543210', 'fastrtps_fedcba9876543210_el', 'unrelated']
 
 
+# Lock-less files are judged in use by their name in /proc: the tests use port numbers (< 100)
+# no Fast DDS participant opens, so live runs on this machine cannot make them flaky.
+
+
 def test_lockless_files_go_but_fresh_ones_stay(tmp_path):
-    touch(tmp_path, 'fastrtps_port7410')
-    touch(tmp_path, 'fastrtps_port7412')
-    touch(tmp_path, 'fastrtps_port7414', age=0.0)   # being created by a peer right now
-    assert set(clean_zombies(tmp_path)) == {'fastrtps_port7410', 'fastrtps_port7412'}
-    assert os.listdir(tmp_path) == ['fastrtps_port7414']
+    touch(tmp_path, 'fastrtps_port11')
+    touch(tmp_path, 'fastrtps_port12')
+    touch(tmp_path, 'fastrtps_port14', age=0.0)   # being created by a peer right now
+    assert set(clean_zombies(tmp_path)) == {'fastrtps_port11', 'fastrtps_port12'}
+    assert os.listdir(tmp_path) == ['fastrtps_port14']
 
 
 def test_a_lockless_file_a_process_holds_open_stays():
@@ -57,7 +61,7 @@ def test_a_lockless_file_a_process_holds_open_stays():
 
 
 def test_a_fresh_zombie_is_reported_for_a_second_pass(tmp_path):
-    touch(tmp_path, 'fastrtps_port7009', age=0.0)
+    touch(tmp_path, 'fastrtps_port19', age=0.0)
     young = []
-    assert clean_zombies(tmp_path, young=young) == [] and young == ['fastrtps_port7009']
-    assert clean_zombies(tmp_path, min_age=0.0) == ['fastrtps_port7009']
+    assert clean_zombies(tmp_path, young=young) == [] and young == ['fastrtps_port19']
+    assert clean_zombies(tmp_path, min_age=0.0) == ['fastrtps_port19']

@@ -50,6 +50,10 @@ def report(b: Bringup, supervisor: Supervisor) -> None:
     print(f'start-up (processes + discovery) {t.startup():.2f} s, ticks {t.ticking():.2f} s '
           f'with shut-down ({t.leader})')
     print(format_summary(b.cfg, read_record(b.out, b.cfg.dt), 'distributed run'))
+    dropped = supervisor.dropped()
+    print(f'  invalid messages dropped: {"none" if not dropped else f"by {len(dropped)} nodes"}')
+    for line in dropped:
+        print(f'    {line}')
     print(f'  wrote {b.out}/trajectories.csv, {b.out}/metrics.csv, {b.out}/config.yaml')
 
 

@@ -26,7 +26,7 @@ import yaml
 from .core.config import load_config
 from .core.errors import BagError, InputError, RunFailed
 from .core.parameters import to_parameters
-from .ros.environment import dds_environment
+from .ros.environment import SUPERVISOR_PID, dds_environment
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
 from .storage.share import find_config
 
@@ -91,7 +91,7 @@ class Bringup:
         for uav in (*self.delays, *self.crashes, *ns.inject_exit_hang):
             if uav not in self.cfg.ids:
                 raise InputError(f'no tracking UAV {uav} in {self.cfg.source}')
-        self.env = dds_environment(domain_id=ns.domain_id)
+        self.env = {**dds_environment(domain_id=ns.domain_id), SUPERVISOR_PID: str(os.getpid())}
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
         if self.bag is not None and self.bag.exists():
             raise BagError(f'the bag folder {self.bag} exists already')
@@ -223,17 +223,24 @@ class Supervisor:
         self.timing = Timing()
         self.ready: set[str] = set()
         self.done: dict[str, float] = {}      # node name -> when it reported DONE
+        self.reports: dict[str, str] = {}     # node name -> its DONE message
 
     def on_status(self, msg: Any) -> None:
         from uav_dmpc_msgs.msg import AgentStatus
         if msg.state == AgentStatus.STATE_DONE:
             self.done.setdefault(msg.node_name, time.monotonic())
+            self.reports[msg.node_name] = msg.message
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING, AgentStatus.STATE_DONE):
             self.ready.add(msg.node_name)
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and self.timing.tick0 is None:
             self.timing.tick0 = time.monotonic()
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_DONE:
             self.timing.leader = msg.message
+
+    def dropped(self) -> list[str]:
+        """'node: dropped N invalid messages (...)' of every node that dropped some."""
+        return [f'{name}: {text[text.index("dropped"):]}' for name, text in sorted(self.reports.items())
+                if 'dropped' in text]
 
     def excuse_exit_hangs(self) -> None:
         """A child that finished its run, then hung or watchdog-exited in DDS shutdown, keeps the run."""
@@ -291,10 +298,11 @@ class Supervisor:
         from rclpy.signals import SignalHandlerOptions
 
         from .ros import interface
-        from .ros.shm import clean_after_exit
+        from .ros.shm import clean_after_exit, clean_zombies
         from .ros.swarm_node import shutdown_rclpy
 
         os.environ.update(self.b.env)
+        clean_zombies()   # what an earlier run left when it was killed (files in use are kept)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = rclpy.create_node('bringup')
         node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,

@@ -9,6 +9,7 @@ one received extrapolated with eq. (8), and flagged in the published message.
 """
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
@@ -48,7 +49,7 @@ class AgentNode(SwarmNode):
         self.expect(self.pub, len(nbrs) + 2 + self.extra_subscribers)   # neighbours, leader, metrics
         self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
         for j in nbrs:
-            self.expect(self.subscribe(interface.trajectory(j), self.on_neighbour), 1)
+            self.expect(self.subscribe(interface.trajectory(j), functools.partial(self.on_neighbour, j)), 1)
         self.leader_plans: dict[int, tuple[Any, float, Time]] = {}   # tick -> (states, arrival, header stamp)
         self.next_tick = 0
         self.late_count = 0
@@ -61,11 +62,16 @@ class AgentNode(SwarmNode):
             time.sleep(3600)
 
     def on_leader(self, msg: Any) -> None:
+        taken = msg.tick in self.leader_plans or msg.tick < self.next_tick
+        if not self.plan_ok(msg, 0, self.ticks_around(self.next_tick), duplicate=taken):
+            return
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
         self.try_solve()
 
-    def on_neighbour(self, msg: Any) -> None:
-        self.book.receive(msg.uav_id, msg.tick, msg_to_plan(msg).states)
+    def on_neighbour(self, j: int, msg: Any) -> None:
+        if not self.plan_ok(msg, j, self.ticks_around(self.next_tick), duplicate=self.book.has(j, int(msg.tick))):
+            return
+        self.book.receive(j, msg.tick, msg_to_plan(msg).states)
         self.try_solve()
 
     def try_solve(self, deadline_passed: bool = False) -> None:

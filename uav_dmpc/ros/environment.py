@@ -1,7 +1,10 @@
 """The DDS environment every uav_dmpc process runs in (set before rclpy starts)."""
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
+import sys
 from collections.abc import Mapping
 
 from ..storage.share import share_file
@@ -23,6 +26,25 @@ def dds_environment(env: Mapping[str, str] | None = None, domain_id: int | None 
         out['ROS_DOMAIN_ID'] = str(int(domain_id))
     out.setdefault('PYTHONUNBUFFERED', '1')
     return out
+
+
+SUPERVISOR_PID = 'UAV_DMPC_SUPERVISOR_PID'   # set by bringup for the processes it starts
+_PR_SET_PDEATHSIG = 1
+
+
+def exit_with_supervisor() -> None:
+    """Have the kernel send this process SIGTERM when its supervisor dies, even by SIGKILL.
+
+    For a node bringup started (SUPERVISOR_PID set): a node never flies on unsupervised.
+    SIGTERM is rclpy's clean stop, so the node still writes what it owes (CSVs, bag).
+    """
+    parent = os.environ.get(SUPERVISOR_PID)
+    if not parent or not sys.platform.startswith('linux'):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(parent):   # the supervisor died before the request was made
+        os.kill(os.getpid(), signal.SIGTERM)
 
 
 def apply_dds_environment(domain_id: int | None = None) -> None:

@@ -8,6 +8,7 @@ t0 + k dt. --rate max: tick k+1 as soon as every agent's tick-k plan has arrived
 """
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
@@ -29,7 +30,7 @@ class LeaderNode(SwarmNode):
         self.expect(self.pub, len(cfg.uavs) + 1 + self.extra_subscribers)
         self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
         for u in cfg.uavs:
-            self.expect(self.subscribe(interface.trajectory(u.id), self.on_plan), 1)
+            self.expect(self.subscribe(interface.trajectory(u.id), functools.partial(self.on_plan, u.id)), 1)
         self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
         self.ready_nodes: set[str] = set()
         self.subscribe(interface.STATUS, self.on_status)
@@ -47,8 +48,11 @@ class LeaderNode(SwarmNode):
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING):
             self.ready_nodes.add(msg.node_name)
 
-    def on_plan(self, msg: Any) -> None:
-        self.received.setdefault(msg.tick, set()).add(msg.uav_id)
+    def on_plan(self, uav_id: int, msg: Any) -> None:
+        taken = uav_id in self.received.get(msg.tick, ())
+        if not self.plan_ok(msg, uav_id, self.ticks_around(self.next_tick - 1), duplicate=taken):
+            return
+        self.received.setdefault(msg.tick, set()).add(uav_id)
         if self.rate == 'max' and self.t0 is not None:
             self.maybe_publish()
         self.maybe_finish()

@@ -10,6 +10,7 @@ time, a tick still incomplete when tick k+2 begins is scored with the UAVs prese
 """
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 from std_msgs.msg import Header
@@ -39,12 +40,17 @@ class MetricsNode(SwarmNode):
         self.expect(self.pub, self.extra_subscribers)
         self.expect(self.marker_pub, self.extra_subscribers)
         for uav in (0, *cfg.ids):
-            self.expect(self.subscribe(interface.trajectory(uav), self.on_plan), 1)
+            self.expect(self.subscribe(interface.trajectory(uav), functools.partial(self.on_plan, uav)), 1)
         self.pending: dict[int, dict[int, tuple[Plan, Header]]] = {}   # tick -> {uav: (Plan, header)}
+        self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1
         self.start_heartbeat()
 
-    def on_plan(self, msg: Any) -> None:
+    def on_plan(self, uav_id: int, msg: Any) -> None:
+        taken = (int(msg.tick), uav_id) in self.taken
+        if not self.plan_ok(msg, uav_id, self.ticks_around(self.scored + 1), duplicate=taken):
+            return
+        self.taken.add((int(msg.tick), uav_id))
         if msg.tick <= self.scored:
             # its tick was already scored without it: keep its row, say that the metric misses it
             self.record.add_plan(msg_to_plan(msg))

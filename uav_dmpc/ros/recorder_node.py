@@ -9,7 +9,9 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from uav_dmpc_msgs.msg import AgentStatus
+from rclpy.serialization import deserialize_message
+
+from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
 
 from ..core.errors import ConfigError
 from ..storage.bag import BagWriter
@@ -28,21 +30,41 @@ class RecorderNode(SwarmNode):
         # the bag's metadata records each topic with the QoS its publishers offer (the interface's)
         self.writer = BagWriter(path, {t.name: (t.type_name, t.qos.offered()) for t in run_topics})
         self.per_tick = [t.name for t in run_topics if t.per_tick]
+        self.plan_topics = {interface.trajectory(i).name: i for i in (0, *self.cfg.ids)}
+        self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
         for topic in run_topics:
             sub = self.subscribe(topic, self._callback(topic.name), raw=True)
             if topic is not interface.STATUS:
                 self.expect(sub, 1)
         self.start_heartbeat()
 
+    def valid(self, topic: str, data: bytes) -> bool:
+        """A plan is recorded only if it is valid and the first of its tick: nothing foreign enters the bag."""
+        if topic not in self.plan_topics:
+            return True
+        try:
+            msg = deserialize_message(data, PredictedTrajectory)
+        except Exception as exc:   # noqa: BLE001 - bytes that are not a PredictedTrajectory at all
+            self.drop(topic, f'not a PredictedTrajectory ({exc})')
+            return False
+        # the recorder follows no tick: the whole run's ticks are its window
+        if not self.plan_ok(msg, self.plan_topics[topic], (0, self.cfg.ticks),
+                            duplicate=(topic, int(msg.tick)) in self.taken):
+            return False
+        self.taken.add((topic, int(msg.tick)))
+        return True
+
     def _callback(self, topic: str) -> Callable[[bytes], None]:
         def on_message(data: bytes) -> None:
+            if not self.valid(topic, data):
+                return
             self.writer.write(topic, time.time_ns(), data)
             # per-tick data exist only once the leader started tick 0, i.e. after it heard us READY;
             # the latched /swarm/config may come earlier and must not end the heartbeat
             if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
                 self.publish_status(AgentStatus.STATE_RUNNING)
             if topic in self.per_tick and all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
-                self.finished = True
+                self.finish(f'{self.cfg.ticks + 1} ticks recorded', [])
         return on_message
 
     def on_exit(self) -> None:

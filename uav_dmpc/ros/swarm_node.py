@@ -29,7 +29,8 @@ from ..core.parameters import SCHEMA, from_parameters
 from ..storage.share import find_config
 from . import interface
 from .conversions import header
-from .environment import apply_dds_environment
+from .environment import apply_dds_environment, exit_with_supervisor
+from .validation import TICK_WINDOW, Drops, plan_problem
 
 RATES = ('realtime', 'max')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
@@ -69,6 +70,7 @@ class SwarmNode(Node):
         self.last_tick = 0
         self._expected: list[tuple[Any, int]] = []   # (entity, count) pairs that must match before READY
         self.finished = False
+        self.drops = Drops()
 
     def publisher(self, topic: interface.Topic) -> Publisher:
         """A publisher of ``topic`` with the interface's type and QoS."""
@@ -77,6 +79,28 @@ class SwarmNode(Node):
     def subscribe(self, topic: interface.Topic, callback: Callable[[Any], None], raw: bool = False) -> Subscription:
         """A subscription to ``topic`` with the interface's type and QoS (``raw``: the serialized bytes)."""
         return self.create_subscription(topic.msg_class, topic.name, callback, topic.profile(), raw=raw)
+
+    def ticks_around(self, tick: int) -> tuple[int, int]:
+        """The ticks a node expecting ``tick`` takes: TICK_WINDOW either side, within the run."""
+        return max(0, tick - TICK_WINDOW), min(self.cfg.ticks, tick + TICK_WINDOW)
+
+    def plan_ok(self, msg: Any, uav_id: int, ticks: tuple[int, int], duplicate: bool = False) -> bool:
+        """Whether a plan on UAV ``uav_id``'s topic, with a tick in ``ticks``, may be used.
+
+        Anything else is dropped and counted (ros.validation): a foreign or broken publisher
+        can make a node drop messages, never crash it or reach the core.
+        """
+        reason = plan_problem(msg, self.cfg, uav_id, ticks) or ('duplicate of a plan already taken' if duplicate
+                                                                else None)
+        if reason is None:
+            return True
+        self.drop(interface.trajectory(uav_id).name, reason)
+        return False
+
+    def drop(self, sender: str, reason: str) -> None:
+        self.drops.add(sender, reason)
+        self.get_logger().warning(f'dropped a message on {sender}: {reason} ({self.drops.total} so far)',
+                                  throttle_duration_sec=2.0)
 
     def _declare(self, name: str, default: Any, description: str, read_only: bool = False) -> None:
         self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
@@ -119,8 +143,8 @@ class SwarmNode(Node):
         self.create_timer(period, beat)
 
     def finish(self, message: str, publishers: Sequence[Publisher]) -> None:
-        """Report DONE, wait until every subscriber has the last messages, and stop spinning."""
-        self.publish_status(AgentStatus.STATE_DONE, message)
+        """Report DONE (with the messages dropped), wait until every subscriber has the last messages, stop."""
+        self.publish_status(AgentStatus.STATE_DONE, '; '.join(filter(None, (message, self.drops.summary()))))
         self.flush([*publishers, self._status_pub])
         self.finished = True
 
@@ -157,6 +181,7 @@ def run_node(factory: Callable[[], SwarmNode], args: list[str] | None = None) ->
     requested with Ctrl-C or SIGTERM is a normal end (0), as for any ROS node under a launcher.
     """
     apply_dds_environment()
+    exit_with_supervisor()
     rclpy.init(args=args)
     node = None
     code = 0

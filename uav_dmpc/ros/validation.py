@@ -1,0 +1,79 @@
+"""Every incoming plan is checked before any core code sees it; what fails is dropped and counted.
+
+A message on /uav{i}/predicted_trajectory is taken only if it is UAV i's (uav_id), has the
+run's shape (N_p + 1 states, N_p inputs) and dt, finite numbers, a known status, a tick
+within a window of the one the receiver expects, and is the first for its (UAV, tick). A
+dropped message never reaches the solver, the metrics or the record; the receiver counts
+it per sender and reason, logs it rate-limited, and reports the counts when it finishes.
+"""
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..core.config import SwarmConfig
+from ..core.plan import STATUS_NAMES
+
+# A receiver takes ticks within this many of the one it expects: a slow agent's queue stays
+# inside it (5 s at dt = 0.2 s), a tick of 10**9 from a foreign or broken publisher does not.
+TICK_WINDOW = 25
+
+
+def _finite(points: Iterable[Any]) -> bool:
+    return all(math.isfinite(p.x) and math.isfinite(p.y) and math.isfinite(p.z) for p in points)
+
+
+def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int]) -> str | None:
+    """Why a PredictedTrajectory on UAV ``uav_id``'s topic must be dropped, or None if it may be used.
+
+    ``ticks``: the window [first, last] of ticks the receiver can use now.
+    """
+    n = cfg.horizon
+    if int(msg.uav_id) != uav_id:
+        return f'uav_id {msg.uav_id} on the topic of UAV {uav_id}'
+    if len(msg.positions) != n + 1 or len(msg.velocities) != n + 1 or len(msg.accelerations) != n:
+        return (f'{len(msg.positions)} positions, {len(msg.velocities)} velocities, {len(msg.accelerations)} '
+                f'accelerations (the run has {n + 1}, {n + 1}, {n})')
+    if not msg.dt == cfg.dt:
+        return f'dt {msg.dt} (the run has {cfg.dt})'
+    if not (_finite(msg.positions) and _finite(msg.velocities) and _finite(msg.accelerations)):
+        return 'a state or input that is not finite'
+    if int(msg.status) not in STATUS_NAMES:
+        return f'unknown status {msg.status}'
+    first, last = ticks
+    if not first <= int(msg.tick) <= last:
+        return f'tick {msg.tick} outside [{first}, {last}]'
+    return None
+
+
+@dataclass
+class Drops:
+    """The messages a node dropped: sender -> reason -> count."""
+
+    counts: dict[str, Counter[str]] = field(default_factory=dict)
+
+    def add(self, sender: str, reason: str) -> None:
+        self.counts.setdefault(sender, Counter())[_kind(reason)] += 1
+
+    @property
+    def total(self) -> int:
+        return sum(sum(c.values()) for c in self.counts.values())
+
+    def summary(self) -> str:
+        """'dropped 3 invalid messages (/uav3/predicted_trajectory: 2 tick, 1 uav_id)' or ''."""
+        if not self.total:
+            return ''
+        parts = [f'{sender}: ' + ', '.join(f'{n} {kind}' for kind, n in sorted(c.items()))
+                 for sender, c in sorted(self.counts.items())]
+        return f'dropped {self.total} invalid messages ({"; ".join(parts)})'
+
+
+def _kind(reason: str) -> str:
+    """The reason's category (its first word, or the field it is about) for the counts."""
+    for kind in ('uav_id', 'positions', 'dt', 'finite', 'status', 'tick', 'duplicate'):
+        if kind in reason:
+            return {'positions': 'shape', 'finite': 'not-finite'}.get(kind, kind)
+    return 'other'

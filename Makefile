@@ -55,6 +55,7 @@ lint: setup   # also part of `make test` (test/test_lint.py)
 bench: setup
 	$(PY) bench/solver_backends.py
 	$(PY) bench/distributed_run.py
+	$(PY) bench/faults.py
 
 reproduce: setup
 	$(PY) -m uav_dmpc.reproduce

@@ -4,6 +4,8 @@
 run:
   duration: 40.0          # s = 200 ticks: the formation settles again after the second obstacle
   deadline: 0.5           # real time only: a neighbour plan later than 0.5 dt into a tick is extrapolated (eq. 8)
+  neighbour_timeout: 1.0  # s = 5 ticks: a UAV silent that long is lost (killed, frozen, cut off); its neighbours
+                          # re-plan without it. Long enough for a slow solve, short enough to keep --rate max moving.
 
 dynamics:
   dt: 0.2                 # Delta T (s), Table 2

@@ -10,6 +10,7 @@ sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from helpers.domains import allocate_domain_id  # noqa: E402 - after the path set-up above
+from helpers.runs import stop_started  # noqa: E402
 
 
 def pytest_configure(config):
@@ -28,3 +29,10 @@ def domain_factory():
 @pytest.fixture(scope='session')
 def repo():
     return REPO
+
+
+@pytest.fixture(autouse=True)
+def no_run_left_behind():
+    """A swarm a test started never outlives it (its domain id goes back to the pool)."""
+    yield
+    stop_started()

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from helpers.runs import assert_bag_opens, assert_same_run, bringup, live_children, simulate
+from helpers.runs import assert_bag_opens, assert_same_run, bringup, live_children, simulate, stop
 
 from uav_dmpc.storage.records import read_csv
 
@@ -102,9 +102,9 @@ def test_signal_stops_every_process_within_5_s(repo, tmp_path, domain_factory, s
     assert_bag_opens(tmp_path / 'run-bag', min_ticks=3)
 
 
-def test_a_crashed_agent_is_reported_and_the_rest_stopped(repo, tmp_path, domain_factory):
+def test_with_stop_a_crashed_agent_is_reported_and_the_rest_stopped(repo, tmp_path, domain_factory):
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
-                              '--inject-crash', '4:5')
+                              '--inject-crash', '4:5', '--on-agent-exit', 'stop')
     assert code == 1
     assert 'uav4' in stderr and 'died with exit code 3' in stderr and 'crashing at tick 5' in stderr
     assert 'Traceback' not in stderr
@@ -191,6 +191,7 @@ def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tm
     finally:
         hostile.kill()
         hostile.wait()
+        stop(run)
     assert run.returncode == 0, stderr
     assert 'Traceback' not in stderr
     assert_same_run(sim60, tmp_path / 'run')      # nothing foreign in trajectories.csv or metrics.csv
@@ -227,3 +228,63 @@ def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_f
     # and they stopped cleanly: the ticks scored so far are on disk, the bag is closed and valid
     assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) >= 3
     assert_bag_opens(tmp_path / 'run-bag', min_ticks=3)
+
+
+def assert_flew_on_without(run, cfg, lost, from_tick, ticks):
+    """Every UAV but ``lost`` flew every tick 0..ticks within (14c)-(14f); ``lost`` stopped at ``from_tick``."""
+    from uav_dmpc.core.checks import check_rows
+    from uav_dmpc.storage.records import read_record
+    rows = read_record(run, cfg.dt).trajectories
+    flown = {}
+    for r in rows:
+        flown.setdefault(r.uav, set()).add(r.tick)
+    for uav in (0, *cfg.ids):
+        if uav != lost:
+            assert flown[uav] == set(range(ticks + 1)), uav
+    assert flown[lost] and max(flown[lost]) < from_tick
+    report = check_rows(cfg, [r for r in rows if r.uav != lost])
+    assert report.ok(1e-6), report.worst
+    assert report.min_inter_uav > cfg.safety.inter_uav_distance
+    events = read_csv(run / 'events.csv')
+    assert [(e['uav'], e['event']) for e in events] == [(lost, 'lost')]
+    assert from_tick <= events[0]['tick'] <= from_tick + 1   # lost from the first tick it did not send
+    return report
+
+
+def test_a_lost_agent_does_not_ground_the_swarm_at_max_rate(repo, tmp_path, domain_factory):
+    from uav_dmpc.core.config import load_config
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
+                                   '--inject-crash', '4:20')
+    assert code == 3, stderr      # completed, degraded
+    assert 'uav4' in stderr and 'the swarm flies on without it' in stderr and 'Traceback' not in stderr
+    assert 'DEGRADED' in stdout and 'metrics: lost uav4 from tick 20' in stdout, stdout
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    assert_flew_on_without(tmp_path / 'run', cfg, 4, 20, 60)
+    for neighbour in (2, 6):        # N_4 = {2, 6} re-planned without it
+        assert 'neighbour uav4 silent for more than 1 s: lost' in (tmp_path / 'run' / 'logs' /
+                                                                   f'uav{neighbour}.log').read_text()
+    assert not live_children(str(tmp_path))
+
+
+def test_an_agent_killed_in_real_time_does_not_ground_the_swarm(repo, tmp_path, domain_factory):
+    from uav_dmpc.core.config import load_config
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '40', wait=False)
+    log = Path(tag) / 'logs' / 'leader.log'
+    deadline = time.monotonic() + 60
+    while not (log.exists() and 'tick 0' in log.read_text()):
+        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
+        time.sleep(0.1)
+    time.sleep(2.0)                              # ~10 ticks flown
+    victim = next(p for p in live_children(tag) if '__node:=uav7' in Path(f'/proc/{p}/cmdline').read_text())
+    os.kill(victim, signal.SIGKILL)
+    try:
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        stop(proc)
+    assert proc.returncode == 3, stderr
+    last = max(r['tick'] for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['uav'] == 7)
+    assert 5 <= last <= 20                        # the kill landed ~10 ticks in
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    assert_flew_on_without(tmp_path / 'run', cfg, 7, last + 1, 40)
+    assert 'died with exit code -9' in stderr

@@ -12,6 +12,7 @@ import signal
 import sys
 
 from .cli import add_config, add_lambda, add_run_length, tool
+from .core.errors import EXIT_DEGRADED
 from .core.summary import format_summary
 from .storage.records import read_record
 from .supervisor import Bringup, Supervisor
@@ -35,6 +36,9 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--no-record', action='store_true', help='do not record a bag')
     ap.add_argument('--startup-timeout', type=float, default=60.0, metavar='S',
                     help='give up when tick 0 has not started S seconds after launch (default 60)')
+    ap.add_argument('--on-agent-exit', choices=('continue', 'stop'), default='continue',
+                    help='continue (default): the swarm flies on without an agent that dies (exit 3, degraded); '
+                         'stop: stop the run (exit 1)')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')
@@ -54,6 +58,11 @@ def report(b: Bringup, supervisor: Supervisor) -> None:
     print(f'  invalid messages dropped: {"none" if not dropped else f"by {len(dropped)} nodes"}')
     for line in dropped:
         print(f'    {line}')
+    degraded = supervisor.degraded()
+    if degraded:
+        print('  DEGRADED: the swarm flew on without lost UAVs')
+        for line in degraded:
+            print(f'    {line}')
     print(f'  wrote {b.out}/trajectories.csv, {b.out}/metrics.csv, {b.out}/config.yaml')
 
 
@@ -66,7 +75,7 @@ def main(ns: argparse.Namespace) -> int:
           f'ROS_DOMAIN_ID={b.env.get("ROS_DOMAIN_ID", "0 (default)")}, logs in {b.log_dir}', flush=True)
     supervisor = Supervisor(b)
     code = supervisor.run()
-    if code == 0:
+    if code in (0, EXIT_DEGRADED):
         report(b, supervisor)
     if b.bag is not None and (b.bag / 'metadata.yaml').exists():
         print(f'  bag: {b.bag}')

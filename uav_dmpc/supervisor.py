@@ -24,7 +24,7 @@ from typing import IO, Any
 import yaml
 
 from .core.config import load_config
-from .core.errors import BagError, InputError, RunFailed
+from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
 from .ros.environment import SUPERVISOR_PID, dds_environment
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
@@ -224,6 +224,7 @@ class Supervisor:
         self.ready: set[str] = set()
         self.done: dict[str, float] = {}      # node name -> when it reported DONE
         self.reports: dict[str, str] = {}     # node name -> its DONE message
+        self.lost: dict[str, str] = {}        # agent -> what happened to it (the swarm flew on without it)
 
     def on_status(self, msg: Any) -> None:
         from uav_dmpc_msgs.msg import AgentStatus
@@ -257,10 +258,45 @@ class Supervisor:
                       f'({"killed" if hung else f"exit code {c.poll()}"}); its results are complete', file=sys.stderr)
 
     def dead_children(self) -> list[Child]:
-        return [c for c in self.b.children if c.poll() not in (None, 0) and c.name not in self.b.excused]
+        return [c for c in self.b.children
+                if c.poll() not in (None, 0) and c.name not in self.b.excused and c.name not in self.lost]
 
     def all_exited(self) -> bool:
-        return all(c.poll() == 0 or (c.name in self.b.excused and c.poll() is not None) for c in self.b.children)
+        return all(c.poll() == 0 or ((c.name in self.b.excused or c.name in self.lost) and c.poll() is not None)
+                   for c in self.b.children)
+
+    def fly_on_without(self, dead: list[Child]) -> list[Child]:
+        """With --on-agent-exit continue, a dead agent is lost and the run goes on; the rest are fatal."""
+        if self.b.ns.on_agent_exit != 'continue':
+            return dead
+        for c in [c for c in dead if c.name.startswith('uav')]:
+            self.lost[c.name] = f'died with exit code {c.poll()}'
+            self.progress.end()
+            print(f'uav_dmpc.bringup: {c.name} (pid {c.proc.pid}) died with exit code {c.poll()}; the swarm flies '
+                  f'on without it (--on-agent-exit continue); log {c.log_path}:\n{c.tail()}', file=sys.stderr)
+        return [c for c in dead if c.name not in self.lost]
+
+    def stop_stragglers(self) -> None:
+        """Once the leader and the metrics are done, a child that still has not finished is lost: killed."""
+        ends = [self.done.get(name) for name in ('leader', 'metrics')]
+        if None in ends or time.monotonic() - max(e for e in ends if e is not None) < EXIT_GRACE:
+            return
+        for c in self.b.children:
+            if c.poll() is None and c.name not in self.done:
+                c.kill(signal.SIGKILL)
+                c.proc.wait()
+                self.lost[c.name] = 'did not finish its run (frozen?): killed'
+                print(f'uav_dmpc.bringup: {c.name} did not finish its run {EXIT_GRACE:g} s after the others: killed',
+                      file=sys.stderr)
+
+    def degraded(self) -> list[str]:
+        """What made the run degraded: agents lost (by bringup) and UAVs the nodes lost ('lost uav4 from ...')."""
+        lines = [f'{name}: {why}' for name, why in sorted(self.lost.items())]
+        for name in ('leader', 'metrics'):
+            text = self.reports.get(name, '')
+            if 'lost ' in text:
+                lines.append(f'{name}: {text[text.index("lost "):].split(";")[0]}')
+        return lines
 
     def startup_timed_out(self) -> bool:
         return self.timing.tick0 is None and time.monotonic() - self.timing.start > self.b.ns.startup_timeout
@@ -273,7 +309,8 @@ class Supervisor:
                   f'processes', file=sys.stderr)
             return 128 + self.b.stop_signal
         self.excuse_exit_hangs()
-        dead = self.dead_children()
+        self.stop_stragglers()
+        dead = self.fly_on_without(self.dead_children())
         if dead:
             self.progress.end()
             for c in dead:
@@ -282,7 +319,7 @@ class Supervisor:
             print('uav_dmpc.bringup: stopping the others', file=sys.stderr)
             return RunFailed.exit_code
         if self.all_exited():
-            return 0
+            return EXIT_DEGRADED if self.degraded() else 0
         if self.startup_timed_out():
             self.progress.end()
             waiting = sorted(c.name for c in self.b.children if c.name != 'leader' and c.name not in self.ready)

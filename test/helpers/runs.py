@@ -28,7 +28,27 @@ def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', re
             stdout, stderr = proc.communicate(timeout=30)
             pytest.fail(f'bringup did not finish within 300 s:\n{stderr}')
         return proc.returncode, stdout, stderr
+    STARTED.append(proc)
     return proc
+
+
+STARTED = []   # every bringup started with wait=False; conftest stops those still running after each test
+
+
+def stop_started():
+    while STARTED:
+        stop(STARTED.pop())
+
+
+def stop(proc, timeout=30):
+    """Stop a bringup started with wait=False if it still runs (a test never leaves a swarm behind)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
 
 
 def simulate(repo, out, ticks, config='config/paper.yaml'):

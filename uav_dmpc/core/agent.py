@@ -19,6 +19,7 @@ class TrackingAgent:
     def __init__(self, cfg: SwarmConfig, uav_id: int, form: str = 'epigraph') -> None:
         self.cfg = cfg
         self.uav_id = uav_id
+        self.form = form
         self.problem = local_problem(cfg, uav_id)
         self.mpc = LocalMPC(self.problem, form=form)
         self.state = cfg.uav(uav_id).initial_state.copy()
@@ -30,6 +31,15 @@ class TrackingAgent:
     @property
     def neighbour_ids(self) -> tuple[int, ...]:
         return self.problem.neighbour_ids
+
+    def drop_neighbour(self, j: int) -> None:
+        """Fly on without neighbour j (lost): eq. (7) and (14f) over the remaining neighbours only.
+
+        N_i changes, and with it the parameters of the local problem: its solver is built again.
+        """
+        remaining = tuple(n for n in self.neighbour_ids if n != j)
+        self.problem = local_problem(self.cfg, self.uav_id, remaining)
+        self.mpc = LocalMPC(self.problem, form=self.form)
 
     def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""

@@ -91,6 +91,7 @@ class SwarmConfig:
     obstacles: np.ndarray = field(compare=False)   # (No, 2)
     ticks: int = 0                  # the run flies ticks 0..ticks
     deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
+    neighbour_timeout: float = 1.0  # s: a UAV silent this long is lost; the others fly on without it
 
     @property
     def ids(self) -> tuple[int, ...]:
@@ -359,7 +360,7 @@ def _solver(r: _Reader) -> SolverOptions:
 
 # Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
 SCHEMA: dict[str, Any] = {
-    'run': {'duration': None, 'ticks': None, 'deadline': None},
+    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None},
     'dynamics': {'dt': None},
     'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None,
             'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None}},
@@ -427,6 +428,9 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     deadline = r.number('run.deadline', 0.5, positive=True)
     if deadline >= 1.0:
         r.fail('run.deadline', 'must be a fraction of dt in (0, 1)')
+    neighbour_timeout = r.number('run.neighbour_timeout', 1.0, positive=True)
+    if neighbour_timeout < dt:
+        r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
     for u in uavs:
         for name, lo, hi, value in (('height', *height, u.initial_state[2]),
                                     ('speed', *speed, float(np.linalg.norm(u.initial_state[3:])))):
@@ -440,7 +444,8 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         limits=Limits(*speed, *height, *inputs), safety=safety, communication=comm,
         solver=_solver(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
-        uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline)
+        uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
+        neighbour_timeout=neighbour_timeout)
     _check_budget(r, cfg)
     return cfg
 

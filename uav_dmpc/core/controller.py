@@ -66,9 +66,9 @@ class LocalProblem:
     solver: SolverOptions
 
 
-def local_problem(cfg: SwarmConfig, uav_id: int) -> LocalProblem:
-    """UAV ``uav_id``'s LocalProblem from a SwarmConfig."""
-    nbrs = cfg.graph.neighbours(uav_id)
+def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | None = None) -> LocalProblem:
+    """UAV ``uav_id``'s LocalProblem from a SwarmConfig (with ``neighbours`` instead of N_i if given)."""
+    nbrs = cfg.graph.neighbours(uav_id) if neighbours is None else neighbours
     return LocalProblem(
         uav_id=uav_id, dt=cfg.dt, horizon=cfg.horizon, limits=cfg.limits, safety=cfg.safety,
         terminal_weight=cfg.terminal_weight, leader_link=cfg.graph.b(uav_id),

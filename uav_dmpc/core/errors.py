@@ -6,6 +6,7 @@ print one of these as a single ``prog: error: ...`` line and exit with its ``exi
 - 0: success
 - 1: the run failed (:class:`RunFailed`)
 - 2: bad input: configuration, arguments, paths, bags (:class:`ConfigError`, :class:`InputError`)
+- 3: the run completed, degraded: UAVs were lost on the way (bringup)
 - 128 + N: stopped by signal N (130 for Ctrl-C, 143 for SIGTERM)
 """
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
+EXIT_DEGRADED = 3
 EXIT_SIGNAL_BASE = 128
 
 

@@ -30,6 +30,11 @@ class NeighbourBook:
     def has(self, uav_id: int, tick: int) -> bool:
         return tick in self._plans[uav_id] or tick == INITIAL
 
+    def forget(self, uav_id: int) -> None:
+        """Stop following ``uav_id`` (a lost neighbour)."""
+        self._plans.pop(uav_id, None)
+        self._initial.pop(uav_id, None)
+
     def forget_before(self, tick: int) -> None:
         """Drop plans older than ``tick`` (keeps the newest one of each neighbour)."""
         for plans in self._plans.values():

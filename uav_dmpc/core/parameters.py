@@ -39,6 +39,7 @@ SCHEMA = {
     'solver_max_iterations': ('int', 'solver iteration limit'),
     'ticks': ('int', 'the run flies ticks 0..ticks'),
     'deadline': ('float', 'real time: a plan is late after this fraction of dt'),
+    'neighbour_timeout': ('float', 'seconds of silence after which a UAV is lost and flown without'),
     'leader_initial_state': ('float[]', 'x_r(0) = [p, v] of the tracked UAV'),
     'uav_ids': ('int[]', 'tracking UAV ids 1..M'),
     'uav_initial_states': ('float[]', 'x_i(0), 6 per UAV in uav_ids order'),
@@ -66,7 +67,7 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'channel_gain_db': com.channel_gain_db, 'bandwidth_hz': com.bandwidth_hz,
         'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
-        'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline),
+        'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
         'leader_initial_state': _floats(cfg.leader_initial_state),
         'uav_ids': [int(u.id) for u in cfg.uavs],
         'uav_initial_states': _floats([u.initial_state for u in cfg.uavs]),
@@ -112,7 +113,7 @@ def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
         raise ConfigError(source, 'uav_ids', f'{len(ids)} ids, {len(states)} initial states, {len(offsets)} offsets')
     tw = list(p['terminal_weight'])
     data = {
-        'run': {'ticks': p['ticks'], 'deadline': p['deadline']},
+        'run': {'ticks': p['ticks'], 'deadline': p['deadline'], 'neighbour_timeout': p['neighbour_timeout']},
         'dynamics': {'dt': p['dt']},
         'mpc': {'horizon': p['horizon'], 'obstacle_weight': p['obstacle_weight'],
                 'terminal_weight': [tw[i:i + 6] for i in range(0, 36, 6)] if len(tw) == 36 else tw,

@@ -22,6 +22,7 @@ from ..core.errors import ConfigError
 from ..core.neighbours import NeighbourBook
 from . import interface
 from .conversions import msg_to_plan, plan_to_msg
+from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
 
 
@@ -54,6 +55,8 @@ class AgentNode(SwarmNode):
         self.next_tick = 0
         self.late_count = 0
         self.deadline_timer: Any = None
+        self.neighbours = Liveness(nbrs, cfg.neighbour_timeout)
+        self.create_timer(0.1, self.watch_neighbours)
         self.start_heartbeat()
 
     def on_exit(self) -> None:
@@ -69,10 +72,27 @@ class AgentNode(SwarmNode):
         self.try_solve()
 
     def on_neighbour(self, j: int, msg: Any) -> None:
+        if j in self.neighbours.lost:
+            return      # flown without since it was lost
         if not self.plan_ok(msg, j, self.ticks_around(self.next_tick), duplicate=self.book.has(j, int(msg.tick))):
             return
+        self.neighbours.heard(j)
         self.book.receive(j, msg.tick, msg_to_plan(msg).states)
         self.try_solve()
+
+    def watch_neighbours(self) -> None:
+        """Drop the neighbours silent for run.neighbour_timeout; re-plan without them."""
+        k = self.next_tick
+        behind = [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
+        silent = self.neighbours.newly_lost(time.monotonic(), behind, k - 1)
+        for j in silent:
+            self.agent.drop_neighbour(j)
+            self.book.forget(j)
+            self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} silent for more than '
+                                      f'{self.cfg.neighbour_timeout:g} s: lost, re-planning with '
+                                      f'{list(self.agent.neighbour_ids)}')
+        if silent:
+            self.try_solve()
 
     def try_solve(self, deadline_passed: bool = False) -> None:
         while not self.finished and self.next_tick in self.leader_plans:
@@ -122,7 +142,8 @@ class AgentNode(SwarmNode):
         self.last_tick = k
         self.next_tick = k + 1
         if k >= self.cfg.ticks:
-            self.finish(f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} late plans', [self.pub])
+            self.finish('; '.join(filter(None, (f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} '
+                                                f'late plans', self.neighbours.summary()))), [self.pub])
 
 
 def main(args: list[str] | None = None) -> int:

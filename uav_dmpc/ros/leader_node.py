@@ -17,6 +17,7 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.leader import Leader
 from . import interface
 from .conversions import config_to_msg, plan_to_msg
+from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
 
 
@@ -29,6 +30,7 @@ class LeaderNode(SwarmNode):
         self.pub = self.publisher(interface.trajectory(0))
         self.expect(self.pub, len(cfg.uavs) + 1 + self.extra_subscribers)
         self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
+        self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)   # the tick barrier stops waiting for lost ones
         for u in cfg.uavs:
             self.expect(self.subscribe(interface.trajectory(u.id), functools.partial(self.on_plan, u.id)), 1)
         self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
@@ -53,12 +55,23 @@ class LeaderNode(SwarmNode):
         if not self.plan_ok(msg, uav_id, self.ticks_around(self.next_tick - 1), duplicate=taken):
             return
         self.received.setdefault(msg.tick, set()).add(uav_id)
+        self.agents.heard(uav_id)
         if self.rate == 'max' and self.t0 is not None:
             self.maybe_publish()
         self.maybe_finish()
 
     def all_in(self, tick: int) -> bool:
-        return len(self.received.get(tick, ())) == len(self.cfg.uavs)
+        """Every live agent's tick plan arrived."""
+        return set(self.agents.alive()) <= self.received.get(tick, set())
+
+    def watch_agents(self) -> None:
+        if not self.received:
+            return
+        awaited = max(self.received)      # the newest tick some agent sent: who has not is behind
+        behind = [i for i in self.agents.alive() if i not in self.received[awaited]]
+        for i in self.agents.newly_lost(time.monotonic(), behind, awaited):
+            self.get_logger().warning(f'tick {self.next_tick - 1}: uav{i} silent for more than '
+                                      f'{self.cfg.neighbour_timeout:g} s: lost, the ticks go on without it')
 
     def on_timer(self) -> None:
         if self.t0 is None:
@@ -70,6 +83,7 @@ class LeaderNode(SwarmNode):
                                        f'{self.t0 - self.started_at:.2f} s: tick 0')
                 self.maybe_publish()
             return
+        self.watch_agents()
         self.maybe_publish()
         self.maybe_finish()
 
@@ -96,7 +110,8 @@ class LeaderNode(SwarmNode):
             return
         late_limit = self.t0 + (k + 2) * self.cfg.dt
         if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
-            self.finish(f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s', [self.pub])
+            self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s',
+                                                self.agents.summary()))), [self.pub])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -11,6 +11,7 @@ time, a tick still incomplete when tick k+2 begins is scored with the UAVs prese
 from __future__ import annotations
 
 import functools
+import time
 from typing import Any
 
 from std_msgs.msg import Header
@@ -20,9 +21,10 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.metrics import SwarmEvaluator
 from ..core.plan import Plan
 from ..core.records import RunRecord
-from ..storage.records import write_record
+from ..storage.records import write_events, write_record
 from . import interface
 from .conversions import metrics_to_msg, msg_to_plan
+from .liveness import Liveness
 from .markers import swarm_markers
 from .swarm_node import SwarmNode, run_node
 
@@ -44,6 +46,9 @@ class MetricsNode(SwarmNode):
         self.pending: dict[int, dict[int, tuple[Plan, Header]]] = {}   # tick -> {uav: (Plan, header)}
         self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1
+        # a tick is scored once every live UAV's plan is in; a UAV silent for neighbour_timeout is lost
+        self.uavs = Liveness((0, *cfg.ids), cfg.neighbour_timeout)
+        self.create_timer(0.1, self.watch_uavs)
         self.start_heartbeat()
 
     def on_plan(self, uav_id: int, msg: Any) -> None:
@@ -51,6 +56,7 @@ class MetricsNode(SwarmNode):
         if not self.plan_ok(msg, uav_id, self.ticks_around(self.scored + 1), duplicate=taken):
             return
         self.taken.add((int(msg.tick), uav_id))
+        self.uavs.heard(uav_id)           # a late plan is slow, not lost
         if msg.tick <= self.scored:
             # its tick was already scored without it: keep its row, say that the metric misses it
             self.record.add_plan(msg_to_plan(msg))
@@ -58,10 +64,24 @@ class MetricsNode(SwarmNode):
             return
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)
-        self.pending.setdefault(msg.tick, {})[msg.uav_id] = (msg_to_plan(msg), msg.header)
-        expected = len(self.cfg.uavs) + 1
+        self.pending.setdefault(msg.tick, {})[uav_id] = (msg_to_plan(msg), msg.header)
+        self.score_ready()
+
+    def watch_uavs(self) -> None:
+        if not self.pending:
+            return
+        oldest = min(self.pending)                    # the tick to score next: who has not sent it is behind
+        behind = [i for i in self.uavs.alive() if i not in self.pending[oldest]]
+        for i in self.uavs.newly_lost(time.monotonic(), behind, oldest):
+            self.get_logger().warning(f'tick {self.scored + 1}: uav{i} silent for more than '
+                                      f'{self.cfg.neighbour_timeout:g} s: lost, scoring the UAVs alive')
+            self.score_ready()
+
+    def score_ready(self) -> None:
+        """Score, in order, the ticks every live UAV has sent (in real time also those two ticks overdue)."""
+        alive = set(self.uavs.alive())
         for tick in sorted(self.pending):
-            complete = len(self.pending[tick]) == expected
+            complete = alive <= set(self.pending[tick])
             overdue = self.rate == 'realtime' and 0 in self.pending[tick] and \
                 any(t >= tick + 2 for t in self.pending)
             if complete or overdue:
@@ -91,11 +111,14 @@ class MetricsNode(SwarmNode):
         self.scored = tick
         self.last_tick = tick
         if tick >= self.cfg.ticks:
-            self.finish(f'{tick + 1} ticks scored', [self.pub, self.marker_pub])
+            self.finish('; '.join(filter(None, (f'{tick + 1} ticks scored', self.uavs.summary()))),
+                        [self.pub, self.marker_pub])
 
     def on_exit(self) -> None:
         if self.out_dir:
             write_record(self.record, self.out_dir)
+            write_events([(tick, uav, 'lost', f'silent for more than {self.cfg.neighbour_timeout:g} s')
+                          for uav, tick in sorted(self.uavs.lost.items())], self.out_dir)
 
 
 def main(args: list[str] | None = None) -> int:

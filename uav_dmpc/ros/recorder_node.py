@@ -2,7 +2,8 @@
 
 Serialized messages as received (raw subscriptions, nothing re-encoded), closed and valid on
 a normal end, Ctrl-C, SIGTERM or a crashed peer. It ends by itself once every per-tick topic
-holds its K+1 messages, and logs the counts it wrote.
+holds its K+1 messages, or a second after /swarm/metrics holds them (a lost UAV sends no
+more), and logs the counts it wrote.
 """
 from __future__ import annotations
 
@@ -17,6 +18,8 @@ from ..core.errors import ConfigError
 from ..storage.bag import BagWriter
 from . import interface
 from .swarm_node import SwarmNode, run_node
+
+GRACE = 1.0   # s after the last tick's metrics for the plans still in flight
 
 
 class RecorderNode(SwarmNode):
@@ -63,9 +66,19 @@ class RecorderNode(SwarmNode):
             # the latched /swarm/config may come earlier and must not end the heartbeat
             if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
                 self.publish_status(AgentStatus.STATE_RUNNING)
-            if topic in self.per_tick and all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
+            if topic not in self.per_tick or self.finished:
+                return
+            if all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
                 self.finish(f'{self.cfg.ticks + 1} ticks recorded', [])
+            elif topic == interface.METRICS.name and self.writer.counts[topic] >= self.cfg.ticks + 1:
+                # the last tick is scored; plans still in flight get a grace period, lost UAVs send none
+                self.create_timer(GRACE, self.finish_incomplete)
         return on_message
+
+    def finish_incomplete(self) -> None:
+        if not self.finished:
+            short = [t for t in self.per_tick if self.writer.counts[t] < self.cfg.ticks + 1]
+            self.finish(f'{self.cfg.ticks + 1} ticks recorded, fewer on {", ".join(short)}', [])
 
     def on_exit(self) -> None:
         self.writer.close()

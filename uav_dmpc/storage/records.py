@@ -16,7 +16,9 @@ from ..core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, MetricsRow, RunR
 
 TRAJECTORIES_CSV = 'trajectories.csv'
 METRICS_CSV = 'metrics.csv'
-_TEXT_COLUMNS = {'status'}
+EVENTS_CSV = 'events.csv'            # what happened to the swarm: a UAV lost, from which tick
+EVENT_COLUMNS = ('tick', 'uav', 'event', 'detail')
+_TEXT_COLUMNS = {'status', 'event', 'detail'}
 _INT_COLUMNS = {'tick', 'uav'}
 
 
@@ -36,6 +38,13 @@ def write_record(record: RunRecord, out_dir: str | Path) -> Path:
     _write(out / TRAJECTORIES_CSV, TRAJECTORY_COLUMNS, record.sorted_trajectories())
     _write(out / METRICS_CSV, METRICS_COLUMNS, record.sorted_metrics())
     return out
+
+
+def write_events(events: Iterable[tuple[int, int, str, str]], out_dir: str | Path) -> Path:
+    """OUT/events.csv: one (tick, uav, event, detail) row per event, in tick order (a header alone: none)."""
+    path = Path(out_dir) / EVENTS_CSV
+    _write(path, EVENT_COLUMNS, sorted(events))
+    return path
 
 
 def read_record(folder: str | Path, dt: float) -> RunRecord:

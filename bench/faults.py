@@ -1,0 +1,159 @@
+"""Faults a real swarm meets, injected for real, and what the swarm does: the figures of docs/reliability.md.
+
+1. An agent crashes at tick 20 of a --rate max run (--inject-crash 4:20).
+2. An agent is killed (SIGKILL) 2 s into a real-time run.
+3. A hostile publisher sends six kinds of invalid plans on /uav3 during a --rate max run.
+4. bringup itself is killed (SIGKILL) during a real-time run.
+
+For each: how long until the others re-planned without the lost UAV (from the nodes' own log
+stamps), the exit code, the min distances of the UAVs that flew on, E1,2 at the end, the drops.
+
+    python bench/faults.py [--domain-id 88]
+"""
+import argparse
+import os
+import re
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+from uav_dmpc.core.checks import check_rows  # noqa: E402
+from uav_dmpc.core.config import load_config  # noqa: E402
+from uav_dmpc.storage.records import read_csv, read_record  # noqa: E402
+
+CFG = load_config(REPO / 'config' / 'paper.yaml')
+STAMP = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$')
+
+
+def start(out, domain, *extra):
+    cmd = [sys.executable, '-m', 'uav_dmpc.bringup', 'paper.yaml', '--domain-id', str(domain), '--out', str(out),
+           '--no-progress', *extra]
+    return subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def log_lines(out, pattern):
+    """(unix time, node, text) of every log line of the run matching ``pattern``."""
+    found = []
+    for path in (out / 'logs').glob('*.log'):
+        for line in path.read_text(errors='replace').splitlines():
+            m = STAMP.match(line)
+            if m and re.search(pattern, m.group(3)):
+                found.append((float(m.group(1)), m.group(2), m.group(3)))
+    return sorted(found)
+
+
+def wait_for_tick0(out, proc):
+    log = out / 'logs' / 'leader.log'
+    end = time.monotonic() + 60
+    while not (log.exists() and 'tick 0' in log.read_text()):
+        if proc.poll() is not None or time.monotonic() > end:
+            raise SystemExit(f'the run did not start: {proc.communicate()[1]}')
+        time.sleep(0.05)
+
+
+def flew_on(out, lost):
+    rows = [r for r in read_record(out, CFG.dt).trajectories if r.uav != lost]
+    report = check_rows(CFG, rows)
+    metrics = read_csv(out / 'metrics.csv')
+    return (f'constraints {"hold" if report.ok() else "VIOLATED"}, min inter-UAV {report.min_inter_uav:.2f} m, '
+            f'min neighbours {report.min_neighbour:.2f} m, min obstacle {report.min_obstacle:.2f} m, '
+            f'fallbacks {report.fallbacks}, E1,2 at the end {metrics[-1]["position_matching"]:.4f}')
+
+
+def replan_delay(out, victim, since):
+    lost = log_lines(out, rf'neighbour {victim} silent')
+    barrier = log_lines(out, rf'^tick \d+: {victim} silent')
+    first = min((t for t, _, _ in lost), default=None)
+    b = min((t for t, _, _ in barrier), default=None)
+    return (f'neighbours re-planned without {victim} {first - since:.2f} s after it stopped '
+            f'({", ".join(sorted({n for _, n, _ in lost}))}); leader/metrics stopped waiting after '
+            f'{b - since:.2f} s' if first and b else 'no re-plan logged')
+
+
+def crash_at_max_rate(base, domain):
+    out = base / 'crash'
+    proc = start(out, domain, '--rate', 'max', '--ticks', '100', '--inject-crash', '4:20')
+    _, stderr = proc.communicate(timeout=300)
+    crashed = log_lines(out, 'crashing at tick 20')[0][0]
+    print(f'1. agent crash, --rate max: exit {proc.returncode}; {replan_delay(out, "uav4", crashed)}')
+    print(f'   {flew_on(out, 4)}')
+
+
+def kill_in_real_time(base, domain):
+    out = base / 'kill'
+    proc = start(out, domain, '--ticks', '100')
+    wait_for_tick0(out, proc)
+    time.sleep(2.0)
+    victim = next(int(p) for p in os.listdir('/proc') if p.isdigit() and Path(f'/proc/{p}/cmdline').exists()
+                  and f'{out}' in Path(f'/proc/{p}/cmdline').read_text(errors='replace')
+                  and '__node:=uav7' in Path(f'/proc/{p}/cmdline').read_text(errors='replace'))
+    killed = time.time()
+    os.kill(victim, signal.SIGKILL)
+    proc.communicate(timeout=300)
+    print(f'2. agent SIGKILL, real time: exit {proc.returncode}; {replan_delay(out, "uav7", killed)}')
+    print(f'   {flew_on(out, 7)}')
+
+
+def hostile_publisher(base, domain):
+    out = base / 'hostile'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    hostile = subprocess.Popen([sys.executable, str(REPO / 'test' / 'helpers' / 'hostile.py'), '5'], env=env,
+                               stdout=subprocess.PIPE, text=True)
+    proc = start(out, domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05', '--record',
+                 str(base / 'hostile-bag'))
+    stdout, _ = proc.communicate(timeout=300)
+    hostile.kill()
+    sim = base / 'sim'
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', '60', '--out', str(sim), '--quiet'],
+                   cwd=REPO, check=True, capture_output=True)
+    a = {(r.tick, r.uav): r for r in read_record(sim, CFG.dt).trajectories}
+    worst = max(abs(getattr(r, c) - getattr(a[(r.tick, r.uav)], c)) for r in read_record(out, CFG.dt).trajectories
+                for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz'))
+    drops = [line.strip() for line in stdout.splitlines() if ': dropped ' in line]
+    print(f'3. hostile publisher (6 kinds every 0.1 s on /uav3), --rate max: exit {proc.returncode}; largest state '
+          f'difference to the simulator {worst:.3g} m')
+    for line in drops:
+        print(f'   {line}')
+
+
+def kill_bringup(base, domain):
+    out = base / 'killbringup'
+    proc = start(out, domain, '--ticks', '200')
+    wait_for_tick0(out, proc)
+    time.sleep(1.0)
+    children = [int(p) for p in os.listdir('/proc') if p.isdigit() and int(p) != proc.pid
+                and Path(f'/proc/{p}/cmdline').exists()
+                and str(out) in Path(f'/proc/{p}/cmdline').read_text(errors='replace')]
+    proc.kill()
+    proc.wait()
+    t0 = time.monotonic()
+
+    def alive(p):
+        try:
+            return Path(f'/proc/{p}/stat').read_text().split()[2] != 'Z'
+        except OSError:
+            return False
+    while any(alive(p) for p in children) and time.monotonic() - t0 < 30:
+        time.sleep(0.01)
+    print(f'4. SIGKILL of bringup: its {len(children)} children gone after {time.monotonic() - t0:.2f} s; '
+          f'{len(read_csv(out / "metrics.csv"))} ticks scored and written, bag '
+          f'{"closed" if (out / "bag" / "metadata.yaml").exists() else "NOT closed"}')
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--domain-id', type=int, default=88)
+    ns = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp)
+        for n, fault in enumerate((crash_at_max_rate, kill_in_real_time, hostile_publisher, kill_bringup)):
+            fault(base, ns.domain_id + n)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,48 @@
+"""Which UAVs of a run are still alive, as one node sees them.
+
+A UAV is behind when the node waits for its plan of a tick (others have sent theirs, or the
+node needs it to go on). A UAV behind for ``run.neighbour_timeout`` seconds without sending a
+plan (killed, frozen, cut off) is lost from the tick it was first behind on; the node goes on
+without it: an agent re-plans with the rest of N_i, the leader's tick barrier and the metrics
+stop waiting for it. The clock runs from when a UAV fell behind, and a plan from it stops the
+clock: while the --rate max barrier waits for one lost UAV every UAV is silent, but only that
+one is behind; and the slowest agent of each tick is behind but never silent for long. Each
+node decides alone, from its own clock.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class Liveness:
+    def __init__(self, ids: Iterable[int], timeout: float) -> None:
+        self.ids = tuple(ids)
+        self.timeout = timeout
+        self.behind_since: dict[int, tuple[float, int]] = {}   # uav -> (when, tick) it fell behind
+        self.lost: dict[int, int] = {}                          # uav -> the tick from which it is lost
+
+    def heard(self, uav: int) -> None:
+        """A plan from ``uav``: it is making progress, its clock stops."""
+        self.behind_since.pop(uav, None)
+
+    def newly_lost(self, now: float, behind: Iterable[int], tick: int) -> list[int]:
+        """Update with the UAVs behind now (waiting on their plan of ``tick``); the ones lost by it."""
+        late = set(behind)
+        for i in list(self.behind_since):
+            if i not in late:
+                del self.behind_since[i]
+        out = []
+        for i in self.ids:
+            if i in late and i not in self.lost:
+                since, first_tick = self.behind_since.setdefault(i, (now, tick))
+                if now - since > self.timeout:
+                    self.lost[i] = first_tick
+                    out.append(i)
+        return out
+
+    def alive(self) -> tuple[int, ...]:
+        return tuple(i for i in self.ids if i not in self.lost)
+
+    def summary(self) -> str:
+        """'lost uav4 from tick 20, uav7 from tick 31' or ''."""
+        return ('lost ' + ', '.join(f'uav{i} from tick {k}' for i, k in sorted(self.lost.items()))) if self.lost else ''

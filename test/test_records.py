@@ -29,3 +29,10 @@ def test_a_record_reads_back_bit_for_bit(tmp_path):
     assert back.metrics == record.sorted_metrics()
     assert [(r.tick, r.uav) for r in back.trajectories] == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2)]
     assert back.trajectories[2].status == 'fallback' and back.metrics[0].min_obstacle_distance == math.inf
+
+
+def test_two_runs_started_in_the_same_second_get_two_folders(tmp_path):
+    from uav_dmpc.storage.runs import new_run_dir
+    folders = [new_run_dir('bringup', tmp_path) for _ in range(3)]
+    assert len(set(folders)) == 3 and all(f.is_dir() for f in folders)
+    assert folders[1].name == folders[0].name + '-1'

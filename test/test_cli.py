@@ -101,6 +101,7 @@ def test_bringup_argument_errors(paths, tmp_path):
     assert_bad_input(run_tool('bringup', 'paper.yaml', '--record', paths['folder'], '--out', tmp_path / 'r'),
                      'bringup', 'exists already')
     assert_bad_input(run_tool('bringup', 'paper.yaml', '--ticks', 'ten'), 'bringup', 'invalid int value')
+    assert_bad_input(run_tool('bringup', 'paper.yaml', '--namespace', 'a b'), 'bringup', 'not a ROS namespace')
 
 
 def test_sim_and_tune_argument_errors():

@@ -37,6 +37,33 @@ def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim6
     assert_same_run(sim60, tmp_path / 'run')
 
 
+def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(repo, tmp_path, sim60,
+                                                                               domain_factory):
+    domain = domain_factory()
+    a = bringup(repo, tmp_path / 'a', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
+                wait=False)
+    log = tmp_path / 'a' / 'logs' / 'leader.log'
+    deadline = time.monotonic() + 60
+    while not (log.exists() and 'tick 0' in log.read_text()):
+        assert time.monotonic() < deadline and a.poll() is None, 'the first run did not start'
+        time.sleep(0.05)
+    code, _, stderr = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60')
+    assert code == 2 and stderr.strip().splitlines()[-1] == (
+        f'python -m uav_dmpc.bringup: error: another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace /; '
+        'start this one with --namespace NAME or --domain-id N')
+    code, stdout, stderr = bringup(repo, tmp_path / 'c', domain, '--rate', 'max', '--ticks', '60',
+                                   '--namespace', 'second')
+    assert code == 0, stderr
+    _, stderr = a.communicate(timeout=300)
+    assert a.returncode == 0, stderr
+    assert_same_run(sim60, tmp_path / 'a')        # each with exactly its solo result
+    assert_same_run(sim60, tmp_path / 'c')
+    from uav_dmpc.storage.bag import read_bag
+    topics = {t for t, _, _, _ in read_bag(tmp_path / 'c-bag')}
+    assert '/second/uav3/predicted_trajectory' in topics and '/second/swarm/config' in topics
+    assert not [t for t in topics if not t.startswith('/second/')]
+
+
 def test_two_runs_on_different_domains_do_not_see_each_other(repo, tmp_path, sim60, domain_factory):
     a = bringup(repo, tmp_path / 'a', domain_factory(), '--rate', 'max', '--ticks', '60', wait=False)
     b = bringup(repo, tmp_path / 'b', domain_factory(), '--rate', 'max', '--ticks', '60', wait=False)

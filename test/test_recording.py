@@ -124,7 +124,7 @@ def test_the_bag_records_each_topic_with_the_qos_its_publishers_use(recorded):
     with Reader(recorded / 'bag') as reader:
         offered = {c.topic: c.ext.offered_qos_profiles[0] for c in reader.connections}
     for topic in interface.run_topics(range(1, 11)):
-        qos = offered[topic.name]
+        qos = offered[interface.absolute(topic.name)]
         assert qos.depth == topic.qos.depth, topic.name
         assert (qos.durability.name == 'TRANSIENT_LOCAL') == topic.qos.latched, topic.name
         assert qos.reliability.name == 'RELIABLE'

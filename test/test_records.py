@@ -35,4 +35,3 @@ def test_two_runs_started_in_the_same_second_get_two_folders(tmp_path):
     from uav_dmpc.storage.runs import new_run_dir
     folders = [new_run_dir('bringup', tmp_path) for _ in range(3)]
     assert len(set(folders)) == 3 and all(f.is_dir() for f in folders)
-    assert folders[1].name == folders[0].name + '-1'

@@ -27,6 +27,9 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_run_length(ap)
     add_lambda(ap)
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
+    ap.add_argument('--namespace', default='/', metavar='NS',
+                    help='ROS namespace of the run: its topics are /NS/uav{i}/..., /NS/swarm/... (default /); '
+                         'two runs in one domain need two namespaces')
     ap.add_argument('--out', default=None,
                     help='the run folder: CSVs, config.yaml, params.yaml, logs/ and bag/ '
                          '(default runs/<UTC time>-bringup)')

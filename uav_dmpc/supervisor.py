@@ -27,10 +27,14 @@ from .core.config import load_config
 from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
 from .ros.environment import SUPERVISOR_PID, dds_environment
+from .ros.interface import check_namespace
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
 from .storage.share import find_config
 
 EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is killed (DDS shutdown hang)
+# s to look for another run in the same domain and namespace before starting: discovery of a live
+# run takes ~0.17 s here (fast-discovery profile); only a start with nothing else there waits it all
+DISCOVERY_WINDOW = 0.75
 STOP_GRACE = 3.0   # s between SIGINT and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 MAX_DOMAIN_ID = 232   # the largest ROS_DOMAIN_ID Fast DDS maps to valid UDP ports on Linux
 
@@ -39,10 +43,11 @@ class Child:
     """One node's process, its output going to LOG_DIR/<name>.log."""
 
     def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
-                 log_dir: Path) -> None:
+                 log_dir: Path, namespace: str = '/') -> None:
         self.name = name
         self.log_path = log_dir / f'{name}.log'
-        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '--params-file', str(params_file)]
+        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '-r', f'__ns:={namespace}',
+               '--params-file', str(params_file)]
         for key, value in params.items():
             cmd += ['-p', f'{key}:={value}']
         self.log: IO[bytes] = open(self.log_path, 'wb')
@@ -91,6 +96,7 @@ class Bringup:
         for uav in (*self.delays, *self.crashes, *ns.inject_exit_hang):
             if uav not in self.cfg.ids:
                 raise InputError(f'no tracking UAV {uav} in {self.cfg.source}')
+        self.namespace = check_namespace(ns.namespace)
         self.env = {**dds_environment(domain_id=ns.domain_id), SUPERVISOR_PID: str(os.getpid())}
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
         if self.bag is not None and self.bag.exists():
@@ -136,7 +142,8 @@ class Bringup:
         write_config(self.cfg, self.out)
 
         def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
-            self.children.append(Child(name, module, params_file, {**common, **extra}, self.env, self.log_dir))
+            self.children.append(Child(name, module, params_file, {**common, **extra}, self.env, self.log_dir,
+                                       self.namespace))
 
         if self.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
@@ -225,6 +232,19 @@ class Supervisor:
         self.done: dict[str, float] = {}      # node name -> when it reported DONE
         self.reports: dict[str, str] = {}     # node name -> its DONE message
         self.lost: dict[str, str] = {}        # agent -> what happened to it (the swarm flew on without it)
+
+    def refuse_beside_another_run(self, node: Any) -> None:
+        """InputError if a run is live in this domain and namespace: the two would take each other's plans."""
+        import rclpy
+
+        from .ros import interface
+        end = time.monotonic() + DISCOVERY_WINDOW
+        while time.monotonic() < end:
+            if node.count_publishers(interface.STATUS.name) or node.count_publishers(interface.CONFIG.name):
+                domain = self.b.env.get('ROS_DOMAIN_ID', '0')
+                raise InputError(f'another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace '
+                                 f'{self.b.namespace}; start this one with --namespace NAME or --domain-id N')
+            rclpy.spin_once(node, timeout_sec=0.02)
 
     def on_status(self, msg: Any) -> None:
         from uav_dmpc_msgs.msg import AgentStatus
@@ -341,14 +361,15 @@ class Supervisor:
         os.environ.update(self.b.env)
         clean_zombies()   # what an earlier run left when it was killed (files in use are kept)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node('bringup')
+        node = rclpy.create_node('bringup', namespace=self.b.namespace)
         node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,
                                  interface.STATUS.profile())
         node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,
                                  interface.METRICS.profile())
-        self.b.start()
         code = None
         try:
+            self.refuse_beside_another_run(node)
+            self.b.start()
             while code is None:
                 rclpy.spin_once(node, timeout_sec=0.05)
                 code = self.check()

@@ -2,7 +2,9 @@
 
 The nodes, the recorder (and so the bag's metadata), replay, `topic echo`, bringup and the
 tests all take their topics from here; ``conversions`` turns their messages into core
-objects and back. Names follow the ROS conventions (lower case, one namespace per UAV).
+objects and back. Names follow the ROS conventions (lower case, one namespace per UAV) and
+are relative: they resolve in the run's namespace (bringup --namespace NS gives /NS/swarm/...;
+the default namespace / gives the names below).
 
 | topic                         | type                                  | QoS                          |
 | ----------------------------- | ------------------------------------- | ---------------------------- |
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -79,16 +82,16 @@ STATUS_TYPE = 'uav_dmpc_msgs/msg/AgentStatus'
 MARKERS_TYPE = 'visualization_msgs/msg/MarkerArray'
 CONFIG_TYPE = 'std_msgs/msg/String'
 
-STATUS = Topic('/swarm/status', STATUS_TYPE, STATUS_QOS, per_tick=False)
-METRICS = Topic('/swarm/metrics', METRICS_TYPE, TICK_QOS, per_tick=True)
-MARKERS = Topic('/swarm/markers', MARKERS_TYPE, TICK_QOS, per_tick=True)
-CONFIG = Topic('/swarm/config', CONFIG_TYPE, CONFIG_QOS, per_tick=False)
+STATUS = Topic('swarm/status', STATUS_TYPE, STATUS_QOS, per_tick=False)
+METRICS = Topic('swarm/metrics', METRICS_TYPE, TICK_QOS, per_tick=True)
+MARKERS = Topic('swarm/markers', MARKERS_TYPE, TICK_QOS, per_tick=True)
+CONFIG = Topic('swarm/config', CONFIG_TYPE, CONFIG_QOS, per_tick=False)
 SWARM_TOPICS = (METRICS, MARKERS, STATUS, CONFIG)
 
 
 def trajectory(uav_id: int) -> Topic:
-    """/uav{i}/predicted_trajectory; uav 0 is the tracked UAV (the leader)."""
-    return Topic(f'/uav{int(uav_id)}/predicted_trajectory', TRAJECTORY_TYPE, TICK_QOS, per_tick=True)
+    """uav{i}/predicted_trajectory; uav 0 is the tracked UAV (the leader)."""
+    return Topic(f'uav{int(uav_id)}/predicted_trajectory', TRAJECTORY_TYPE, TICK_QOS, per_tick=True)
 
 
 def run_topics(uav_ids: Iterable[int]) -> list[Topic]:
@@ -96,12 +99,34 @@ def run_topics(uav_ids: Iterable[int]) -> list[Topic]:
     return [trajectory(0), *(trajectory(i) for i in uav_ids), *SWARM_TOPICS]
 
 
+def is_topic(name: str, topic: Topic) -> bool:
+    """Whether a full name (/NS/swarm/config, from a bag or the graph) is ``topic`` of some run."""
+    return name == topic.name or name.endswith('/' + topic.name)
+
+
 def qos_of(topic_name: str) -> TopicQos:
-    """The QoS of a topic of a run by its name (a per-tick QoS for topics that are not the run's)."""
+    """The QoS of a topic of a run by its full name (a per-tick QoS for topics that are not the run's)."""
     for t in SWARM_TOPICS:
-        if t.name == topic_name:
+        if is_topic(topic_name, t):
             return t.qos
     return TICK_QOS
+
+
+def absolute(name: str, namespace: str = '/') -> str:
+    """The full name of a relative interface name in ``namespace`` ('swarm/status' in /b: /b/swarm/status)."""
+    return f'{namespace.rstrip("/")}/{name}'
+
+
+NAMESPACE = re.compile(r'^(/[A-Za-z][A-Za-z0-9_]*)+$|^/$')
+
+
+def check_namespace(namespace: str) -> str:
+    """A ROS namespace (/ or /name[/name...]); InputError naming the rule otherwise."""
+    ns = namespace if namespace.startswith('/') else '/' + namespace
+    if not NAMESPACE.match(ns):
+        raise InputError(f'--namespace {namespace!r} is not a ROS namespace (names of letters, digits and _, '
+                         'each starting with a letter, separated by /)')
+    return ns
 
 
 def message_class(type_name: str) -> Any:

@@ -25,8 +25,8 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
     plans_by_tick: dict[int, dict[int, Plan]] = {}
     recorded_metrics: dict[int, MetricsValue] = {}
     for topic, msgtype, _, raw in read_bag(path):
-        if topic == interface.CONFIG.name:
-            config = msg_to_config(deserialize(raw, msgtype), f'{path} {interface.CONFIG.name}')
+        if interface.is_topic(topic, interface.CONFIG):
+            config = msg_to_config(deserialize(raw, msgtype), f'{path} {topic}')
         elif msgtype == interface.TRAJECTORY_TYPE:
             p = msg_to_plan(deserialize(raw, msgtype))
             plans_by_tick.setdefault(p.tick, {})[p.uav_id] = p
@@ -34,7 +34,7 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
             m = deserialize(raw, msgtype)
             recorded_metrics[int(m.tick)] = msg_to_metrics(m)
     if config is None:
-        raise BagError(f'{path}: the bag has no {interface.CONFIG.name} message (not a uav_dmpc run?)')
+        raise BagError(f'{path}: the bag has no /swarm/config message (not a uav_dmpc run?)')
     evaluator = SwarmEvaluator(config)
     record = RunRecord(config.dt)
     for tick in sorted(plans_by_tick):

@@ -30,13 +30,15 @@ class RecorderNode(SwarmNode):
         if not path:
             raise ConfigError('parameter bag', 'bag', 'is not set')
         run_topics = interface.run_topics(self.cfg.ids)
+        full = {t.name: self.resolve_topic_name(t.name) for t in run_topics}   # in the run's namespace
         # the bag's metadata records each topic with the QoS its publishers offer (the interface's)
-        self.writer = BagWriter(path, {t.name: (t.type_name, t.qos.offered()) for t in run_topics})
-        self.per_tick = [t.name for t in run_topics if t.per_tick]
-        self.plan_topics = {interface.trajectory(i).name: i for i in (0, *self.cfg.ids)}
+        self.writer = BagWriter(path, {full[t.name]: (t.type_name, t.qos.offered()) for t in run_topics})
+        self.per_tick = [full[t.name] for t in run_topics if t.per_tick]
+        self.plan_topics = {full[interface.trajectory(i).name]: i for i in (0, *self.cfg.ids)}
+        self.metrics_topic = full[interface.METRICS.name]
         self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
         for topic in run_topics:
-            sub = self.subscribe(topic, self._callback(topic.name), raw=True)
+            sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
             if topic is not interface.STATUS:
                 self.expect(sub, 1)
         self.start_heartbeat()
@@ -70,7 +72,7 @@ class RecorderNode(SwarmNode):
                 return
             if all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
                 self.finish(f'{self.cfg.ticks + 1} ticks recorded', [])
-            elif topic == interface.METRICS.name and self.writer.counts[topic] >= self.cfg.ticks + 1:
+            elif topic == self.metrics_topic and self.writer.counts[topic] >= self.cfg.ticks + 1:
                 # the last tick is scored; plans still in flight get a grace period, lost UAVs send none
                 self.create_timer(GRACE, self.finish_incomplete)
         return on_message

@@ -94,7 +94,7 @@ class SwarmNode(Node):
                                                                 else None)
         if reason is None:
             return True
-        self.drop(interface.trajectory(uav_id).name, reason)
+        self.drop(self.resolve_topic_name(interface.trajectory(uav_id).name), reason)
         return False
 
     def drop(self, sender: str, reason: str) -> None:

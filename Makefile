@@ -56,6 +56,7 @@ bench: setup
 	$(PY) bench/solver_backends.py
 	$(PY) bench/distributed_run.py
 	$(PY) bench/faults.py
+	$(PY) bench/message_loss.py
 
 reproduce: setup
 	$(PY) -m uav_dmpc.reproduce

@@ -3,6 +3,7 @@
 Equal to the simulator, robust to delays, crashes and signals, isolated by domain id.
 """
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -84,7 +85,8 @@ def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, doma
     for uav in (1, 5):
         text = (logs / f'uav{uav}.log').read_text()
         assert 'plans of [3] late, extrapolated with eq. (8)' in text
-    assert 'late' not in (logs / 'uav9.log').read_text()   # not a neighbour of 3
+    uav9 = (logs / 'uav9.log').read_text()      # not a neighbour of 3: nothing late, nothing extrapolated
+    assert 'extrapolated' not in uav9 and '0 late plans' in uav9
     # and flagged in the published messages (read back from the run's bag)
     from uav_dmpc.storage.bag import deserialize, read_bag
     flags = {}
@@ -315,3 +317,33 @@ def test_an_agent_killed_in_real_time_does_not_ground_the_swarm(repo, tmp_path, 
     cfg = load_config(repo / 'config' / 'paper.yaml')
     assert_flew_on_without(tmp_path / 'run', cfg, 7, last + 1, 40)
     assert 'died with exit code -9' in stderr
+
+
+def test_thirty_percent_of_plans_lost_in_real_time_the_swarm_stays_safe(repo, tmp_path, domain_factory):
+    from uav_dmpc.core.checks import check_rows
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.storage.records import read_record
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '40', '--drop-rate', '0.3',
+                                   '--drop-seed', '1')
+    events = read_csv(tmp_path / 'run' / 'events.csv')
+    still_lost = {e['uav'] for e in events if e['event'] == 'lost'} - {e['uav'] for e in events
+                                                                       if e['event'] == 'rejoined'}
+    assert code == (3 if still_lost else 0), stderr     # a link silent for 1 s loses a UAV until it is heard again
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    rows = read_record(tmp_path / 'run', cfg.dt).trajectories
+    assert {(r.tick, r.uav) for r in rows} == {(k, u) for k in range(41) for u in range(11)}
+    report = check_rows(cfg, rows)
+    assert report.ok(1e-6), report.worst
+    assert all(m['safety'] == 1.0 for m in read_csv(tmp_path / 'run' / 'metrics.csv'))
+    logs = ''.join((tmp_path / 'run' / 'logs' / f'uav{i}.log').read_text() for i in cfg.ids)
+    lost = sum(int(x) for x in re.findall(r'(\d+) neighbour plans lost to --drop-rate', stdout + logs))
+    received = sum(len(cfg.graph.neighbours(i)) for i in cfg.ids) * 41     # one plan per neighbour and tick
+    assert 0.2 < lost / received < 0.4, lost / received
+    assert 'extrapolated with eq. (8)' in logs
+
+
+def test_drop_rate_is_refused_at_max_rate_and_outside_0_1(repo, tmp_path, domain_factory):
+    for extra, words in ((('--rate', 'max', '--drop-rate', '0.1'), 'needs --rate realtime'),
+                         (('--drop-rate', '1.5'), 'must be in [0, 1)')):
+        code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), *extra)
+        assert code == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr

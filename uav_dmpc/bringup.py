@@ -49,6 +49,9 @@ def build(ap: argparse.ArgumentParser) -> None:
                     help='testing: make agent UAV exit with an error at TICK')
     ap.add_argument('--inject-exit-hang', action='append', default=[], type=int, metavar='UAV',
                     help='testing: make agent UAV hang after its last tick')
+    ap.add_argument('--drop-rate', type=float, default=0.0, metavar='P',
+                    help='testing: every agent loses this fraction of its neighbours\' plans, at random (real time)')
+    ap.add_argument('--drop-seed', type=int, default=0, metavar='S', help='testing: the seed of --drop-rate')
 
 
 def report(b: Bringup, supervisor: Supervisor) -> None:

@@ -96,6 +96,11 @@ class Bringup:
         for uav in (*self.delays, *self.crashes, *ns.inject_exit_hang):
             if uav not in self.cfg.ids:
                 raise InputError(f'no tracking UAV {uav} in {self.cfg.source}')
+        if not 0.0 <= ns.drop_rate < 1.0:
+            raise InputError(f'--drop-rate must be in [0, 1), got {ns.drop_rate:g}')
+        if ns.drop_rate and ns.rate == 'max':
+            # at --rate max a tick waits for every neighbour plan: a lost one is waited for, not extrapolated
+            raise InputError('--drop-rate needs --rate realtime (at --rate max a lost plan stalls the tick)')
         self.namespace = check_namespace(ns.namespace)
         self.env = {**dds_environment(domain_id=ns.domain_id), SUPERVISOR_PID: str(os.getpid())}
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
@@ -134,6 +139,9 @@ class Bringup:
             extra['debug_crash_tick'] = self.crashes[uav]
         if uav in self.ns.inject_exit_hang:
             extra['debug_hang_on_exit'] = 'true'
+        if self.ns.drop_rate:
+            extra['debug_drop_rate'] = self.ns.drop_rate
+            extra['debug_drop_seed'] = self.ns.drop_seed
         return extra
 
     def start(self) -> None:

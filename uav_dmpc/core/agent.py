@@ -41,6 +41,12 @@ class TrackingAgent:
         self.problem = local_problem(self.cfg, self.uav_id, remaining)
         self.mpc = LocalMPC(self.problem, form=self.form)
 
+    def add_neighbour(self, j: int) -> None:
+        """Take neighbour j (of the graph's N_i) back after it was dropped: it rejoined."""
+        nbrs = tuple(n for n in self.cfg.graph.neighbours(self.uav_id) if n in (*self.neighbour_ids, j))
+        self.problem = local_problem(self.cfg, self.uav_id, nbrs)
+        self.mpc = LocalMPC(self.problem, form=self.form)
+
     def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""
         if self.previous is None:

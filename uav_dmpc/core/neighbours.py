@@ -30,6 +30,10 @@ class NeighbourBook:
     def has(self, uav_id: int, tick: int) -> bool:
         return tick in self._plans[uav_id] or tick == INITIAL
 
+    def follow(self, uav_id: int, tick: int, states: np.ndarray) -> None:
+        """Follow ``uav_id`` again (a neighbour that rejoined), from its plan of ``tick``."""
+        self._plans[uav_id] = {tick: states}
+
     def forget(self, uav_id: int) -> None:
         """Stop following ``uav_id`` (a lost neighbour)."""
         self._plans.pop(uav_id, None)

@@ -10,6 +10,7 @@ one received extrapolated with eq. (8), and flagged in the published message.
 from __future__ import annotations
 
 import functools
+import random
 import time
 from typing import Any
 
@@ -32,6 +33,8 @@ class AgentNode(SwarmNode):
         self._declare('debug_solve_delay', 0.0, 'testing: extra seconds spent in every solve')
         self._declare('debug_crash_tick', -1, 'testing: exit with an error at this tick (-1: never)')
         self._declare('debug_hang_on_exit', False, 'testing: hang after the last tick, as a DDS shutdown deadlock does')
+        self._declare('debug_drop_rate', 0.0, 'testing: the fraction of neighbour plans this UAV loses, at random')
+        self._declare('debug_drop_seed', 0, 'testing: the seed of those losses (with the UAV id)')
         cfg = self.cfg
         if self.uav_id not in cfg.ids:
             raise ConfigError(cfg.source, 'uav_id', f'{self.uav_id} is not a tracking UAV of this configuration')
@@ -56,6 +59,13 @@ class AgentNode(SwarmNode):
         self.late_count = 0
         self.deadline_timer: Any = None
         self.neighbours = Liveness(nbrs, cfg.neighbour_timeout)
+        self.drop_rate = float(self.get_parameter('debug_drop_rate').value)
+        if not 0.0 <= self.drop_rate < 1.0:
+            raise ConfigError('parameter debug_drop_rate', 'debug_drop_rate',
+                              f'must be in [0, 1), got {self.drop_rate}')
+        seed = int(self.get_parameter('debug_drop_seed').value) * 1000 + self.uav_id
+        self.drop_rng = random.Random(seed) if self.drop_rate else None
+        self.injected_drops = 0
         self.create_timer(0.1, self.watch_neighbours)
         self.start_heartbeat()
 
@@ -72,12 +82,22 @@ class AgentNode(SwarmNode):
         self.try_solve()
 
     def on_neighbour(self, j: int, msg: Any) -> None:
-        if j in self.neighbours.lost:
-            return      # flown without since it was lost
-        if not self.plan_ok(msg, j, self.ticks_around(self.next_tick), duplicate=self.book.has(j, int(msg.tick))):
+        if self.drop_rng is not None and self.drop_rng.random() < self.drop_rate:
+            self.injected_drops += 1      # --drop-rate: this link lost the plan
+            return
+        lost = j in self.neighbours.lost
+        if not self.plan_ok(msg, j, self.ticks_around(self.next_tick),
+                            duplicate=not lost and self.book.has(j, int(msg.tick))):
             return
         self.neighbours.heard(j)
-        self.book.receive(j, msg.tick, msg_to_plan(msg).states)
+        if lost:
+            self.neighbours.rejoin(j, int(msg.tick))
+            self.agent.add_neighbour(j)
+            self.book.follow(j, int(msg.tick), msg_to_plan(msg).states)
+            self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} is back (tick {msg.tick}): '
+                                      f're-planning with {list(self.agent.neighbour_ids)}')
+        else:
+            self.book.receive(j, msg.tick, msg_to_plan(msg).states)
         self.try_solve()
 
     def watch_neighbours(self) -> None:
@@ -142,8 +162,9 @@ class AgentNode(SwarmNode):
         self.last_tick = k
         self.next_tick = k + 1
         if k >= self.cfg.ticks:
+            injected = f'{self.injected_drops} neighbour plans lost to --drop-rate' if self.drop_rng else ''
             self.finish('; '.join(filter(None, (f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} '
-                                                f'late plans', self.neighbours.summary()))), [self.pub])
+                                                f'late plans', self.neighbours.summary(), injected))), [self.pub])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -56,6 +56,8 @@ class LeaderNode(SwarmNode):
             return
         self.received.setdefault(msg.tick, set()).add(uav_id)
         self.agents.heard(uav_id)
+        if self.agents.rejoin(uav_id, int(msg.tick)):
+            self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick})')
         if self.rate == 'max' and self.t0 is not None:
             self.maybe_publish()
         self.maybe_finish()

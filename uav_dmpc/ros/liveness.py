@@ -20,6 +20,7 @@ class Liveness:
         self.timeout = timeout
         self.behind_since: dict[int, tuple[float, int]] = {}   # uav -> (when, tick) it fell behind
         self.lost: dict[int, int] = {}                          # uav -> the tick from which it is lost
+        self.events: list[tuple[int, int, str]] = []            # (tick, uav, 'lost' | 'rejoined')
 
     def heard(self, uav: int) -> None:
         """A plan from ``uav``: it is making progress, its clock stops."""
@@ -37,12 +38,26 @@ class Liveness:
                 since, first_tick = self.behind_since.setdefault(i, (now, tick))
                 if now - since > self.timeout:
                     self.lost[i] = first_tick
+                    self.events.append((first_tick, i, 'lost'))
                     out.append(i)
         return out
+
+    def rejoin(self, uav: int, tick: int) -> bool:
+        """A plan of ``tick`` from a lost UAV: it is back (a link that recovered, a respawned agent)."""
+        if self.lost.pop(uav, None) is None:
+            return False
+        self.events.append((tick, uav, 'rejoined'))
+        return True
 
     def alive(self) -> tuple[int, ...]:
         return tuple(i for i in self.ids if i not in self.lost)
 
     def summary(self) -> str:
-        """'lost uav4 from tick 20, uav7 from tick 31' or ''."""
-        return ('lost ' + ', '.join(f'uav{i} from tick {k}' for i, k in sorted(self.lost.items()))) if self.lost else ''
+        """'lost uav4 from tick 20, uav7 from tick 31' (those still lost) and the rejoins, or ''."""
+        parts = []
+        if self.lost:
+            parts.append('lost ' + ', '.join(f'uav{i} from tick {k}' for i, k in sorted(self.lost.items())))
+        back = [f'uav{i} at tick {k}' for k, i, what in self.events if what == 'rejoined']
+        if back:
+            parts.append('rejoined ' + ', '.join(back))
+        return '; '.join(parts)

@@ -57,6 +57,8 @@ class MetricsNode(SwarmNode):
             return
         self.taken.add((int(msg.tick), uav_id))
         self.uavs.heard(uav_id)           # a late plan is slow, not lost
+        if self.uavs.rejoin(uav_id, int(msg.tick)):
+            self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick}): scored again')
         if msg.tick <= self.scored:
             # its tick was already scored without it: keep its row, say that the metric misses it
             self.record.add_plan(msg_to_plan(msg))
@@ -117,8 +119,9 @@ class MetricsNode(SwarmNode):
     def on_exit(self) -> None:
         if self.out_dir:
             write_record(self.record, self.out_dir)
-            write_events([(tick, uav, 'lost', f'silent for more than {self.cfg.neighbour_timeout:g} s')
-                          for uav, tick in sorted(self.uavs.lost.items())], self.out_dir)
+            detail = {'lost': f'behind and silent for more than {self.cfg.neighbour_timeout:g} s',
+                      'rejoined': 'its plans arrive again'}
+            write_events([(tick, uav, what, detail[what]) for tick, uav, what in self.uavs.events], self.out_dir)
 
 
 def main(args: list[str] | None = None) -> int:

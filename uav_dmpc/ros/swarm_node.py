@@ -144,7 +144,9 @@ class SwarmNode(Node):
 
     def finish(self, message: str, publishers: Sequence[Publisher]) -> None:
         """Report DONE (with the messages dropped), wait until every subscriber has the last messages, stop."""
-        self.publish_status(AgentStatus.STATE_DONE, '; '.join(filter(None, (message, self.drops.summary()))))
+        report = '; '.join(filter(None, (message, self.drops.summary())))
+        self.get_logger().info(f'done: {report}')    # the log holds the summary too (bench/ reads it)
+        self.publish_status(AgentStatus.STATE_DONE, report)
         self.flush([*publishers, self._status_pub])
         self.finished = True
 

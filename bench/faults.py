@@ -47,6 +47,19 @@ def log_lines(out, pattern):
     return sorted(found)
 
 
+def processes_of(out):
+    """Pid -> command line of every live process whose command line names the run folder ``out``."""
+    found = {}
+    for p in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            cmd = Path(f'/proc/{p}/cmdline').read_text(errors='replace')
+        except OSError:
+            continue
+        if str(out) in cmd:
+            found[int(p)] = cmd
+    return found
+
+
 def wait_for_tick0(out, proc):
     log = out / 'logs' / 'leader.log'
     end = time.monotonic() + 60
@@ -54,6 +67,14 @@ def wait_for_tick0(out, proc):
         if proc.poll() is not None or time.monotonic() > end:
             raise SystemExit(f'the run did not start: {proc.communicate()[1]}')
         time.sleep(0.05)
+
+
+def start_flying(out, domain, seconds, *extra):
+    """A real-time run that has flown ``seconds`` since tick 0."""
+    proc = start(out, domain, *extra)
+    wait_for_tick0(out, proc)
+    time.sleep(seconds)
+    return proc
 
 
 def flew_on(out, lost):
@@ -86,12 +107,8 @@ def crash_at_max_rate(base, domain):
 
 def kill_in_real_time(base, domain):
     out = base / 'kill'
-    proc = start(out, domain, '--ticks', '100')
-    wait_for_tick0(out, proc)
-    time.sleep(2.0)
-    victim = next(int(p) for p in os.listdir('/proc') if p.isdigit() and Path(f'/proc/{p}/cmdline').exists()
-                  and f'{out}' in Path(f'/proc/{p}/cmdline').read_text(errors='replace')
-                  and '__node:=uav7' in Path(f'/proc/{p}/cmdline').read_text(errors='replace'))
+    proc = start_flying(out, domain, 2.0, '--ticks', '100')
+    victim = next(p for p, cmd in processes_of(out).items() if '__node:=uav7' in cmd)
     killed = time.time()
     os.kill(victim, signal.SIGKILL)
     proc.communicate(timeout=300)
@@ -123,12 +140,8 @@ def hostile_publisher(base, domain):
 
 def kill_bringup(base, domain):
     out = base / 'killbringup'
-    proc = start(out, domain, '--ticks', '200')
-    wait_for_tick0(out, proc)
-    time.sleep(1.0)
-    children = [int(p) for p in os.listdir('/proc') if p.isdigit() and int(p) != proc.pid
-                and Path(f'/proc/{p}/cmdline').exists()
-                and str(out) in Path(f'/proc/{p}/cmdline').read_text(errors='replace')]
+    proc = start_flying(out, domain, 1.0, '--ticks', '200')
+    children = [p for p in processes_of(out) if p != proc.pid]
     proc.kill()
     proc.wait()
     t0 = time.monotonic()

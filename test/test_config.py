@@ -67,6 +67,11 @@ def write(tmp_path, name, text):
     ('safety: {detection_range: 2.0}', 'safety.detection_range', 'must exceed'),
     ('colour: red', 'colour', 'unknown key'),
     ('run: {duration: 40.1}', 'run.duration', 'whole number of sampling periods'),
+    # a typo at any depth names the closest known key
+    ('mpc: {horizn: 7}', 'mpc.horizn', "did you mean 'mpc.horizon'?"),
+    ('mpc: {solver: {backnd: sqp}}', 'mpc.solver.backnd', "did you mean 'mpc.solver.backend'?"),
+    ('safety: {obstacle_distanse: 2.5}', 'safety.obstacle_distanse', "did you mean 'safety.obstacle_distance'?"),
+    ('run: {tiks: 10}', 'run.tiks', "did you mean 'run.ticks'?"),
 ])
 def test_errors_name_file_and_key(repo, tmp_path, override, key, words):
     path = write(tmp_path, 'bad.yaml', f'include: {repo}/config/paper.yaml\n{override}\n')
@@ -101,19 +106,6 @@ def test_overrides_validate(repo):
     assert cfg.with_overrides(obstacle_weight=43, ticks=10).obstacle_weight == 43
     with pytest.raises(ConfigError, match='--lambda'):
         cfg.with_overrides(obstacle_weight=float('nan'))
-
-
-@pytest.mark.parametrize('override, key, words', [
-    ('mpc: {horizn: 7}', 'mpc.horizn', "did you mean 'mpc.horizon'?"),
-    ('mpc: {solver: {backnd: sqp}}', 'mpc.solver.backnd', "did you mean 'mpc.solver.backend'?"),
-    ('safety: {obstacle_distanse: 2.5}', 'safety.obstacle_distanse', "did you mean 'safety.obstacle_distance'?"),
-    ('run: {tiks: 10}', 'run.tiks', "did you mean 'run.ticks'?"),
-])
-def test_a_typo_at_any_depth_names_the_closest_key(repo, tmp_path, override, key, words):
-    path = write(tmp_path, 'typo.yaml', f'include: {repo}/config/paper.yaml\n{override}\n')
-    with pytest.raises(ConfigError) as err:
-        load_config(path)
-    assert err.value.key == key and words in str(err.value) and err.value.source == str(path.resolve())
 
 
 @pytest.mark.parametrize('override, key, words', [

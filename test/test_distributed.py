@@ -190,6 +190,9 @@ def test_start_up_that_does_not_complete_is_reported_not_waited_on(repo, tmp_pat
     assert code == 1 and time.monotonic() - start < 30
     assert 'tick 0 did not start within 0.5 s; not READY' in stderr and 'uav1' in stderr
     assert not live_children(str(tmp_path))
+    # the children were stopped while still importing: quietly, no traceback in any log
+    logs = list((tmp_path / 'run' / 'logs').glob('*.log'))
+    assert len(logs) == 13 and not [p.name for p in logs if 'Traceback' in p.read_text()]
 
 
 def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo, tmp_path, domain_factory):
@@ -347,3 +350,27 @@ def test_drop_rate_is_refused_at_max_rate_and_outside_0_1(repo, tmp_path, domain
                          (('--drop-rate', '1.5'), 'must be in [0, 1)')):
         code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), *extra)
         assert code == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
+
+
+def test_twenty_stops_at_random_moments_are_twenty_clean_stops(repo, tmp_path, domain_factory):
+    # start-up, discovery, flight and shut-down: wherever SIGINT or SIGTERM lands, bringup exits
+    # 130 / 143, no process is left, no log holds a traceback, and a bag that was begun opens
+    import random
+
+    from rosbags.rosbag2 import Reader
+    rng = random.Random(20)
+    for n in range(20):
+        sig = (signal.SIGINT, signal.SIGTERM)[n % 2]
+        out = tmp_path / f'run{n}'
+        proc = bringup(repo, out, domain_factory(), '--ticks', '30', wait=False)
+        time.sleep(rng.uniform(0.2, 7.0))
+        proc.send_signal(sig)
+        _, stderr = proc.communicate(timeout=30)
+        assert proc.returncode in (128 + sig, 0), (n, stderr)   # 0: the 30 ticks were done before the signal
+        assert not live_children(str(out)), n
+        tracebacks = [p.name for p in (out / 'logs').glob('*.log') if 'Traceback' in p.read_text()]
+        assert not tracebacks and 'Traceback' not in stderr, (n, tracebacks, stderr)
+        bag = tmp_path / f'run{n}-bag'
+        if bag.exists():
+            with Reader(bag) as reader:
+                assert reader.message_count >= 0

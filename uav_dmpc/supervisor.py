@@ -35,7 +35,7 @@ EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is kill
 # s to look for another run in the same domain and namespace before starting: discovery of a live
 # run takes ~0.17 s here (fast-discovery profile); only a start with nothing else there waits it all
 DISCOVERY_WINDOW = 0.75
-STOP_GRACE = 3.0   # s between SIGINT and SIGKILL; with the shm clean-up the whole stop stays under 5 s
+STOP_GRACE = 3.0   # s between SIGTERM and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 MAX_DOMAIN_ID = 232   # the largest ROS_DOMAIN_ID Fast DDS maps to valid UDP ports on Linux
 
 
@@ -165,10 +165,15 @@ class Bringup:
         self.stop_signal = signum
 
     def stop_all(self) -> list[str]:
-        """SIGINT every live child, SIGKILL what is left after STOP_GRACE; returns the names killed."""
+        """SIGTERM every live child, SIGKILL what is left after STOP_GRACE; returns the names killed.
+
+        SIGTERM, not SIGINT: a node still starting up (in Python's own start-up, or importing) ends
+        at once and silently under SIGTERM's default, where SIGINT would print a traceback into its
+        log; once rclpy runs, both are the same clean stop.
+        """
         for c in self.children:
             if c.poll() is None:
-                c.kill(signal.SIGINT)
+                c.kill(signal.SIGTERM)
         end = time.monotonic() + STOP_GRACE
         while time.monotonic() < end and any(c.poll() is None for c in self.children):
             time.sleep(0.05)

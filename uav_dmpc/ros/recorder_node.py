@@ -33,15 +33,19 @@ class RecorderNode(SwarmNode):
         full = {t.name: self.resolve_topic_name(t.name) for t in run_topics}   # in the run's namespace
         # the bag's metadata records each topic with the QoS its publishers offer (the interface's)
         self.writer = BagWriter(path, {full[t.name]: (t.type_name, t.qos.offered()) for t in run_topics})
-        self.per_tick = [full[t.name] for t in run_topics if t.per_tick]
-        self.plan_topics = {full[interface.trajectory(i).name]: i for i in (0, *self.cfg.ids)}
-        self.metrics_topic = full[interface.METRICS.name]
-        self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
-        for topic in run_topics:
-            sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
-            if topic is not interface.STATUS:
-                self.expect(sub, 1)
-        self.start_heartbeat()
+        try:
+            self.per_tick = [full[t.name] for t in run_topics if t.per_tick]
+            self.plan_topics = {full[interface.trajectory(i).name]: i for i in (0, *self.cfg.ids)}
+            self.metrics_topic = full[interface.METRICS.name]
+            self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
+            for topic in run_topics:
+                sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
+                if topic is not interface.STATUS:
+                    self.expect(sub, 1)
+            self.start_heartbeat()
+        except BaseException:
+            self.writer.close()      # stopped while starting: the bag begun is still a valid (empty) bag
+            raise
 
     def valid(self, topic: str, data: bytes) -> bool:
         """A plan is recorded only if it is valid and the first of its tick: nothing foreign enters the bag."""

@@ -198,6 +198,12 @@ def run_node(factory: Callable[[], SwarmNode], args: list[str] | None = None) ->
         code = 0
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else 1
+    except Exception:
+        if rclpy.ok():
+            raise
+        # a stop (SIGINT/SIGTERM) shut the context down while a callback still ran: its publish
+        # or take failed on the closed context, which is part of the stop, not a crash
+        code = 0
     finally:
         if node is not None:
             node.on_exit()

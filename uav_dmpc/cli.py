@@ -48,6 +48,12 @@ def raise_if_stopped() -> None:
         raise Terminated(_received[-1])
 
 
+def say(line: str) -> None:
+    """A progress line of a long tool, and between its steps the check for a swallowed stop signal."""
+    print(line, flush=True)
+    raise_if_stopped()
+
+
 def signal_exit_code(exc: KeyboardInterrupt) -> int:
     """128 + N for the signal that stopped the tool (Ctrl-C is SIGINT, 2)."""
     if isinstance(exc, Terminated):

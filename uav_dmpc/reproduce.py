@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .cli import raise_if_stopped, tool
+from .cli import say, tool
 from .reproduction import REPO, write_report
 from .storage.runs import ensure_output_dir
 
@@ -22,15 +22,10 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--skip-distributed', action='store_true', help='no bringup run against the simulator')
 
 
-def log(line: str) -> None:
-    print(line, flush=True)
-    raise_if_stopped()   # a stop signal that C code may have swallowed
-
-
 @tool(PROG, __doc__, build)
 def main(ns: argparse.Namespace) -> int:
     out = ensure_output_dir(Path(ns.out))
-    path = write_report(out, ns.skip_distributed, log=log)
+    path = write_report(out, ns.skip_distributed, log=say)
     print(f'wrote {path} and {len(list((out / "figures").glob("*.png")))} figures')
     return 0
 

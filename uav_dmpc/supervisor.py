@@ -63,6 +63,11 @@ class Child:
         except ProcessLookupError:
             pass
 
+    def kill_now(self) -> None:
+        """SIGKILL the child's process group and reap it."""
+        self.kill(signal.SIGKILL)
+        self.proc.wait()
+
     def tail(self, lines: int = 6) -> str:
         try:
             text = self.log_path.read_text(errors='replace').strip().splitlines()
@@ -180,8 +185,7 @@ class Bringup:
         killed = []
         for c in self.children:
             if c.poll() is None:
-                c.kill(signal.SIGKILL)
-                c.proc.wait()
+                c.kill_now()
                 killed.append(c.name)
         for c in self.children:
             c.log.close()
@@ -283,8 +287,7 @@ class Supervisor:
                 continue
             hung = c.poll() is None and time.monotonic() - self.done[c.name] > EXIT_GRACE
             if hung:
-                c.kill(signal.SIGKILL)
-                c.proc.wait()
+                c.kill_now()
             if hung or c.poll() not in (None, 0):
                 self.b.excused.add(c.name)
                 print(f'uav_dmpc.bringup: {c.name} finished its run but hung in DDS shutdown '
@@ -316,8 +319,7 @@ class Supervisor:
             return
         for c in self.b.children:
             if c.poll() is None and c.name not in self.done:
-                c.kill(signal.SIGKILL)
-                c.proc.wait()
+                c.kill_now()
                 self.lost[c.name] = 'did not finish its run (frozen?): killed'
                 print(f'uav_dmpc.bringup: {c.name} did not finish its run {EXIT_GRACE:g} s after the others: killed',
                       file=sys.stderr)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import add_config, add_run_length, raise_if_stopped, tool
+from .cli import add_config, add_run_length, say, tool
 from .core.config import load_config
 from .core.errors import InputError, RunFailed
 from .core.summary import HEADLINE_METRICS
@@ -27,19 +27,13 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_run_length(ap, 'each probe flies')
 
 
-def log(line: str) -> None:
-    """After each probe: its line, and a stop signal that C code may have swallowed."""
-    print(line, flush=True)
-    raise_if_stopped()
-
-
 @tool(PROG, __doc__, build)
 def main(ns: argparse.Namespace) -> int:
     if not (0 <= ns.low < ns.high) or not ns.resolution > 0:
         raise InputError('need 0 <= --low < --high and --resolution > 0')
     cfg = load_config(find_config(ns.config))
     print(f'bisection of lambda in [{ns.low:g}, {ns.high:g}] for E3 = 1 over the run ({cfg.source})', flush=True)
-    best, probes = bisect(cfg, ns.low, ns.high, ns.resolution, ns.ticks, log=log)
+    best, probes = bisect(cfg, ns.low, ns.high, ns.resolution, ns.ticks, log=say)
     if best is None:
         raise RunFailed(f'no lambda up to {ns.high:g} keeps E3 = 1; raise --high')
     print(f'smallest lambda keeping E3 = 1: {best:g} (resolution {ns.resolution:g})')

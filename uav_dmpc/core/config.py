@@ -103,6 +103,11 @@ class SwarmConfig:
                 return u
         raise KeyError(f'no UAV {uav_id} in {self.source}')
 
+    def budget_problems(self) -> list[tuple[str, str]]:
+        """(key, message) for every limit of the machine this run would exceed (core.budget)."""
+        degree = max((self.graph.in_degree(u) for u in self.ids), default=0)
+        return budget_problems(len(self.uavs), self.horizon, self.ticks, degree, len(self.obstacles))
+
     def with_overrides(self, *, obstacle_weight: float | None = None, ticks: int | None = None) -> SwarmConfig:
         """A copy with the run-time overrides of the command-line tools."""
         out = self
@@ -115,8 +120,7 @@ class SwarmConfig:
             if ticks < 0:
                 raise ConfigError('--ticks', 'run.ticks', f'must be >= 0, got {ticks}')
             out = replace(out, ticks=int(ticks))
-            degree = max((out.graph.in_degree(u) for u in out.ids), default=0)
-            for _, message in budget_problems(len(out.uavs), out.horizon, out.ticks, degree, len(out.obstacles)):
+            for _, message in out.budget_problems():
                 raise ConfigError('--ticks', 'run.ticks', message)
         return out
 
@@ -388,8 +392,7 @@ def _check_keys(r: _Reader, data: Mapping[str, Any], schema: Mapping[str, Any], 
 
 
 def _check_budget(r: _Reader, cfg: SwarmConfig) -> None:
-    degree = max((cfg.graph.in_degree(u) for u in cfg.ids), default=0)
-    for key, message in budget_problems(len(cfg.uavs), cfg.horizon, cfg.ticks, degree, len(cfg.obstacles)):
+    for key, message in cfg.budget_problems():
         r.fail(key, message)
 
 

@@ -40,10 +40,6 @@ class TrajectoryRow(NamedTuple):
     def velocity(self) -> np.ndarray:
         return np.array([self.vx, self.vy, self.vz])
 
-    @property
-    def input(self) -> np.ndarray:
-        return np.array([self.ux, self.uy, self.uz])
-
 
 class MetricsRow(NamedTuple):
     """The metrics of one tick (the fields of MetricsValue, without num_uavs)."""

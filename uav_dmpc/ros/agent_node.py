@@ -100,11 +100,14 @@ class AgentNode(SwarmNode):
             self.book.receive(j, msg.tick, msg_to_plan(msg).states)
         self.try_solve()
 
+    def missing_plans(self, k: int) -> list[int]:
+        """The neighbours whose tick k-1 plan, needed to solve tick k, has not arrived."""
+        return [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
+
     def watch_neighbours(self) -> None:
         """Drop the neighbours silent for run.neighbour_timeout; re-plan without them."""
         k = self.next_tick
-        behind = [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
-        silent = self.neighbours.newly_lost(time.monotonic(), behind, k - 1)
+        silent = self.neighbours.newly_lost(time.monotonic(), self.missing_plans(k), k - 1)
         for j in silent:
             self.agent.drop_neighbour(j)
             self.book.forget(j)
@@ -117,7 +120,7 @@ class AgentNode(SwarmNode):
     def try_solve(self, deadline_passed: bool = False) -> None:
         while not self.finished and self.next_tick in self.leader_plans:
             k = self.next_tick
-            missing = [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
+            missing = self.missing_plans(k)
             if missing and not deadline_passed:
                 if self.rate == 'realtime' and self.deadline_timer is None:
                     arrived = self.leader_plans[k][1]

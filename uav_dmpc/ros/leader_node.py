@@ -30,6 +30,7 @@ class LeaderNode(SwarmNode):
         self.pub = self.publisher(interface.trajectory(0))
         self.expect(self.pub, len(cfg.uavs) + 1 + self.extra_subscribers)
         self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
+        self.newest = -1                           # the newest tick any agent sent a plan of
         self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)   # the tick barrier stops waiting for lost ones
         for u in cfg.uavs:
             self.expect(self.subscribe(interface.trajectory(u.id), functools.partial(self.on_plan, u.id)), 1)
@@ -55,6 +56,7 @@ class LeaderNode(SwarmNode):
         if not self.plan_ok(msg, uav_id, self.ticks_around(self.next_tick - 1), duplicate=taken):
             return
         self.received.setdefault(msg.tick, set()).add(uav_id)
+        self.newest = max(self.newest, int(msg.tick))
         self.agents.heard(uav_id)
         if self.agents.rejoin(uav_id, int(msg.tick)):
             self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick})')
@@ -67,11 +69,10 @@ class LeaderNode(SwarmNode):
         return set(self.agents.alive()) <= self.received.get(tick, set())
 
     def watch_agents(self) -> None:
-        if not self.received:
+        if self.newest < 0:
             return
-        awaited = max(self.received)      # the newest tick some agent sent: who has not is behind
-        behind = [i for i in self.agents.alive() if i not in self.received[awaited]]
-        for i in self.agents.newly_lost(time.monotonic(), behind, awaited):
+        behind = [i for i in self.agents.alive() if i not in self.received[self.newest]]   # who has not sent it
+        for i in self.agents.newly_lost(time.monotonic(), behind, self.newest):
             self.get_logger().warning(f'tick {self.next_tick - 1}: uav{i} silent for more than '
                                       f'{self.cfg.neighbour_timeout:g} s: lost, the ticks go on without it')
 

@@ -2,13 +2,11 @@
 
 The bags are mcap, with every message definition embedded (the uav_dmpc_msgs types are
 registered from their installed .msg files), so `ros2 bag info/play` and Foxglove read them.
-The writer is a context manager, as rosbags' own: a crash inside ``with`` still closes the bag.
 """
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -82,13 +80,6 @@ class BagWriter:
         if not self.closed:
             self.closed = True
             self._writer.close()
-
-    def __enter__(self) -> BagWriter:
-        return self
-
-    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        self.close()
 
 
 def is_bag(path: str | Path) -> bool:

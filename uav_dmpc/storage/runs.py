@@ -79,10 +79,6 @@ def write_config(cfg: SwarmConfig, out_dir: str | Path) -> Path:
     return path
 
 
-def is_run_folder(path: str | Path) -> bool:
-    return all((Path(path) / name).is_file() for name in (TRAJECTORIES_CSV, METRICS_CSV, CONFIG_YAML))
-
-
 def load_folder(path: str | Path, label: str | None = None) -> Run:
     path = Path(path)
     for name in (TRAJECTORIES_CSV, METRICS_CSV, CONFIG_YAML):

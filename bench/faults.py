@@ -4,6 +4,9 @@
 2. An agent is killed (SIGKILL) 2 s into a real-time run.
 3. A hostile publisher sends six kinds of invalid plans on /uav3 during a --rate max run.
 4. bringup itself is killed (SIGKILL) during a real-time run.
+5. An agent is frozen (SIGSTOP) for 3 s of a real-time run, then resumed (SIGCONT).
+6. An agent is killed (SIGKILL) 2 s into a real-time run with --on-agent-exit respawn.
+7. A real-time run's bag is replayed (rate 1) onto a --rate max run on the same domain.
 
 For each: how long until the others re-planned without the lost UAV (from the nodes' own log
 stamps), the exit code, the min distances of the UAVs that flew on, E1,2 at the end, the drops.
@@ -132,7 +135,7 @@ def hostile_publisher(base, domain):
     worst = max(abs(getattr(r, c) - getattr(a[(r.tick, r.uav)], c)) for r in read_record(out, CFG.dt).trajectories
                 for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz'))
     drops = [line.strip() for line in stdout.splitlines() if ': dropped ' in line]
-    print(f'3. hostile publisher (6 kinds every 0.1 s on /uav3), --rate max: exit {proc.returncode}; largest state '
+    print(f'3. hostile publisher (7 kinds every 0.1 s on /uav3), --rate max: exit {proc.returncode}; largest state '
           f'difference to the simulator {worst:.3g} m')
     for line in drops:
         print(f'   {line}')
@@ -158,13 +161,80 @@ def kill_bringup(base, domain):
           f'{"closed" if (out / "bag" / "metadata.yaml").exists() else "NOT closed"}')
 
 
+def freeze_in_real_time(base, domain):
+    out = base / 'freeze'
+    proc = start_flying(out, domain, 2.0, '--ticks', '100')
+    victim = next(p for p, cmd in processes_of(out).items() if '__node:=uav7' in cmd)
+    os.kill(victim, signal.SIGSTOP)
+    time.sleep(3.0)
+    resumed = time.time()
+    os.kill(victim, signal.SIGCONT)
+    proc.communicate(timeout=300)
+    skip = log_lines(out, r'ticks behind the clock: flew')
+    back = [t for t, n, text in log_lines(out, 'neighbour uav7 is back')]
+    events = [(e['tick'], e['event']) for e in read_csv(out / 'events.csv') if e['uav'] == 7]
+    print(f'5. agent frozen 3 s, real time: exit {proc.returncode}; after SIGCONT it '
+          f'{skip[0][2].split(": ", 1)[1] if skip else "did not skip"} ({skip[0][0] - resumed:.2f} s after it); '
+          f'neighbours took it back {max(back) - resumed:.2f} s after it; metrics events {events}')
+    rows = read_record(out, CFG.dt).trajectories
+    report = check_rows(CFG, rows)
+    print(f'   every UAV every tick: {len(rows) == 11 * 101}; constraints {"hold" if report.ok() else "VIOLATED"}, '
+          f'min inter-UAV {report.min_inter_uav:.2f} m, min obstacle {report.min_obstacle:.2f} m')
+
+
+def respawn_in_real_time(base, domain):
+    out = base / 'respawn'
+    proc = start_flying(out, domain, 2.0, '--ticks', '100', '--on-agent-exit', 'respawn')
+    victim = next(p for p, cmd in processes_of(out).items() if '__node:=uav7' in cmd)
+    killed = time.time()
+    os.kill(victim, signal.SIGKILL)
+    _, stderr = proc.communicate(timeout=300)
+    started = log_lines(out, 'respawned: going on')
+    solved = log_lines(out, r'^tick \d+: re-planning with \[5, 9\]')
+    back = [t for t, n, text in log_lines(out, 'neighbour uav7 is back')]
+    rows = read_record(out, CFG.dt).trajectories
+    report = check_rows(CFG, rows)
+    print(f'6. agent SIGKILL, real time, --on-agent-exit respawn: exit {proc.returncode}; the new process up '
+          f'{started[0][0] - killed:.2f} s after the kill, its neighbours took it back after '
+          f'{max(back) - killed:.2f} s, '
+          f'it flew with both of them again after {solved[0][0] - killed:.2f} s' if started and back and solved else
+          f'6. respawn: not seen ({stderr[-300:]})')
+    print(f'   every UAV every tick: {len(rows) == 11 * 101}; constraints {"hold" if report.ok() else "VIOLATED"}, '
+          f'min inter-UAV {report.min_inter_uav:.2f} m, min obstacle {report.min_obstacle:.2f} m')
+
+
+def replayed_bag(base, domain):
+    first = base / 'first'
+    proc = start(first, domain, '--ticks', '60')
+    proc.communicate(timeout=300)
+    out = base / 'replayed-onto'
+    proc = start(out, domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05')
+    wait_for_tick0(out, proc)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    replay = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.replay', str(first / 'bag')], cwd=REPO, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    stdout, _ = proc.communicate(timeout=300)
+    replay.send_signal(signal.SIGINT)
+    replay.wait()
+    sim = base / 'sim60'
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', '60', '--out', str(sim), '--quiet'],
+                   cwd=REPO, check=True, capture_output=True)
+    a = {(r.tick, r.uav): r for r in read_record(sim, CFG.dt).trajectories}
+    worst = max(abs(getattr(r, c) - getattr(a[(r.tick, r.uav)], c)) for r in read_record(out, CFG.dt).trajectories
+                for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz'))
+    dropped = sum(int(n) for n in re.findall(r'(\d+) run_id', stdout))
+    print(f'7. a bag replayed onto a live --rate max run: exit {proc.returncode}; largest state difference to the '
+          f'simulator {worst:.3g} m; {dropped} messages of the other run dropped (run_id), over all nodes')
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--domain-id', type=int, default=88)
     ns = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        for n, fault in enumerate((crash_at_max_rate, kill_in_real_time, hostile_publisher, kill_bringup)):
+        for n, fault in enumerate((crash_at_max_rate, kill_in_real_time, hostile_publisher, kill_bringup,
+                                   freeze_in_real_time, respawn_in_real_time, replayed_bag)):
             fault(base, ns.domain_id + n)
 
 

@@ -6,6 +6,8 @@ run:
   deadline: 0.5           # real time only: a neighbour plan later than 0.5 dt into a tick is extrapolated (eq. 8)
   neighbour_timeout: 1.0  # s = 5 ticks: a UAV silent that long is lost (killed, frozen, cut off); its neighbours
                           # re-plan without it. Long enough for a slow solve, short enough to keep --rate max moving.
+  catch_up: 2             # ticks: in real time an agent this far behind the clock (frozen, too slow) flies the ticks
+                          # it missed on its previous plan and solves the current one: solving old ticks helps no one
 
 dynamics:
   dt: 0.2                 # Delta T (s), Table 2

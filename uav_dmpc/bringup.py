@@ -39,9 +39,10 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--no-record', action='store_true', help='do not record a bag')
     ap.add_argument('--startup-timeout', type=float, default=60.0, metavar='S',
                     help='give up when tick 0 has not started S seconds after launch (default 60)')
-    ap.add_argument('--on-agent-exit', choices=('continue', 'stop'), default='continue',
+    ap.add_argument('--on-agent-exit', choices=('continue', 'respawn', 'stop'), default='continue',
                     help='continue (default): the swarm flies on without an agent that dies (exit 3, degraded); '
-                         'stop: stop the run (exit 1)')
+                         'respawn: start it again from its last published plan, it rejoins its neighbours '
+                         '(at most 3 times; exit 3); stop: stop the run (exit 1)')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')
@@ -78,7 +79,8 @@ def main(ns: argparse.Namespace) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, b.on_signal)
     print(f'uav_dmpc.bringup: {b.process_count} processes, ticks 0..{b.cfg.ticks}, rate {ns.rate}, '
-          f'ROS_DOMAIN_ID={b.env.get("ROS_DOMAIN_ID", "0 (default)")}, logs in {b.log_dir}', flush=True)
+          f'ROS_DOMAIN_ID={b.env.get("ROS_DOMAIN_ID", "0 (default)")}, run id {b.run_id:#x}, logs in {b.log_dir}',
+          flush=True)
     supervisor = Supervisor(b)
     code = supervisor.run()
     if code in (0, EXIT_DEGRADED):

@@ -11,7 +11,9 @@ start-up that does not complete within the timeout names the nodes not READY.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -35,6 +37,7 @@ EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is kill
 # s to look for another run in the same domain and namespace before starting: discovery of a live
 # run takes ~0.17 s here (fast-discovery profile); only a start with nothing else there waits it all
 DISCOVERY_WINDOW = 0.75
+MAX_RESPAWNS = 3   # per agent: one that keeps dying is lost, not restarted forever
 STOP_GRACE = 3.0   # s between SIGTERM and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 MAX_DOMAIN_ID = 232   # the largest ROS_DOMAIN_ID Fast DDS maps to valid UDP ports on Linux
 
@@ -43,9 +46,9 @@ class Child:
     """One node's process, its output going to LOG_DIR/<name>.log."""
 
     def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
-                 log_dir: Path, namespace: str = '/') -> None:
+                 log_dir: Path, namespace: str = '/', log_name: str = '') -> None:
         self.name = name
-        self.log_path = log_dir / f'{name}.log'
+        self.log_path = log_dir / (log_name or f'{name}.log')
         cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '-r', f'__ns:={namespace}',
                '--params-file', str(params_file)]
         for key, value in params.items():
@@ -107,6 +110,8 @@ class Bringup:
             # at --rate max a tick waits for every neighbour plan: a lost one is waited for, not extrapolated
             raise InputError('--drop-rate needs --rate realtime (at --rate max a lost plan stalls the tick)')
         self.namespace = check_namespace(ns.namespace)
+        # every message of this run carries it; the nodes drop any other (a replayed bag, an earlier run)
+        self.run_id = secrets.randbits(63) or 1
         self.env = {**dds_environment(domain_id=ns.domain_id), SUPERVISOR_PID: str(os.getpid())}
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
         if self.bag is not None and self.bag.exists():
@@ -150,13 +155,18 @@ class Bringup:
         return extra
 
     def start(self) -> None:
-        common = {'rate': self.ns.rate, 'extra_subscribers': 0 if self.bag is None else 1}
+        # the recorder and, to respawn agents from their last plans, bringup itself take every topic
+        extra = (self.bag is not None) + (self.ns.on_agent_exit == 'respawn')
+        common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id}
         params_file = self.write_parameters()
         write_config(self.cfg, self.out)
 
         def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
             self.children.append(Child(name, module, params_file, {**common, **extra}, self.env, self.log_dir,
                                        self.namespace))
+        self._spawn_agent = functools.partial(Child, module='uav_dmpc.ros.agent_node', params_file=params_file,
+                                              env=self.env, log_dir=self.log_dir, namespace=self.namespace)
+        self._common = common
 
         if self.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
@@ -165,6 +175,17 @@ class Bringup:
             spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', self.agent_parameters(uav))
         spawn('leader', 'uav_dmpc.ros.leader_node',
               {'expected_nodes': '[metrics, recorder]' if self.bag is not None else '[metrics]'})
+
+    def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:
+        """Start agent ``dead`` again from its last published plan (its injected crash is not repeated)."""
+        uav = int(dead.name[3:])
+        params = {**self._common, **self.agent_parameters(uav), 'resume_tick': resume_tick,
+                  'resume_plan': '[' + ', '.join(repr(float(x)) for x in resume_plan) + ']'}
+        params.pop('debug_crash_tick', None)
+        child = self._spawn_agent(dead.name, params=params, log_name=f'{dead.name}.respawn{count}.log')
+        dead.log.close()
+        self.children[self.children.index(dead)] = child
+        return child
 
     def on_signal(self, signum: int, _frame: FrameType | None) -> None:
         self.stop_signal = signum
@@ -195,14 +216,15 @@ class Bringup:
 class Progress:
     """One line per tick on a terminal (a bar), every tenth of the run otherwise."""
 
-    def __init__(self, ticks: int, enabled: bool) -> None:
+    def __init__(self, ticks: int, enabled: bool, run_id: int) -> None:
         self.ticks = ticks
         self.enabled = enabled
+        self.run_id = run_id
         self.tty = sys.stdout.isatty()
         self.last_print = -1
 
     def show(self, msg: Any) -> None:
-        if not self.enabled:
+        if not self.enabled or msg.run_id != self.run_id:
             return
         k = msg.tick
         text = (f'tick {k}/{self.ticks}  E1,1 {msg.velocity_consistency:.3f}  E1,2 {msg.position_matching:.3f}  '
@@ -243,12 +265,14 @@ class Supervisor:
 
     def __init__(self, bringup: Bringup) -> None:
         self.b = bringup
-        self.progress = Progress(bringup.cfg.ticks, not bringup.ns.no_progress)
+        self.progress = Progress(bringup.cfg.ticks, not bringup.ns.no_progress, bringup.run_id)
         self.timing = Timing()
         self.ready: set[str] = set()
         self.done: dict[str, float] = {}      # node name -> when it reported DONE
         self.reports: dict[str, str] = {}     # node name -> its DONE message
         self.lost: dict[str, str] = {}        # agent -> what happened to it (the swarm flew on without it)
+        self.respawned: dict[str, list[str]] = {}   # agent -> each death it was respawned after
+        self.last_plans: dict[str, Any] = {}  # agent -> its last published plan (what a respawn goes on from)
 
     def refuse_beside_another_run(self, node: Any) -> None:
         """InputError if a run is live in this domain and namespace: the two would take each other's plans."""
@@ -265,6 +289,8 @@ class Supervisor:
 
     def on_status(self, msg: Any) -> None:
         from uav_dmpc_msgs.msg import AgentStatus
+        if msg.run_id != self.b.run_id:
+            return          # another run's node (a replayed bag's status): not one of ours
         if msg.state == AgentStatus.STATE_DONE:
             self.done.setdefault(msg.node_name, time.monotonic())
             self.reports[msg.node_name] = msg.message
@@ -301,15 +327,43 @@ class Supervisor:
         return all(c.poll() == 0 or ((c.name in self.b.excused or c.name in self.lost) and c.poll() is not None)
                    for c in self.b.children)
 
+    def on_plan(self, name: str, msg: Any) -> None:
+        if msg.run_id == self.b.run_id and msg.tick >= getattr(self.last_plans.get(name), 'tick', -1):
+            self.last_plans[name] = msg
+
+    def respawn_dead(self, dead: list[Child]) -> list[Child]:
+        """With --on-agent-exit respawn, a dead agent is started again from its last plan; the rest as continue."""
+        if self.b.ns.on_agent_exit != 'respawn':
+            return dead
+        from .ros.conversions import msg_to_plan
+        left = []
+        for c in dead:
+            last = self.last_plans.get(c.name)
+            count = len(self.respawned.get(c.name, [])) + 1
+            if not c.name.startswith('uav') or last is None or count > MAX_RESPAWNS or last.tick >= self.b.cfg.ticks:
+                left.append(c)
+                continue
+            plan = msg_to_plan(last)
+            code = c.poll()
+            child = self.b.respawn(c, plan.tick, [*plan.states.ravel(), *plan.inputs.ravel()], count)
+            self.respawned.setdefault(c.name, []).append(
+                f'died with exit code {code}, respawned from its plan of tick {plan.tick}')
+            self.progress.end()
+            print(f'uav_dmpc.bringup: {c.name} (pid {c.proc.pid}) died with exit code {code}; respawned (pid '
+                  f'{child.proc.pid}) from its plan of tick {plan.tick}, {count} of {MAX_RESPAWNS} '
+                  f'(--on-agent-exit respawn); log {c.log_path}:\n{c.tail()}', file=sys.stderr)
+        return left
+
     def fly_on_without(self, dead: list[Child]) -> list[Child]:
-        """With --on-agent-exit continue, a dead agent is lost and the run goes on; the rest are fatal."""
-        if self.b.ns.on_agent_exit != 'continue':
+        """With --on-agent-exit continue (or respawn), a dead agent is lost and the run goes on; the rest are fatal."""
+        if self.b.ns.on_agent_exit == 'stop':
             return dead
         for c in [c for c in dead if c.name.startswith('uav')]:
             self.lost[c.name] = f'died with exit code {c.poll()}'
             self.progress.end()
             print(f'uav_dmpc.bringup: {c.name} (pid {c.proc.pid}) died with exit code {c.poll()}; the swarm flies '
-                  f'on without it (--on-agent-exit continue); log {c.log_path}:\n{c.tail()}', file=sys.stderr)
+                  f'on without it (--on-agent-exit {self.b.ns.on_agent_exit}); log {c.log_path}:\n{c.tail()}',
+                  file=sys.stderr)
         return [c for c in dead if c.name not in self.lost]
 
     def stop_stragglers(self) -> None:
@@ -327,6 +381,7 @@ class Supervisor:
     def degraded(self) -> list[str]:
         """What made the run degraded: agents lost (by bringup) and UAVs the nodes lost ('lost uav4 from ...')."""
         lines = [f'{name}: {why}' for name, why in sorted(self.lost.items())]
+        lines += [f'{name}: {why}' for name, whys in sorted(self.respawned.items()) for why in whys]
         for name in ('leader', 'metrics'):
             text = self.reports.get(name, '')
             if 'lost ' in text:
@@ -345,7 +400,7 @@ class Supervisor:
             return 128 + self.b.stop_signal
         self.excuse_exit_hangs()
         self.stop_stragglers()
-        dead = self.fly_on_without(self.dead_children())
+        dead = self.fly_on_without(self.respawn_dead(self.dead_children()))
         if dead:
             self.progress.end()
             for c in dead:
@@ -381,6 +436,13 @@ class Supervisor:
                                  interface.STATUS.profile())
         node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,
                                  interface.METRICS.profile())
+        if self.b.ns.on_agent_exit == 'respawn':   # every topic but status, as counted in extra_subscribers
+            for uav in self.b.cfg.ids:
+                topic = interface.trajectory(uav)
+                node.create_subscription(topic.msg_class, topic.name, functools.partial(self.on_plan, f'uav{uav}'),
+                                         topic.profile())
+            for topic in (interface.trajectory(0), interface.MARKERS):
+                node.create_subscription(topic.msg_class, topic.name, lambda _: None, topic.profile(), raw=True)
         code = None
         try:
             self.refuse_beside_another_run(node)

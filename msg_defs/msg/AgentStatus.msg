@@ -7,6 +7,7 @@ uint8 STATE_DONE=3         # finished its last tick
 uint8 STATE_ERROR=4        # stopped on an error (see message)
 
 std_msgs/Header header
+uint64 run_id             # the run's identity (bringup draws one per run; 0 = none): receivers drop other runs'
 string node_name
 uint32 uav_id              # 0 = leader; for the metrics and recorder nodes, 0 as well
 uint8 state

@@ -7,6 +7,7 @@ uint8 STATUS_FALLBACK=1    # the solve failed; the shifted previous plan is flow
 uint8 STATUS_REFERENCE=2   # not an MPC solution: the tracked UAV's own motion
 
 std_msgs/Header header     # stamp = the tick's time, frame_id = world
+uint64 run_id             # the run's identity (bringup draws one per run; 0 = none): receivers drop other runs'
 uint32 uav_id              # 0 = the tracked (leader) UAV
 uint32 tick                # k
 float64 dt                 # sampling period, s

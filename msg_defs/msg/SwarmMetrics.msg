@@ -1,6 +1,7 @@
 # The swarm's cooperative capability at one tick (Section 4 of Drones 2025, 9, 366).
 
 std_msgs/Header header     # stamp = the tick's time, frame_id = world
+uint64 run_id             # the run's identity (bringup draws one per run; 0 = none): receivers drop other runs'
 uint32 tick
 
 float64 velocity_consistency       # E1,1, eq. (15)

@@ -1,8 +1,10 @@
 """Test helper process: a hostile publisher on /uav3/predicted_trajectory of a run of config/paper.yaml.
 
-It waits for the run's subscribers, prints READY, then publishes every 0.1 s, until killed,
-one message of each kind a swarm meets from a broken or foreign publisher: arrays of 500
-points, uav_id 99, NaN positions, another UAV's plan (uav_id 5), tick 10**9, the wrong dt.
+It waits for the run's subscribers and the run's first leader plan, whose run id it copies
+(anyone on the domain can: the id tells runs apart, it authenticates no one), prints READY,
+then publishes every 0.1 s, until killed, one message of each kind a swarm meets from a
+broken or foreign publisher: arrays of 500 points, uav_id 99, NaN positions, another UAV's
+plan (uav_id 5), tick 10**9, the wrong dt, and a valid plan of another run (a stale publisher).
 """
 import sys
 import time
@@ -19,20 +21,22 @@ from uav_dmpc.ros.interface import trajectory
 HORIZON, DT = 5, 0.2
 
 
-def plan(uav_id=3, tick=1, horizon=HORIZON, dt=DT, state=(2.0, 10.0, 1.8, 2.5, 0.0, 0.0)):
+def plan(run_id, uav_id=3, tick=1, horizon=HORIZON, dt=DT, state=(2.0, 10.0, 1.8, 2.5, 0.0, 0.0)):
     inputs = np.zeros((horizon, 3))
-    return plan_to_msg(Plan(uav_id=uav_id, tick=tick, states=rollout(np.array(state), inputs, dt), inputs=inputs), dt)
+    return plan_to_msg(Plan(uav_id=uav_id, tick=tick, states=rollout(np.array(state), inputs, dt), inputs=inputs), dt,
+                       run_id=run_id)
 
 
-def hostile_messages(tick):
-    huge = plan(horizon=499, tick=tick)                 # consistent arrays, 500 points
-    foreign = plan(uav_id=99, tick=tick)
-    nan = plan(tick=tick)
+def hostile_messages(tick, run_id):
+    huge = plan(run_id, horizon=499, tick=tick)                 # consistent arrays, 500 points
+    foreign = plan(run_id, uav_id=99, tick=tick)
+    nan = plan(run_id, tick=tick)
     nan.positions[2].x = float('nan')
-    copied = plan(uav_id=5, tick=tick, state=(-2.0, 15.0, 1.8, 2.5, 0.0, 0.0))   # UAV 5's plan on UAV 3's topic
-    far = plan(tick=10 ** 9)
-    wrong_dt = plan(tick=tick, dt=0.1)
-    return [huge, foreign, nan, copied, far, wrong_dt]
+    copied = plan(run_id, uav_id=5, tick=tick, state=(-2.0, 15.0, 1.8, 2.5, 0.0, 0.0))   # UAV 5's plan on UAV 3's topic
+    far = plan(run_id, tick=10 ** 9)
+    wrong_dt = plan(run_id, tick=tick, dt=0.1)
+    stale = plan(run_id ^ 1, tick=tick)                         # a plausible plan of another run (run id ^ 1)
+    return [huge, foreign, nan, copied, far, wrong_dt, stale]
 
 
 def main(subscribers):
@@ -41,9 +45,15 @@ def main(subscribers):
     node = rclpy.create_node('hostile')
     topic = trajectory(3)
     pub = node.create_publisher(topic.msg_class, topic.name, topic.profile())
-    while pub.get_subscription_count() < subscribers:
+    run_ids = []
+    leader = trajectory(0)
+    node.create_subscription(leader.msg_class, leader.name, lambda m: run_ids.append(m.run_id), leader.profile())
+    bursts = [hostile_messages(tick, 0) for tick in range(61)]   # built once: publishing stays fast
+    while pub.get_subscription_count() < subscribers or not run_ids:
         rclpy.spin_once(node, timeout_sec=0.05)
-    bursts = [hostile_messages(tick) for tick in range(61)]   # built once: publishing stays fast
+    for burst in bursts:
+        for msg in burst:
+            msg.run_id = run_ids[0] ^ msg.run_id
     print('READY', flush=True)
     for n in iter(int, 1):
         for msg in bursts[n % 61]:

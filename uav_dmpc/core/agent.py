@@ -37,15 +37,19 @@ class TrackingAgent:
 
         N_i changes, and with it the parameters of the local problem: its solver is built again.
         """
-        remaining = tuple(n for n in self.neighbour_ids if n != j)
-        self.problem = local_problem(self.cfg, self.uav_id, remaining)
-        self.mpc = LocalMPC(self.problem, form=self.form)
+        self.fly_with(n for n in self.neighbour_ids if n != j)
 
     def add_neighbour(self, j: int) -> None:
         """Take neighbour j (of the graph's N_i) back after it was dropped: it rejoined."""
-        nbrs = tuple(n for n in self.cfg.graph.neighbours(self.uav_id) if n in (*self.neighbour_ids, j))
-        self.problem = local_problem(self.cfg, self.uav_id, nbrs)
-        self.mpc = LocalMPC(self.problem, form=self.form)
+        self.fly_with((*self.neighbour_ids, j))
+
+    def fly_with(self, neighbours: Iterable[int]) -> None:
+        """Fly with these of the graph's N_i (in the graph's order); the solver is built again."""
+        keep = set(neighbours)
+        nbrs = tuple(n for n in self.cfg.graph.neighbours(self.uav_id) if n in keep)
+        if nbrs != self.neighbour_ids:
+            self.problem = local_problem(self.cfg, self.uav_id, nbrs)
+            self.mpc = LocalMPC(self.problem, form=self.form)
 
     def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""
@@ -71,6 +75,28 @@ class TrackingAgent:
                     inputs=inputs, status=status, solver_status=sol.status, solve_time=sol.solve_time,
                     cost=cost, iterations=sol.iterations, fallback_count=self.fallback_count,
                     late_neighbours=tuple(late_neighbours), late_count=late_count)
+        self.previous = plan
+        return plan
+
+    def resume(self, plan: Plan) -> None:
+        """Go on from ``plan``, this UAV's last published one (a respawned agent): at x*(1|k), warm."""
+        if plan.uav_id != self.uav_id or plan.states.shape != (self.problem.horizon + 1, 6) or \
+                plan.inputs.shape != (self.problem.horizon, INPUT_DIM):
+            raise ValueError(f'not a plan of UAV {self.uav_id} with horizon {self.problem.horizon}')
+        self.previous = plan
+        self.fallback_count = plan.fallback_count
+        self.state = plan.states[1].copy()
+
+    def coast(self, tick: int) -> Plan:
+        """Tick k flown without solving it: the shifted previous plan (eq. 8), as after a failed solve.
+
+        For a tick already past on the clock (real time, the agent froze or fell behind): its
+        solution would come too late to fly, and its vehicle flew its last plan meanwhile.
+        """
+        inputs = self._guess()
+        plan = Plan(uav_id=self.uav_id, tick=tick, states=rollout(self.state, inputs, self.problem.dt),
+                    inputs=inputs, status=FALLBACK, solver_status='skipped: behind the clock',
+                    fallback_count=self.fallback_count)
         self.previous = plan
         return plan
 

@@ -92,6 +92,7 @@ class SwarmConfig:
     ticks: int = 0                  # the run flies ticks 0..ticks
     deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
     neighbour_timeout: float = 1.0  # s: a UAV silent this long is lost; the others fly on without it
+    catch_up: int = 2               # real time: an agent this many ticks behind the clock coasts to the current one
 
     @property
     def ids(self) -> tuple[int, ...]:
@@ -364,7 +365,7 @@ def _solver(r: _Reader) -> SolverOptions:
 
 # Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
 SCHEMA: dict[str, Any] = {
-    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None},
+    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'catch_up': None},
     'dynamics': {'dt': None},
     'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None,
             'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None}},
@@ -434,6 +435,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     neighbour_timeout = r.number('run.neighbour_timeout', 1.0, positive=True)
     if neighbour_timeout < dt:
         r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
+    catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
     for u in uavs:
         for name, lo, hi, value in (('height', *height, u.initial_state[2]),
                                     ('speed', *speed, float(np.linalg.norm(u.initial_state[3:])))):
@@ -448,7 +450,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         solver=_solver(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
-        neighbour_timeout=neighbour_timeout)
+        neighbour_timeout=neighbour_timeout, catch_up=catch_up)
     _check_budget(r, cfg)
     return cfg
 

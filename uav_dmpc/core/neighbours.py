@@ -31,8 +31,16 @@ class NeighbourBook:
         return tick in self._plans[uav_id] or tick == INITIAL
 
     def follow(self, uav_id: int, tick: int, states: np.ndarray) -> None:
-        """Follow ``uav_id`` again (a neighbour that rejoined), from its plan of ``tick``."""
+        """Follow ``uav_id`` again (a neighbour that rejoined), from its plan of ``tick``.
+
+        That plan serves tick ``tick + 1`` on (see ``serves``): a neighbour that rejoins ahead
+        of UAV i cannot be assumed at the ticks before it (its x_j(0|k) is not in the plan).
+        """
         self._plans[uav_id] = {tick: states}
+
+    def serves(self, uav_id: int, tick: int) -> bool:
+        """Whether ``assumed(uav_id, tick)`` has a plan or x_j(0) to start from."""
+        return uav_id in self._initial or any(t < tick for t in self._plans.get(uav_id, ()))
 
     def forget(self, uav_id: int) -> None:
         """Stop following ``uav_id`` (a lost neighbour)."""
@@ -50,6 +58,8 @@ class NeighbourBook:
         """x^_j(0..Np|k) and whether it was extrapolated because the tick k-1 plan is missing."""
         older = [t for t in self._plans[uav_id] if t < tick]
         if not older:
+            if uav_id not in self._initial:
+                raise ValueError(f'no plan of UAV {uav_id} older than tick {tick} to assume it from')
             out = self._initial[uav_id]
             for _ in range(tick):      # eq. (8) again for each tick without any plan
                 out = assumed_trajectory(out, self.dt)

@@ -40,6 +40,7 @@ SCHEMA = {
     'ticks': ('int', 'the run flies ticks 0..ticks'),
     'deadline': ('float', 'real time: a plan is late after this fraction of dt'),
     'neighbour_timeout': ('float', 'seconds of silence after which a UAV is lost and flown without'),
+    'catch_up': ('int', 'real time: ticks behind the clock after which an agent coasts to the current tick'),
     'leader_initial_state': ('float[]', 'x_r(0) = [p, v] of the tracked UAV'),
     'uav_ids': ('int[]', 'tracking UAV ids 1..M'),
     'uav_initial_states': ('float[]', 'x_i(0), 6 per UAV in uav_ids order'),
@@ -68,6 +69,7 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
+        'catch_up': int(cfg.catch_up),
         'leader_initial_state': _floats(cfg.leader_initial_state),
         'uav_ids': [int(u.id) for u in cfg.uavs],
         'uav_initial_states': _floats([u.initial_state for u in cfg.uavs]),
@@ -113,7 +115,8 @@ def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
         raise ConfigError(source, 'uav_ids', f'{len(ids)} ids, {len(states)} initial states, {len(offsets)} offsets')
     tw = list(p['terminal_weight'])
     data = {
-        'run': {'ticks': p['ticks'], 'deadline': p['deadline'], 'neighbour_timeout': p['neighbour_timeout']},
+        'run': {'ticks': p['ticks'], 'deadline': p['deadline'], 'neighbour_timeout': p['neighbour_timeout'],
+                'catch_up': p['catch_up']},
         'dynamics': {'dt': p['dt']},
         'mpc': {'horizon': p['horizon'], 'obstacle_weight': p['obstacle_weight'],
                 'terminal_weight': [tw[i:i + 6] for i in range(0, 36, 6)] if len(tw) == 36 else tw,

@@ -5,7 +5,9 @@ solves its local MPC with the core, applies u*(0|k) and publishes its horizon on
 
 It never mixes ticks: tick k waits for the plans of tick k-1. In real time a plan still
 missing ``run.deadline`` * dt after the leader's tick-k message is replaced by the last
-one received extrapolated with eq. (8), and flagged in the published message.
+one received extrapolated with eq. (8), and flagged in the published message. An agent
+``run.catch_up`` ticks behind the clock (it froze, or solves slower than dt) flies the ticks
+it missed on its previous plan, publishes them as such, and solves the current tick.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ import random
 import time
 from typing import Any
 
+import numpy as np
 from builtin_interfaces.msg import Time
 
 from uav_dmpc_msgs.msg import AgentStatus
@@ -21,6 +24,7 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.agent import TrackingAgent
 from ..core.errors import ConfigError
 from ..core.neighbours import NeighbourBook
+from ..core.plan import Plan
 from . import interface
 from .conversions import msg_to_plan, plan_to_msg
 from .liveness import Liveness
@@ -35,6 +39,8 @@ class AgentNode(SwarmNode):
         self._declare('debug_hang_on_exit', False, 'testing: hang after the last tick, as a DDS shutdown deadlock does')
         self._declare('debug_drop_rate', 0.0, 'testing: the fraction of neighbour plans this UAV loses, at random')
         self._declare('debug_drop_seed', 0, 'testing: the seed of those losses (with the UAV id)')
+        self._declare('resume_tick', -1, "respawned: the tick of this UAV's last published plan (-1: start at 0)")
+        self._declare('resume_plan', [0.0], "respawned: that plan's states x(0..Np), then its inputs, flattened")
         cfg = self.cfg
         if self.uav_id not in cfg.ids:
             raise ConfigError(cfg.source, 'uav_id', f'{self.uav_id} is not a tracking UAV of this configuration')
@@ -59,6 +65,8 @@ class AgentNode(SwarmNode):
         self.late_count = 0
         self.deadline_timer: Any = None
         self.neighbours = Liveness(nbrs, cfg.neighbour_timeout)
+        self.rejoining: set[int] = set()   # back, but ahead of this UAV: flown with from the tick after its plan
+        self.coasted: set[int] = set()     # ticks flown on the previous plan, not solved (behind the clock)
         self.drop_rate = float(self.get_parameter('debug_drop_rate').value)
         if not 0.0 <= self.drop_rate < 1.0:
             raise ConfigError('parameter debug_drop_rate', 'debug_drop_rate',
@@ -66,8 +74,33 @@ class AgentNode(SwarmNode):
         seed = int(self.get_parameter('debug_drop_seed').value) * 1000 + self.uav_id
         self.drop_rng = random.Random(seed) if self.drop_rate else None
         self.injected_drops = 0
+        self.leader_window: tuple[int, int] | None = None   # while respawned and waiting for the leader
+        self.matching_until: float | None = None            # respawned: hold its plans until its peers match
+        resume_tick = int(self.get_parameter('resume_tick').value)
+        if resume_tick >= 0:
+            self.resume(resume_tick, list(self.get_parameter('resume_plan').value))
         self.create_timer(0.1, self.watch_neighbours)
         self.start_heartbeat()
+
+    def resume(self, tick: int, values: list[float]) -> None:
+        """A respawned agent: go on from its last published plan, knowing nothing of its neighbours yet."""
+        n = self.cfg.horizon
+        data = np.array(values, dtype=float)
+        if tick > self.cfg.ticks or data.size != (n + 1) * 6 + n * 3 or not np.isfinite(data).all():
+            raise ConfigError('parameter resume_plan', 'resume_plan', f'must be {(n + 1) * 6 + n * 3} finite numbers '
+                              f'(x(0..{n}) then u(0..{n - 1})) of a tick in 0..{self.cfg.ticks}')
+        plan = Plan(self.uav_id, tick, data[:(n + 1) * 6].reshape(n + 1, 6), data[(n + 1) * 6:].reshape(n, 3))
+        self.agent.resume(plan)
+        self.next_tick = self.last_tick = tick + 1
+        nbrs = self.agent.neighbour_ids
+        self.agent.fly_with(())
+        for j in nbrs:
+            self.book.forget(j)         # their plans come again: they are taken back as neighbours that rejoin
+        self.neighbours.unknown(nbrs, tick + 1)
+        self.leader_window = (tick + 1, self.cfg.ticks)   # the leader may be far on: take its first plan, any tick
+        # its topic is new to the others: what it publishes before they match it is lost (volatile)
+        self.matching_until = time.monotonic() + self.cfg.neighbour_timeout
+        self.get_logger().warning(f'respawned: going on from its plan of tick {tick}, at x*(1|{tick})')
 
     def on_exit(self) -> None:
         if self.finished and self.get_parameter('debug_hang_on_exit').value:
@@ -75,9 +108,12 @@ class AgentNode(SwarmNode):
             time.sleep(3600)
 
     def on_leader(self, msg: Any) -> None:
-        taken = msg.tick in self.leader_plans or msg.tick < self.next_tick
-        if not self.plan_ok(msg, 0, self.ticks_around(self.next_tick), duplicate=taken):
+        coasted = msg.tick in self.coasted
+        taken = msg.tick in self.leader_plans or (msg.tick < self.next_tick and not coasted)
+        window = self.leader_window or self.ticks_around(self.next_tick)
+        if not self.plan_ok(msg, 0, window, duplicate=taken) or coasted:
             return
+        self.leader_window = None
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
         self.try_solve()
 
@@ -92,13 +128,21 @@ class AgentNode(SwarmNode):
         self.neighbours.heard(j)
         if lost:
             self.neighbours.rejoin(j, int(msg.tick))
-            self.agent.add_neighbour(j)
             self.book.follow(j, int(msg.tick), msg_to_plan(msg).states)
+            self.rejoining.add(j)
             self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} is back (tick {msg.tick}): '
-                                      f're-planning with {list(self.agent.neighbour_ids)}')
+                                      f'flown with again from tick {max(self.next_tick, int(msg.tick) + 1)}')
         else:
             self.book.receive(j, msg.tick, msg_to_plan(msg).states)
         self.try_solve()
+
+    def take_back(self, k: int) -> None:
+        """Re-plan with the rejoined neighbours whose plans can serve tick k."""
+        for j in sorted(self.rejoining):
+            if self.book.serves(j, k):
+                self.rejoining.discard(j)
+                self.agent.add_neighbour(j)
+                self.get_logger().warning(f'tick {k}: re-planning with {list(self.agent.neighbour_ids)}')
 
     def missing_plans(self, k: int) -> list[int]:
         """The neighbours whose tick k-1 plan, needed to solve tick k, has not arrived."""
@@ -118,8 +162,25 @@ class AgentNode(SwarmNode):
             self.try_solve()
 
     def try_solve(self, deadline_passed: bool = False) -> None:
-        while not self.finished and self.next_tick in self.leader_plans:
+        if self.matching_until is not None:
+            if not self.matched() and time.monotonic() < self.matching_until:
+                self.create_timer(0.02, self.retry_once)
+                return
+            self.matching_until = None
+        while not self.finished and self.leader_plans:
+            if self.next_tick not in self.leader_plans:
+                first = min(self.leader_plans)
+                if first < self.next_tick:
+                    return
+                # the leader is past tick k: this agent was respawned, or the leader itself skipped
+                self.coast_to(first, f'the leader is at tick {first}')
+                deadline_passed = False
+            if self.rate == 'realtime' and self.catch_up():
+                deadline_passed = False     # that deadline was an old tick's
+                if self.next_tick not in self.leader_plans:
+                    return
             k = self.next_tick
+            self.take_back(k)
             missing = self.missing_plans(k)
             if missing and not deadline_passed:
                 if self.rate == 'realtime' and self.deadline_timer is None:
@@ -129,6 +190,43 @@ class AgentNode(SwarmNode):
                 return
             self.solve(k)
             deadline_passed = False
+
+    def retry_once(self) -> None:
+        for timer in [t for t in self.timers if t.callback == self.retry_once]:   # one-shot
+            self.destroy_timer(timer)
+        self.try_solve()
+
+    def catch_up(self) -> bool:
+        """Tick k is ``run.catch_up`` ticks or more behind the clock: coast to the current tick (True)."""
+        k = self.next_tick
+        behind = (time.time_ns() - self.epoch_ns()) // round(self.cfg.dt * 1e9) - k
+        if behind < self.cfg.catch_up:
+            return False
+        self.coast_to(min(k + behind, self.cfg.ticks), f'{behind} ticks behind the clock')
+        return True
+
+    def epoch_ns(self) -> int:
+        """The run's tick-0 time, from the leader's stamps (tick k at epoch + k dt)."""
+        k, (_, _, stamp) = next(iter(self.leader_plans.items()))
+        return stamp.sec * 1_000_000_000 + stamp.nanosec - k * round(self.cfg.dt * 1e9)
+
+    def coast_to(self, current: int, why: str) -> None:
+        """Fly ticks next_tick..current-1 on the previous plan and publish them as such; solve current next."""
+        k = self.next_tick
+        if self.deadline_timer is not None:
+            self.destroy_timer(self.deadline_timer)
+            self.deadline_timer = None
+        epoch_ns = self.epoch_ns()
+        for t in range(k, current):
+            self.pub.publish(plan_to_msg(self.agent.coast(t), self.cfg.dt, epoch_ns, self.run_id))
+            self.agent.advance()
+            self.coasted.add(t)
+            self.leader_plans.pop(t, None)
+        self.book.forget_before(current)
+        self.next_tick = current
+        self.last_tick = current - 1
+        flown = f'tick {k}' if current == k + 1 else f'ticks {k}..{current - 1}'
+        self.get_logger().warning(f'tick {k}: {why}: flew {flown} on the previous plan, solving tick {current}')
 
     def on_deadline(self) -> None:
         self.destroy_timer(self.deadline_timer)
@@ -157,7 +255,7 @@ class AgentNode(SwarmNode):
             time.sleep(self.delay)
         leader_states, _, stamp = self.leader_plans.pop(k)
         plan = self.agent.plan(k, leader_states, assumed, late, self.late_count)
-        msg = plan_to_msg(plan, self.cfg.dt)
+        msg = plan_to_msg(plan, self.cfg.dt, run_id=self.run_id)
         msg.header.stamp = stamp            # the tick's time, as the leader stamped it
         self.pub.publish(msg)
         self.agent.advance()
@@ -166,8 +264,10 @@ class AgentNode(SwarmNode):
         self.next_tick = k + 1
         if k >= self.cfg.ticks:
             injected = f'{self.injected_drops} neighbour plans lost to --drop-rate' if self.drop_rng else ''
+            coasted = f'{len(self.coasted)} ticks flown on the previous plan, unsolved' if self.coasted else ''
             self.finish('; '.join(filter(None, (f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} '
-                                                f'late plans', self.neighbours.summary(), injected))), [self.pub])
+                                                f'late plans', coasted, self.neighbours.summary(), injected))),
+                        [self.pub])
 
 
 def main(args: list[str] | None = None) -> int:

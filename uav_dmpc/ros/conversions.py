@@ -34,9 +34,10 @@ def header(tick: int, dt: float, epoch_ns: int = 0) -> Header:
     return Header(stamp=tick_stamp(tick, dt, epoch_ns), frame_id=FRAME_ID)
 
 
-def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0) -> PredictedTrajectory:
+def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> PredictedTrajectory:
     msg = PredictedTrajectory()
     msg.header = header(plan.tick, dt, epoch_ns)
+    msg.run_id = int(run_id)
     msg.uav_id = int(plan.uav_id)
     msg.tick = int(plan.tick)
     msg.dt = float(dt)
@@ -69,9 +70,11 @@ def msg_to_plan(msg: Any) -> Plan:
                 late_count=int(msg.late_count))
 
 
-def metrics_to_msg(tick: int, dt: float, value: MetricsValue, expected: int, epoch_ns: int = 0) -> SwarmMetrics:
+def metrics_to_msg(tick: int, dt: float, value: MetricsValue, expected: int, epoch_ns: int = 0,
+                   run_id: int = 0) -> SwarmMetrics:
     msg = SwarmMetrics()
     msg.header = header(tick, dt, epoch_ns)
+    msg.run_id = int(run_id)
     msg.tick = int(tick)
     for name in MetricsValue.FIELDS:
         setattr(msg, name, float(getattr(value, name)))

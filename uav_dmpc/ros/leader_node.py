@@ -48,6 +48,8 @@ class LeaderNode(SwarmNode):
         self.started_at = time.monotonic()
 
     def on_status(self, msg: Any) -> None:
+        if not self.of_this_run(msg, self.resolve_topic_name(interface.STATUS.name)):
+            return
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING):
             self.ready_nodes.add(msg.node_name)
 
@@ -58,7 +60,9 @@ class LeaderNode(SwarmNode):
         self.received.setdefault(msg.tick, set()).add(uav_id)
         self.newest = max(self.newest, int(msg.tick))
         self.agents.heard(uav_id)
-        if self.agents.rejoin(uav_id, int(msg.tick)):
+        # back only with a plan of the current tick: the old ticks a respawned agent coasts through
+        # and publishes first must not make the barrier wait for ticks it will never solve
+        if msg.tick >= self.next_tick - 1 and self.agents.rejoin(uav_id, int(msg.tick)):
             self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick})')
         if self.rate == 'max' and self.t0 is not None:
             self.maybe_publish()
@@ -99,7 +103,7 @@ class LeaderNode(SwarmNode):
                 return
         elif k > 0 and not self.all_in(k - 1):
             return
-        self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns))
+        self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns, self.run_id))
         self.last_publish = time.monotonic()
         if k == self.cfg.ticks:
             self.get_logger().info(f'tick {k} published {self.last_publish - self.t0:.3f} s after tick 0')

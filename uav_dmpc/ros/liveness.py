@@ -7,7 +7,7 @@ without it: an agent re-plans with the rest of N_i, the leader's tick barrier an
 stop waiting for it. The clock runs from when a UAV fell behind, and a plan from it stops the
 clock: while the --rate max barrier waits for one lost UAV every UAV is silent, but only that
 one is behind; and the slowest agent of each tick is behind but never silent for long. Each
-node decides alone, from its own clock.
+node decides alone, from its own clock, and a node that was itself paused restarts the clocks.
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ class Liveness:
         self.behind_since: dict[int, tuple[float, int]] = {}   # uav -> (when, tick) it fell behind
         self.lost: dict[int, int] = {}                          # uav -> the tick from which it is lost
         self.events: list[tuple[int, int, str]] = []            # (tick, uav, 'lost' | 'rejoined')
+        self._last_look: float | None = None
 
     def heard(self, uav: int) -> None:
         """A plan from ``uav``: it is making progress, its clock stops."""
@@ -29,6 +30,13 @@ class Liveness:
     def newly_lost(self, now: float, behind: Iterable[int], tick: int) -> list[int]:
         """Update with the UAVs behind now (waiting on their plan of ``tick``); the ones lost by it."""
         late = set(behind)
+        paused = self._last_look is not None and now - self._last_look > self.timeout / 2
+        self._last_look = now
+        if paused:
+            # this node did not run for a while (frozen, starved): it cannot tell who was silent
+            # meanwhile, and the plans that came in the pause are still queued: every clock restarts
+            self.behind_since.clear()
+            return []
         for i in list(self.behind_since):
             if i not in late:
                 del self.behind_since[i]
@@ -48,6 +56,11 @@ class Liveness:
             return False
         self.events.append((tick, uav, 'rejoined'))
         return True
+
+    def unknown(self, uavs: Iterable[int], tick: int) -> None:
+        """A node that starts mid-run (respawned) knows nothing of ``uavs``: lost until heard, no event."""
+        for i in uavs:
+            self.lost[i] = tick
 
     def alive(self) -> tuple[int, ...]:
         return tuple(i for i in self.ids if i not in self.lost)

@@ -103,7 +103,7 @@ class MetricsNode(SwarmNode):
         value = self.evaluator.evaluate(plans[0].state, states)
         if value.num_uavs < len(self.cfg.uavs):
             self.get_logger().warning(f'tick {tick}: scored with {value.num_uavs}/{len(self.cfg.uavs)} UAVs')
-        msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs))
+        msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs), run_id=self.run_id)
         msg.header.stamp = hdr.stamp
         self.pub.publish(msg)
         self.marker_pub.publish(swarm_markers(hdr, plans, self.cfg.obstacles, self.cfg.safety))

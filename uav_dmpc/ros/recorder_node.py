@@ -1,7 +1,9 @@
 """Records every topic of a run to a rosbag2 (mcap) bag.
 
 Serialized messages as received (raw subscriptions, nothing re-encoded), closed and valid on
-a normal end, Ctrl-C, SIGTERM or a crashed peer. It ends by itself once every per-tick topic
+a normal end, Ctrl-C, SIGTERM or a crashed peer. Only this run's messages enter the bag: plans,
+metrics and status carry the run id; the markers must bear one of this run's tick stamps (the
+leader's epoch + k dt) and the configuration must be the one this run flies. It ends by itself once every per-tick topic
 holds its K+1 messages, or a second after /swarm/metrics holds them (a lost UAV sends no
 more), and logs the counts it wrote.
 """
@@ -9,14 +11,18 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 from rclpy.serialization import deserialize_message
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
 
-from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory
+from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
 
 from ..core.errors import ConfigError
 from ..storage.bag import BagWriter
 from . import interface
+from .conversions import config_to_msg
 from .swarm_node import SwarmNode, run_node
 
 GRACE = 1.0   # s after the last tick's metrics for the plans still in flight
@@ -38,6 +44,12 @@ class RecorderNode(SwarmNode):
             self.plan_topics = {full[interface.trajectory(i).name]: i for i in (0, *self.cfg.ids)}
             self.metrics_topic = full[interface.METRICS.name]
             self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
+            self.epoch_ns: int | None = None           # of this run's tick stamps, from the leader's first plan
+            self.held: list[tuple[str, bytes]] = []    # markers that came before it: (topic, data)
+            self.config_text = config_to_msg(self.cfg).data
+            self.classes = {full[interface.METRICS.name]: SwarmMetrics, full[interface.STATUS.name]: AgentStatus,
+                            full[interface.MARKERS.name]: MarkerArray, full[interface.CONFIG.name]: String}
+            self.leader_topic = full[interface.trajectory(0).name]
             for topic in run_topics:
                 sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
                 if topic is not interface.STATUS:
@@ -48,38 +60,67 @@ class RecorderNode(SwarmNode):
             raise
 
     def valid(self, topic: str, data: bytes) -> bool:
-        """A plan is recorded only if it is valid and the first of its tick: nothing foreign enters the bag."""
-        if topic not in self.plan_topics:
+        """Whether a message is this run's (and, for a plan, valid and the first of its tick)."""
+        cls = PredictedTrajectory if topic in self.plan_topics else self.classes.get(topic)
+        if cls is None:
             return True
         try:
-            msg = deserialize_message(data, PredictedTrajectory)
-        except Exception as exc:   # noqa: BLE001 - bytes that are not a PredictedTrajectory at all
-            self.drop(topic, f'not a PredictedTrajectory ({exc})')
+            msg = deserialize_message(data, cls)
+        except Exception as exc:   # noqa: BLE001 - bytes that are not of the topic's type at all
+            self.drop(topic, f'not a {cls.__name__} ({exc})')
             return False
-        # the recorder follows no tick: the whole run's ticks are its window
-        if not self.plan_ok(msg, self.plan_topics[topic], (0, self.cfg.ticks),
-                            duplicate=(topic, int(msg.tick)) in self.taken):
+        if cls is PredictedTrajectory:
+            # the recorder follows no tick: the whole run's ticks are its window
+            if not self.plan_ok(msg, self.plan_topics[topic], (0, self.cfg.ticks),
+                                duplicate=(topic, int(msg.tick)) in self.taken):
+                return False
+            self.taken.add((topic, int(msg.tick)))
+            if topic == self.leader_topic and self.epoch_ns is None:
+                self.epoch_ns = _ns(msg.header.stamp) - int(round(msg.tick * self.cfg.dt * 1e9))
+            return True
+        if cls is String:
+            if msg.data != self.config_text or self.writer.counts[topic]:
+                self.drop(topic, 'a configuration that is not the one this run flies, or again')
+                return False
+            return True
+        if cls is MarkerArray:
+            if self.epoch_ns is None:      # they follow the leader's plan of their tick: held until it comes
+                self.held.append((topic, data))
+                return False
+            return self.marker_of_this_run(topic, msg)
+        return self.of_this_run(msg, topic)
+
+    def marker_of_this_run(self, topic: str, msg: MarkerArray) -> bool:
+        if not msg.markers:
+            return True
+        tick = (_ns(msg.markers[0].header.stamp) - (self.epoch_ns or 0)) / (self.cfg.dt * 1e9)
+        if abs(tick - round(tick)) > 1e-6 or not 0 <= round(tick) <= self.cfg.ticks:
+            self.drop(topic, 'markers not stamped with a tick of this run')
             return False
-        self.taken.add((topic, int(msg.tick)))
         return True
 
     def _callback(self, topic: str) -> Callable[[bytes], None]:
         def on_message(data: bytes) -> None:
-            if not self.valid(topic, data):
-                return
-            self.writer.write(topic, time.time_ns(), data)
-            # per-tick data exist only once the leader started tick 0, i.e. after it heard us READY;
-            # the latched /swarm/config may come earlier and must not end the heartbeat
-            if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
-                self.publish_status(AgentStatus.STATE_RUNNING)
-            if topic not in self.per_tick or self.finished:
-                return
-            if all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
-                self.finish(f'{self.cfg.ticks + 1} ticks recorded', [])
-            elif topic == self.metrics_topic and self.writer.counts[topic] >= self.cfg.ticks + 1:
-                # the last tick is scored; plans still in flight get a grace period, lost UAVs send none
-                self.create_timer(GRACE, self.finish_incomplete)
+            self.record(topic, data)
+            while self.held and self.epoch_ns is not None:
+                self.record(*self.held.pop(0))
         return on_message
+
+    def record(self, topic: str, data: bytes) -> None:
+        if not self.valid(topic, data):
+            return
+        self.writer.write(topic, time.time_ns(), data)
+        # per-tick data exist only once the leader started tick 0, i.e. after it heard us READY;
+        # the latched /swarm/config may come earlier and must not end the heartbeat
+        if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
+            self.publish_status(AgentStatus.STATE_RUNNING)
+        if topic not in self.per_tick or self.finished:
+            return
+        if all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
+            self.finish(f'{self.cfg.ticks + 1} ticks recorded', [])
+        elif topic == self.metrics_topic and self.writer.counts[topic] >= self.cfg.ticks + 1:
+            # the last tick is scored; plans still in flight get a grace period, lost UAVs send none
+            self.create_timer(GRACE, self.finish_incomplete)
 
     def finish_incomplete(self) -> None:
         if not self.finished:
@@ -90,6 +131,10 @@ class RecorderNode(SwarmNode):
         self.writer.close()
         counts = ', '.join(f'{t} {n}' for t, n in self.writer.counts.items())
         self.get_logger().info(f'bag {self.writer.path} closed: {counts}')
+
+
+def _ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def main(args: list[str] | None = None) -> int:

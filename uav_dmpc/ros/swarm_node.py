@@ -30,7 +30,7 @@ from ..storage.share import find_config
 from . import interface
 from .conversions import header
 from .environment import apply_dds_environment, exit_with_supervisor
-from .validation import TICK_WINDOW, Drops, plan_problem
+from .validation import TICK_WINDOW, Drops, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
@@ -46,7 +46,9 @@ class SwarmNode(Node):
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
         self._declare('rate', 'realtime',
                       "'realtime' (one tick per dt of wall time) or 'max' (as fast as the slowest agent)")
-        self._declare('extra_subscribers', 0, 'subscribers besides the swarm expected on every topic (the recorder)')
+        self._declare('run_id', 0, "the run's identity: messages of any other run id are dropped (bringup draws one)")
+        self._declare('extra_subscribers', 0,
+                      'subscribers besides the swarm expected on every topic (recorder, bringup)')
         for name, (kind, description) in SCHEMA.items():
             self.declare_parameter(name, _PARAM_TYPES[kind], ParameterDescriptor(description=description))
         path = self.get_parameter('config_file').value
@@ -65,6 +67,9 @@ class SwarmNode(Node):
         if self.rate not in RATES:
             raise ConfigError('parameter rate', 'rate', f'must be one of {RATES}, got {self.rate!r}')
         self.extra_subscribers = int(self.get_parameter('extra_subscribers').value)
+        self.run_id = int(self.get_parameter('run_id').value)
+        if not 0 <= self.run_id < 2 ** 63:
+            raise ConfigError('parameter run_id', 'run_id', f'must be in [0, 2**63), got {self.run_id}')
         self._status_pub = self.publisher(interface.STATUS)
         self.state = AgentStatus.STATE_STARTING
         self.last_tick = 0
@@ -90,12 +95,19 @@ class SwarmNode(Node):
         Anything else is dropped and counted (ros.validation): a foreign or broken publisher
         can make a node drop messages, never crash it or reach the core.
         """
-        reason = plan_problem(msg, self.cfg, uav_id, ticks) or ('duplicate of a plan already taken' if duplicate
-                                                                else None)
+        reason = plan_problem(msg, self.cfg, uav_id, ticks, self.run_id) or (
+            'duplicate of a plan already taken' if duplicate else None)
         if reason is None:
             return True
         self.drop(self.resolve_topic_name(interface.trajectory(uav_id).name), reason)
         return False
+
+    def of_this_run(self, msg: Any, sender: str) -> bool:
+        """Whether a status or metrics message is this run's; another run's is dropped and counted."""
+        reason = run_problem(msg, self.run_id)
+        if reason:
+            self.drop(sender, reason)
+        return reason is None
 
     def drop(self, sender: str, reason: str) -> None:
         self.drops.add(sender, reason)
@@ -128,7 +140,7 @@ class SwarmNode(Node):
     def publish_status(self, state: int | None = None, message: str = '') -> None:
         if state is not None:
             self.state = state
-        msg = AgentStatus(header=header(self.last_tick, self.cfg.dt), node_name=self.get_name(),
+        msg = AgentStatus(header=header(self.last_tick, self.cfg.dt), run_id=self.run_id, node_name=self.get_name(),
                           uav_id=self.uav_id, state=self.state, tick=self.last_tick, message=message)
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(msg)

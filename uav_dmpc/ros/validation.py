@@ -1,10 +1,11 @@
 """Every incoming plan is checked before any core code sees it; what fails is dropped and counted.
 
-A message on /uav{i}/predicted_trajectory is taken only if it is UAV i's (uav_id), has the
-run's shape (N_p + 1 states, N_p inputs) and dt, finite numbers, a known status, a tick
-within a window of the one the receiver expects, and is the first for its (UAV, tick). A
-dropped message never reaches the solver, the metrics or the record; the receiver counts
-it per sender and reason, logs it rate-limited, and reports the counts when it finishes.
+A message on /uav{i}/predicted_trajectory is taken only if it is of this run (run_id: not a
+replayed bag, not a stale or foreign swarm), is UAV i's (uav_id), has the run's shape (N_p + 1
+states, N_p inputs) and dt, finite numbers, a known status, a tick within a window of the one
+the receiver expects, and is the first for its (UAV, tick). A dropped message never reaches
+the solver, the metrics or the record; the receiver counts it per sender and reason, logs it
+rate-limited, and reports the counts when it finishes.
 """
 from __future__ import annotations
 
@@ -26,11 +27,21 @@ def _finite(points: Iterable[Any]) -> bool:
     return all(math.isfinite(p.x) and math.isfinite(p.y) and math.isfinite(p.z) for p in points)
 
 
-def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int]) -> str | None:
+def run_problem(msg: Any, run_id: int) -> str | None:
+    """Why a message with a run_id (a plan, metrics, a status) is not of the run ``run_id``, or None."""
+    if int(msg.run_id) != run_id:
+        return f'run_id {msg.run_id:#x} of another run (this run is {run_id:#x})'
+    return None
+
+
+def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int], run_id: int = 0) -> str | None:
     """Why a PredictedTrajectory on UAV ``uav_id``'s topic must be dropped, or None if it may be used.
 
     ``ticks``: the window [first, last] of ticks the receiver can use now.
     """
+    foreign = run_problem(msg, run_id)
+    if foreign:
+        return foreign
     n = cfg.horizon
     if int(msg.uav_id) != uav_id:
         return f'uav_id {msg.uav_id} on the topic of UAV {uav_id}'
@@ -73,7 +84,9 @@ class Drops:
 
 def _kind(reason: str) -> str:
     """The reason's category (its first word, or the field it is about) for the counts."""
-    for kind in ('uav_id', 'positions', 'dt', 'finite', 'status', 'tick', 'duplicate'):
+    for kind in ('run_id', 'configuration', 'stamped', 'uav_id', 'positions', 'dt', 'finite', 'status', 'tick',
+                 'duplicate'):
         if kind in reason:
-            return {'positions': 'shape', 'finite': 'not-finite'}.get(kind, kind)
+            return {'positions': 'shape', 'finite': 'not-finite', 'configuration': 'config',
+                    'stamped': 'stamp'}.get(kind, kind)
     return 'other'

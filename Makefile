@@ -57,6 +57,7 @@ bench: setup
 	$(PY) bench/distributed_run.py
 	$(PY) bench/faults.py
 	$(PY) bench/message_loss.py
+	$(PY) bench/robustness.py
 
 reproduce: setup
 	$(PY) -m uav_dmpc.reproduce

@@ -29,6 +29,7 @@ setup(
             'leader = uav_dmpc.ros.leader_node:main',
             'metrics = uav_dmpc.ros.metrics_node:main',
             'recorder = uav_dmpc.ros.recorder_node:main',
+            'world = uav_dmpc.ros.world_node:main',
             'bringup = uav_dmpc.bringup:main',
             'sim = uav_dmpc.sim:main',
             'tune = uav_dmpc.tune:main',
@@ -37,6 +38,7 @@ setup(
             'export = uav_dmpc.export:main',
             'plot = uav_dmpc.plot:main',
             'reproduce = uav_dmpc.reproduce:main',
+            'evaluate = uav_dmpc.evaluate:main',
         ],
     },
 )

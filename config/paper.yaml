@@ -8,9 +8,17 @@ run:
                           # re-plan without it. Long enough for a slow solve, short enough to keep --rate max moving.
   catch_up: 2             # ticks: in real time an agent this far behind the clock (frozen, too slow) flies the ticks
                           # it missed on its previous plan and solves the current one: solving old ticks helps no one
+  odometry_max_age: 0.3   # s: odometry older than 1.5 dt is stale; the agent flies its own prediction and says so
 
 dynamics:
   dt: 0.2                 # Delta T (s), Table 2
+
+plant:                    # the vehicles' true motion (core/plant.py); the controllers plan with eq. (1) regardless
+  model: ideal            # ideal: eq. (1) exactly, the paper's vehicles | lag: first-order actuator lag
+  actuator_lag: 0.0       # s
+  disturbance: {mean: [0.0, 0.0, 0.0], std: 0.0, correlation_time: 2.0}   # m/s^2 wind, gusts (OU), s
+  noise: {position_std: 0.0, velocity_std: 0.0}                          # on the odometry the agents see
+  seed: 0
 
 mpc:
   horizon: 5              # N_p, Table 2

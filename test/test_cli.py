@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-TOOLS = ('sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce')
+TOOLS = ('sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce', 'evaluate')
 
 
 def cpu_seconds(pid):
@@ -76,7 +76,8 @@ def paths(tmp_path_factory):
 def test_unknown_option_is_one_line(tool):
     args = {'topic': ('echo', '/x', '--nope'), 'sim': ('paper.yaml', '--nope'), 'tune': ('paper.yaml', '--nope'),
             'bringup': ('paper.yaml', '--nope'), 'replay': ('bag', '--nope'), 'export': ('bag', '--out', 'x', '--nope'),
-            'plot': ('run', '--out', 'x', '--nope'), 'reproduce': ('--nope',)}[tool]
+            'plot': ('run', '--out', 'x', '--nope'), 'reproduce': ('--nope',),
+            'evaluate': ('bag', '--config', 'paper.yaml', '--nope')}[tool]
     assert_bad_input(run_tool(tool, *args), tool, '--nope', '--help')
 
 
@@ -102,6 +103,8 @@ def test_bringup_argument_errors(paths, tmp_path):
                      'bringup', 'exists already')
     assert_bad_input(run_tool('bringup', 'paper.yaml', '--ticks', 'ten'), 'bringup', 'invalid int value')
     assert_bad_input(run_tool('bringup', 'paper.yaml', '--namespace', 'a b'), 'bringup', 'not a ROS namespace')
+    assert_bad_input(run_tool('bringup', 'paper.yaml', '--vehicles', 'external', '--rate', 'max'), 'bringup',
+                     '--vehicles external needs --rate realtime')
 
 
 def test_sim_and_tune_argument_errors():
@@ -122,7 +125,8 @@ def test_a_damaged_bag_is_one_line(paths, tmp_path):
     bag = tmp_path / 'damaged'
     bag.mkdir()
     (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 8}\n')
-    for tool, extra in (('replay', ()), ('export', ('--out', tmp_path / 'out'))):
+    for tool, extra in (('replay', ()), ('export', ('--out', tmp_path / 'out')),
+                        ('evaluate', ('--config', 'paper.yaml', '--out', tmp_path / 'ev'))):
         assert_bad_input(run_tool(tool, bag, *extra), tool, 'cannot read the bag')
 
 

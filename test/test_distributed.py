@@ -196,7 +196,7 @@ def test_start_up_that_does_not_complete_is_reported_not_waited_on(repo, tmp_pat
     assert not live_children(str(tmp_path))
     # the children were stopped while still importing: quietly, no traceback in any log
     logs = list((tmp_path / 'run' / 'logs').glob('*.log'))
-    assert len(logs) == 13 and not [p.name for p in logs if 'Traceback' in p.read_text()]
+    assert len(logs) == 14 and not [p.name for p in logs if 'Traceback' in p.read_text()]
 
 
 def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo, tmp_path, domain_factory):
@@ -274,7 +274,7 @@ def test_a_bag_replayed_onto_a_live_swarm_is_dropped_and_changes_nothing(repo, t
     run_id = int(re.search(r'run id (0x[0-9a-f]+)', stdout).group(1), 16)
     from uav_dmpc.storage.bag import deserialize, read_bag
     ids = {deserialize(raw, t).run_id for topic, t, _, raw in read_bag(tmp_path / 'b-bag')
-           if t != 'std_msgs/msg/String' and t != 'visualization_msgs/msg/MarkerArray'}
+           if t.startswith('uav_dmpc_msgs/')}
     assert ids == {run_id}
 
 
@@ -289,7 +289,7 @@ def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_f
         time.sleep(0.2)
     time.sleep(1.0)                              # five real-time ticks, scored and recorded
     pids = [p for p in live_children(tag) if p != proc.pid]
-    assert len(pids) == 13                       # leader, 10 agents, metrics, recorder
+    assert len(pids) == 14                       # leader, 10 agents, world, metrics, recorder
     proc.kill()
     proc.wait()
     killed = time.monotonic()
@@ -362,7 +362,7 @@ def test_an_agent_killed_in_real_time_does_not_ground_the_swarm(repo, tmp_path, 
     assert 'died with exit code -9' in stderr
 
 
-def assert_respawned_and_rejoined(run, cfg, uav, ticks):
+def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):
     """``uav`` was respawned and flew with the swarm again: every UAV has every tick, (14c)-(14f) hold."""
     from uav_dmpc.core.checks import check_rows
     from uav_dmpc.storage.records import read_record
@@ -375,14 +375,16 @@ def assert_respawned_and_rejoined(run, cfg, uav, ticks):
     assert events == [(uav, 'lost'), (uav, 'rejoined')], events
     for neighbour in cfg.graph.neighbours(uav):       # they take it back as a neighbour
         assert f'neighbour uav{uav} is back' in (run / 'logs' / f'uav{neighbour}.log').read_text()
-    # it went on from where its last plan put it: x(k+1) = x(k) flown with u(k) (eq. 1) at every
-    # tick, across the death, the respawn and the ticks it flew on that plan
+    # the rows are the world's true states; from every tick it solved, its vehicle flew its
+    # command: x(k+1) = x(k) flown with u(k) (eq. 1), before the death and after the respawn
     from uav_dmpc.core.model import step
     flown = sorted((r for r in rows if r.uav == uav), key=lambda r: r.tick)
-    for a, b in zip(flown, flown[1:], strict=False):
-        x = np.array([a.px, a.py, a.pz, a.vx, a.vy, a.vz])
-        after = step(x, [a.ux, a.uy, a.uz], cfg.dt)
-        assert np.allclose(after, [b.px, b.py, b.pz, b.vx, b.vy, b.vz], atol=1e-6), a.tick
+    solved = [(a, b) for a, b in zip(flown, flown[1:], strict=False) if a.status == 'ok']
+    assert len(solved) > ticks // 2
+    obeyed = [np.allclose(step([a.px, a.py, a.pz, a.vx, a.vy, a.vz], [a.ux, a.uy, a.uz], cfg.dt),
+                          [b.px, b.py, b.pz, b.vx, b.vy, b.vz], atol=1e-6) for a, b in solved]
+    # in real time a command that reaches the world after the next tick began is held from before
+    assert all(obeyed) if lockstep else sum(obeyed) >= 0.9 * len(obeyed), obeyed
     resumed = (run / 'logs' / f'uav{uav}.respawn1.log').read_text()
     assert 'respawned: going on from its plan of tick' in resumed and 'done: ' in resumed
     assert 're-planning with [' in resumed               # its own neighbours taken back
@@ -421,7 +423,7 @@ def test_respawn_brings_back_an_agent_killed_in_real_time(repo, tmp_path, domain
     assert proc.returncode == 3, stderr
     assert 'died with exit code -9; respawned' in stderr
     cfg = load_config(repo / 'config' / 'paper.yaml')
-    assert_respawned_and_rejoined(tmp_path / 'run', cfg, 7, 60)
+    assert_respawned_and_rejoined(tmp_path / 'run', cfg, 7, 60, lockstep=False)
     text = (tmp_path / 'run' / 'logs' / 'uav7.respawn1.log').read_text()
     assert 'ticks behind the clock: flew ticks' in text      # the ticks it was down for, flown on its last plan
 
@@ -518,3 +520,54 @@ def test_twenty_stops_at_random_moments_are_twenty_clean_stops(repo, tmp_path, d
         if bag.exists():
             with Reader(bag) as reader:
                 assert reader.message_count >= 0
+
+
+def test_external_vehicles_that_do_not_import_the_package_fly_scenario_1_safely(repo, tmp_path, domain_factory):
+    from uav_dmpc.core.checks import check_rows
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.storage.records import read_record
+    domain = domain_factory()
+    helper = Path(__file__).resolve().parent / 'helpers' / 'external_vehicles.py'
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+               FASTRTPS_DEFAULT_PROFILES_FILE=str(repo / 'config' / 'fastdds.xml'))
+    vehicles = subprocess.Popen([sys.executable, str(helper), str(repo / 'config' / 'paper.yaml')], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert vehicles.stdout.readline().strip() == 'READY'
+        code, stdout, stderr = bringup(repo, tmp_path / 'run', domain, '--vehicles', 'external', '--ticks', '120')
+    finally:
+        vehicles.send_signal(signal.SIGINT)
+        vehicles.communicate(timeout=30)
+    assert code == 0, stderr
+    assert 'world' not in {p.stem for p in (tmp_path / 'run' / 'logs').glob('*.log')}   # no built-in world
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    rows = read_record(tmp_path / 'run', cfg.dt).trajectories
+    assert {(r.tick, r.uav) for r in rows} == {(k, u) for k in range(121) for u in range(11)}
+    report = check_rows(cfg, [r for r in rows if r.uav])
+    # the vehicles hold each command from when it arrives, a few ms after its tick, until the next:
+    # the speed limit (14c) holds to u_max times that jitter (50 ms allowed), the rest exactly
+    worst = dict(report.worst)
+    assert worst.pop('speed (14c)') <= cfg.limits.input_max * 0.05, report.worst
+    assert max(worst.values()) <= 1e-6, report.worst
+    assert report.min_obstacle > cfg.safety.obstacle_distance and report.min_inter_uav > cfg.safety.inter_uav_distance
+    assert all(m['safety'] == 1.0 for m in read_csv(tmp_path / 'run' / 'metrics.csv'))
+    assert max(r.px for r in rows if r.uav == 1) > 55 + 5        # past the second obstacle
+    # the bag holds the vehicles' odometry and the agents' commands, both ways of the loop
+    from uav_dmpc.storage.bag import read_bag
+    topics = {t for t, *_ in read_bag(tmp_path / 'run-bag', {'/uav3/odom', '/uav3/cmd_accel'})}
+    assert topics == {'/uav3/odom', '/uav3/cmd_accel'}
+
+
+def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(repo, tmp_path, domain_factory):
+    simulate(repo, tmp_path / 'sim', 40, config='config/scenarios/gusty.yaml')
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '40',
+                              config='config/scenarios/gusty.yaml')
+    assert code == 0, stderr
+    assert_same_run(tmp_path / 'sim', tmp_path / 'run')
+    # and the plant was not ideal: the record holds true states, not the noisy odometry the agents planned from
+    from uav_dmpc.storage.bag import deserialize, read_bag
+    plan3 = {m.tick: m for m in (deserialize(raw, t) for _, t, _, raw in
+                                 read_bag(tmp_path / 'run-bag', {'/uav3/predicted_trajectory'}))}
+    row3 = {int(r['tick']): r for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['uav'] == 3}
+    gaps = [abs(plan3[k].positions[0].x - float(row3[k]['px'])) for k in range(41)]
+    assert 0 < max(gaps) < 0.3        # odometry noise 0.05 m std

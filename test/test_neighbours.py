@@ -48,6 +48,13 @@ def test_a_neighbour_followed_again_serves_from_the_tick_after_its_plan(cfg):
     assert not late and np.array_equal(out, assumed_trajectory(plan_of(cfg, 10, 13).states, cfg.dt))
 
 
+def lead(node, msg):
+    """The leader's tick-k message, after the world's odometry of tick k (an ideal vehicle: the agent's own x)."""
+    from uav_dmpc.ros.conversions import state_to_odometry
+    node.on_odometry(state_to_odometry(node.uav_id, node.agent.state, msg.header.stamp))
+    node.on_leader(msg)
+
+
 @pytest.fixture
 def agent8(repo):
     import rclpy
@@ -72,17 +79,17 @@ def test_an_agent_takes_back_a_neighbour_that_rejoins_ahead_of_it(cfg, agent8):
         leader_msgs.append(plan_to_msg(leader.plan(k), cfg.dt))
         leader.advance()
     for k in range(3):                                      # ticks 0..2 with both neighbours
-        node.on_leader(leader_msgs[k])
+        lead(node, leader_msgs[k])
         for j in (6, 10):
             node.on_neighbour(j, plan_to_msg(plan_of(cfg, j, k), cfg.dt))
     assert node.next_tick == 3
-    node.on_leader(leader_msgs[3])
+    lead(node, leader_msgs[3])
     node.on_neighbour(6, plan_to_msg(plan_of(cfg, 6, 3), cfg.dt))
     node.watch_neighbours()                                 # 10's plan of tick 2 is in: not behind yet
     node.on_neighbour(10, plan_to_msg(plan_of(cfg, 10, 3), cfg.dt))
-    node.on_leader(leader_msgs[4])                          # tick 4 needs 10's plan of tick 3: in
+    lead(node, leader_msgs[4])                          # tick 4 needs 10's plan of tick 3: in
     node.on_neighbour(6, plan_to_msg(plan_of(cfg, 6, 4), cfg.dt))
-    node.on_leader(leader_msgs[5])                          # tick 5 needs 10's plan of tick 4: never comes
+    lead(node, leader_msgs[5])                          # tick 5 needs 10's plan of tick 4: never comes
     assert node.next_tick == 5 and node.missing_plans(5) == [10]
     end = time.monotonic() + cfg.neighbour_timeout + 0.2
     while time.monotonic() < end:                           # the node's 0.1 s watch timer, as it runs
@@ -93,10 +100,10 @@ def test_an_agent_takes_back_a_neighbour_that_rejoins_ahead_of_it(cfg, agent8):
     # 10 is heard again with its plan of tick 8, while this UAV waits to solve tick 6
     node.on_neighbour(10, plan_to_msg(plan_of(cfg, 10, 8), cfg.dt))
     for k in (6, 7, 8):
-        node.on_leader(leader_msgs[k])
+        lead(node, leader_msgs[k])
         node.on_neighbour(6, plan_to_msg(plan_of(cfg, 6, k - 1), cfg.dt))
         assert node.next_tick == k + 1 and node.agent.neighbour_ids == (6,)   # 10's x_j(0|k) is not known yet
-    node.on_leader(leader_msgs[9])                          # tick 9: from 10's plan of tick 8
+    lead(node, leader_msgs[9])                          # tick 9: from 10's plan of tick 8
     assert node.next_tick == 9 and node.agent.neighbour_ids == (6, 10) and node.missing_plans(9) == [6]
     node.on_neighbour(6, plan_to_msg(plan_of(cfg, 6, 8), cfg.dt))
     assert node.next_tick == 10 and node.late_count == 0
@@ -119,14 +126,14 @@ def test_an_agent_behind_the_clock_coasts_to_the_current_tick(cfg, repo):
         for _ in range(12):
             msgs.append(plan_to_msg(leader.plan(len(msgs)), cfg.dt, epoch))
             leader.advance()
-        node.on_leader(msgs[0])                 # tick 0 arrives 10 ticks late (the agent was frozen)
+        lead(node, msgs[0])                 # tick 0 arrives 10 ticks late (the agent was frozen)
         assert node.coasted == set(range(10)) and node.next_tick == 10   # 0..9 flown, none solved
         first = node.agent.previous
-        node.on_leader(msgs[1])                 # the queue of old ticks: taken silently, not counted as drops
+        lead(node, msgs[1])                 # the queue of old ticks: taken silently, not counted as drops
         assert node.drops.total == 0 and node.next_tick == 10
         for j in (6, 10):
             node.on_neighbour(j, plan_to_msg(plan_of(cfg, j, 9), cfg.dt, epoch))
-        node.on_leader(msgs[10])
+        lead(node, msgs[10])
         assert node.next_tick == 11 and node.agent.previous.tick == 10 and node.agent.previous.status == 'ok'
         # the skipped ticks flew the previous plan shifted (eq. 8; none yet: zero input), and the
         # solve of tick 10 started from where that left the UAV

@@ -39,6 +39,9 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--no-record', action='store_true', help='do not record a bag')
     ap.add_argument('--startup-timeout', type=float, default=60.0, metavar='S',
                     help='give up when tick 0 has not started S seconds after launch (default 60)')
+    ap.add_argument('--vehicles', choices=('world', 'external'), default='world',
+                    help='world (default): a world node flies the vehicles under the config\'s plant model; '
+                         'external: they fly themselves and publish /uav{i}/odom (real time only)')
     ap.add_argument('--on-agent-exit', choices=('continue', 'respawn', 'stop'), default='continue',
                     help='continue (default): the swarm flies on without an agent that dies (exit 3, degraded); '
                          'respawn: start it again from its last published plan, it rejoins its neighbours '

@@ -106,6 +106,9 @@ class Bringup:
                 raise InputError(f'no tracking UAV {uav} in {self.cfg.source}')
         if not 0.0 <= ns.drop_rate < 1.0:
             raise InputError(f'--drop-rate must be in [0, 1), got {ns.drop_rate:g}')
+        if ns.vehicles == 'external' and ns.rate == 'max':
+            raise InputError('--vehicles external needs --rate realtime (--rate max steps the built-in world '
+                             'in lockstep with the ticks)')
         if ns.drop_rate and ns.rate == 'max':
             # at --rate max a tick waits for every neighbour plan: a lost one is waited for, not extrapolated
             raise InputError('--drop-rate needs --rate realtime (at --rate max a lost plan stalls the tick)')
@@ -131,7 +134,7 @@ class Bringup:
 
     @property
     def process_count(self) -> int:
-        return len(self.cfg.uavs) + 2 + (self.bag is not None)
+        return len(self.cfg.uavs) + 2 + (self.bag is not None) + (self.ns.vehicles == 'world')
 
     def write_parameters(self) -> Path:
         """The run's ROS params file: the validated configuration as every node's parameters."""
@@ -157,7 +160,8 @@ class Bringup:
     def start(self) -> None:
         # the recorder and, to respawn agents from their last plans, bringup itself take every topic
         extra = (self.bag is not None) + (self.ns.on_agent_exit == 'respawn')
-        common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id}
+        common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id,
+                  'vehicles': self.ns.vehicles}
         params_file = self.write_parameters()
         write_config(self.cfg, self.out)
 
@@ -170,11 +174,15 @@ class Bringup:
 
         if self.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
-        spawn('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(self.out.resolve())})
+        world = self.ns.vehicles == 'world'
+        spawn('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(self.out.resolve()),
+                                                       'ground_truth': 'true' if world else 'false'})
+        if world:
+            spawn('world', 'uav_dmpc.ros.world_node', {})
         for uav in self.cfg.ids:
             spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', self.agent_parameters(uav))
-        spawn('leader', 'uav_dmpc.ros.leader_node',
-              {'expected_nodes': '[metrics, recorder]' if self.bag is not None else '[metrics]'})
+        expected = ['metrics', *(['recorder'] if self.bag is not None else []), *(['world'] if world else [])]
+        spawn('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:
         """Start agent ``dead`` again from its last published plan (its injected crash is not repeated)."""
@@ -441,8 +449,11 @@ class Supervisor:
                 topic = interface.trajectory(uav)
                 node.create_subscription(topic.msg_class, topic.name, functools.partial(self.on_plan, f'uav{uav}'),
                                          topic.profile())
-            for topic in (interface.trajectory(0), interface.MARKERS):
-                node.create_subscription(topic.msg_class, topic.name, lambda _: None, topic.profile(), raw=True)
+            counted = {interface.STATUS, interface.METRICS, interface.CONFIG,
+                       *(interface.trajectory(uav) for uav in self.b.cfg.ids)}
+            for topic in interface.run_topics(self.b.cfg.ids):
+                if topic not in counted:
+                    node.create_subscription(topic.msg_class, topic.name, lambda _: None, topic.profile(), raw=True)
         code = None
         try:
             self.refuse_beside_another_run(node)

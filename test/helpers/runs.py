@@ -61,7 +61,7 @@ def assert_same_run(a, b):
     tb = {(r['tick'], r['uav']): r for r in read_csv(b / 'trajectories.csv')}
     assert ta.keys() == tb.keys()
     worst = max(abs(ta[k][c] - tb[k][c]) for k in ta for c in STATE_COLUMNS)
-    assert worst <= 1e-6, worst
+    assert worst <= 1e-9, worst          # m and m/s: the same run
     assert all(ta[k]['status'] == tb[k]['status'] for k in ta)
     ma, mb = read_csv(a / 'metrics.csv'), read_csv(b / 'metrics.csv')
     assert [m['tick'] for m in ma] == [m['tick'] for m in mb]

@@ -78,6 +78,10 @@ class TrackingAgent:
         self.previous = plan
         return plan
 
+    def observe(self, state: np.ndarray) -> None:
+        """x_i(k) from the vehicle's odometry, in place of the prediction x*(1|k-1) that advance() left."""
+        self.state = np.array(state, dtype=float)
+
     def resume(self, plan: Plan) -> None:
         """Go on from ``plan``, this UAV's last published one (a respawned agent): at x*(1|k), warm."""
         if plan.uav_id != self.uav_id or plan.states.shape != (self.problem.horizon + 1, 6) or \

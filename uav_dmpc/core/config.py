@@ -22,6 +22,7 @@ from .errors import ConfigError
 from .graph import Graph
 
 BACKENDS = ('ipopt', 'sqp')
+PLANT_MODELS = ('ideal', 'lag')
 QP_SOLVERS = ('qrqp', 'qpoases', 'osqp', 'daqp', 'hpipm', 'proxqp')
 
 
@@ -68,6 +69,26 @@ class SolverOptions:
 
 
 @dataclass(frozen=True)
+class PlantModel:
+    """The vehicles' true motion (core.plant), which the controllers do not know: they plan with eq. (1)."""
+
+    model: str = 'ideal'              # ideal: eq. (1) exactly | lag: first-order actuator lag
+    actuator_lag: float = 0.0         # s, the lag's time constant
+    disturbance_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)   # m/s^2, a steady wind
+    disturbance_std: float = 0.0      # m/s^2, gusts: Ornstein-Uhlenbeck per axis
+    correlation_time: float = 2.0     # s, of the gusts
+    position_std: float = 0.0         # m, odometry noise
+    velocity_std: float = 0.0         # m/s
+    seed: int = 0
+
+    @property
+    def exact(self) -> bool:
+        """The vehicles fly eq. (1) exactly and report their state exactly (the paper's assumption)."""
+        return (self.model == 'ideal' and not any(self.disturbance_mean) and not self.disturbance_std
+                and not self.position_std and not self.velocity_std)
+
+
+@dataclass(frozen=True)
 class Uav:
     id: int
     initial_state: np.ndarray = field(compare=False)   # x_i(0) = [p, v]
@@ -93,6 +114,8 @@ class SwarmConfig:
     deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
     neighbour_timeout: float = 1.0  # s: a UAV silent this long is lost; the others fly on without it
     catch_up: int = 2               # real time: an agent this many ticks behind the clock coasts to the current one
+    odometry_max_age: float = 0.3   # s: older odometry is stale; the agent flies on its own prediction, flagged
+    plant: PlantModel = PlantModel()
 
     @property
     def ids(self) -> tuple[int, ...]:
@@ -348,6 +371,22 @@ def _obstacles(r: _Reader) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 2)
 
 
+def _plant(r: _Reader) -> PlantModel:
+    model = r.get('plant.model', 'ideal')
+    if model not in PLANT_MODELS:
+        r.fail('plant.model', f'must be one of {", ".join(PLANT_MODELS)}, got {model!r}')
+    lag = r.number('plant.actuator_lag', 0.0, minimum=0.0)
+    if model == 'lag' and lag <= 0:
+        r.fail('plant.actuator_lag', f'must be > 0 s with plant.model lag, got {lag}')
+    mean = r.vector('plant.disturbance.mean', 3, r.get('plant.disturbance.mean', [0.0, 0.0, 0.0]))
+    return PlantModel(model=model, actuator_lag=lag, disturbance_mean=(float(mean[0]), float(mean[1]), float(mean[2])),
+                      disturbance_std=r.number('plant.disturbance.std', 0.0, minimum=0.0),
+                      correlation_time=r.number('plant.disturbance.correlation_time', 2.0, positive=True),
+                      position_std=r.number('plant.noise.position_std', 0.0, minimum=0.0),
+                      velocity_std=r.number('plant.noise.velocity_std', 0.0, minimum=0.0),
+                      seed=r.number('plant.seed', 0, integer=True, minimum=0))
+
+
 def _solver(r: _Reader) -> SolverOptions:
     backend = r.get('mpc.solver.backend', 'ipopt')
     if backend not in BACKENDS:
@@ -365,7 +404,11 @@ def _solver(r: _Reader) -> SolverOptions:
 
 # Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
 SCHEMA: dict[str, Any] = {
-    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'catch_up': None},
+    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'catch_up': None,
+            'odometry_max_age': None},
+    'plant': {'model': None, 'actuator_lag': None, 'seed': None,
+              'disturbance': {'mean': None, 'std': None, 'correlation_time': None},
+              'noise': {'position_std': None, 'velocity_std': None}},
     'dynamics': {'dt': None},
     'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None,
             'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None}},
@@ -436,6 +479,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     if neighbour_timeout < dt:
         r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
     catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
+    odometry_max_age = r.number('run.odometry_max_age', 0.3, positive=True)
     for u in uavs:
         for name, lo, hi, value in (('height', *height, u.initial_state[2]),
                                     ('speed', *speed, float(np.linalg.norm(u.initial_state[3:])))):
@@ -450,7 +494,8 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         solver=_solver(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
-        neighbour_timeout=neighbour_timeout, catch_up=catch_up)
+        neighbour_timeout=neighbour_timeout, catch_up=catch_up, odometry_max_age=odometry_max_age,
+        plant=_plant(r))
     _check_budget(r, cfg)
     return cfg
 

@@ -60,9 +60,9 @@ TRAJECTORY_COLUMNS: tuple[str, ...] = TrajectoryRow._fields
 METRICS_COLUMNS: tuple[str, ...] = MetricsRow._fields
 
 
-def trajectory_row(plan: Plan, dt: float) -> TrajectoryRow:
-    """The row of a plan: x(k) and u*(0|k) (the leader's input is 0)."""
-    x = plan.state
+def trajectory_row(plan: Plan, dt: float, state: np.ndarray | None = None) -> TrajectoryRow:
+    """The row of a plan: x(k) (``state``: the vehicle's true one, when known) and u*(0|k) (the leader's is 0)."""
+    x = plan.state if state is None else state
     u = plan.applied_input if plan.status != REFERENCE else np.zeros(3)
     return TrajectoryRow(plan.tick, plan.tick * dt, plan.uav_id, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1], u[2],
                          plan.status, plan.solve_time)
@@ -80,8 +80,8 @@ class RunRecord:
     trajectories: list[TrajectoryRow] = field(default_factory=list)
     metrics: list[MetricsRow] = field(default_factory=list)
 
-    def add_plan(self, plan: Plan) -> None:
-        self.trajectories.append(trajectory_row(plan, self.dt))
+    def add_plan(self, plan: Plan, state: np.ndarray | None = None) -> None:
+        self.trajectories.append(trajectory_row(plan, self.dt, state))
 
     def add_metrics(self, tick: int, value: MetricsValue) -> None:
         self.metrics.append(metrics_row(tick, self.dt, value))

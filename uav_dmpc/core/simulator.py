@@ -1,8 +1,9 @@
 """The whole swarm in one process, with the synchronous scheme of Algorithm 1.
 
-At every tick k all UAVs solve from the leader's tick-k prediction and their
-neighbours' tick k-1 plans (eq. 8), then all apply u*(0|k). This is the reference the
-distributed run must reproduce.
+At every tick k all UAVs take x_i(k) from their vehicle's odometry, solve from the
+leader's tick-k prediction and their neighbours' tick k-1 plans (eq. 8), then their
+vehicles fly u*(0|k) (core.plant). This is the reference the distributed run must
+reproduce. The record and the metrics hold the vehicles' true states.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from .leader import Leader
 from .metrics import MetricsValue, SwarmEvaluator
 from .neighbours import NeighbourBook
 from .plan import Plan
+from .plant import Vehicle
 from .records import RunRecord
 
 TickCallback = Callable[[int, dict[int, Plan], MetricsValue], None]
@@ -35,6 +37,7 @@ class Simulator:
         self.cfg = cfg
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
         self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
+        self.vehicles = {u.id: Vehicle(cfg.plant, u.id, u.initial_state, cfg.dt) for u in cfg.uavs}
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
                       for i, a in self.agents.items()}
         self.evaluator = SwarmEvaluator(cfg)
@@ -62,22 +65,25 @@ class Simulator:
         for k in range(ticks + 1):
             leader_plan = self.leader.plan(k)
             plans = {0: leader_plan}
+            truth = {i: v.state.copy() for i, v in self.vehicles.items()}
             for i, agent in self.agents.items():           # Algorithm 1, step (2): all solve
+                agent.observe(self.vehicles[i].odometry())
                 book = self.books[i]
                 assumed = {j: book.assumed(j, k)[0] for j in agent.neighbour_ids}
                 plans[i] = agent.plan(k, leader_plan.states, assumed)
             for i, agent in self.agents.items():           # step (1) of the next tick: exchange plans
                 for j in agent.neighbour_ids:
                     self.books[i].receive(j, k, plans[j].states)
-            value = self.evaluator.evaluate(leader_plan.state, {i: p.state for i, p in plans.items() if i})
-            for p in plans.values():
-                result.record.add_plan(p)
+            value = self.evaluator.evaluate(leader_plan.state, truth)
+            for i, p in plans.items():
+                result.record.add_plan(p, truth.get(i))
             result.record.add_metrics(k, value)
             result.plans[k] = plans
             result.metrics[k] = value
             if on_tick:
                 on_tick(k, plans, value)
-            for agent in self.agents.values():             # step (3): apply u*(0|k)
+            for i, agent in self.agents.items():           # step (3): the vehicles fly u*(0|k)
+                self.vehicles[i].step(plans[i].applied_input)
                 agent.advance()
             self.leader.advance()
         self.wall_time = time.perf_counter() - start

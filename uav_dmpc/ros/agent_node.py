@@ -24,11 +24,14 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.agent import TrackingAgent
 from ..core.errors import ConfigError
 from ..core.neighbours import NeighbourBook
+from ..core.odometry import OdometryBuffer
 from ..core.plan import Plan
 from . import interface
-from .conversions import msg_to_plan, plan_to_msg
+from .conversions import command_to_msg, msg_to_plan, odometry_to_state, plan_to_msg, stamp_ns
 from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
+
+RESPAWN_MATCHING = 5.0   # s a respawned agent waits for its peers to match it (~0.2 s here; more on a loaded host)
 
 
 class AgentNode(SwarmNode):
@@ -56,6 +59,13 @@ class AgentNode(SwarmNode):
         self.crash_tick = int(self.get_parameter('debug_crash_tick').value)
         self.book = NeighbourBook({j: cfg.uav(j).initial_state for j in nbrs}, cfg.dt, cfg.horizon)
         self.pub = self.publisher(interface.trajectory(self.uav_id))
+        self.cmd_pub = self.publisher(interface.command(self.uav_id))
+        if self.vehicles == 'world':
+            self.expect(self.cmd_pub, 1 + self.extra_subscribers)        # the world (and the recorder)
+        self.odometry = OdometryBuffer(cfg.odometry_max_age)
+        self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), 1)
+        self.stale_count = 0
+        self.waiting_since: float | None = None   # --rate max: since when tick next_tick waits for odometry
         self.expect(self.pub, len(nbrs) + 2 + self.extra_subscribers)   # neighbours, leader, metrics
         self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
         for j in nbrs:
@@ -98,8 +108,8 @@ class AgentNode(SwarmNode):
             self.book.forget(j)         # their plans come again: they are taken back as neighbours that rejoin
         self.neighbours.unknown(nbrs, tick + 1)
         self.leader_window = (tick + 1, self.cfg.ticks)   # the leader may be far on: take its first plan, any tick
-        # its topic is new to the others: what it publishes before they match it is lost (volatile)
-        self.matching_until = time.monotonic() + self.cfg.neighbour_timeout
+        # its topics are new to the others: what it publishes before they match them is lost (volatile)
+        self.matching_until = time.monotonic() + RESPAWN_MATCHING
         self.get_logger().warning(f'respawned: going on from its plan of tick {tick}, at x*(1|{tick})')
 
     def on_exit(self) -> None:
@@ -116,6 +126,36 @@ class AgentNode(SwarmNode):
         self.leader_window = None
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
         self.try_solve()
+
+    def ready(self) -> bool:
+        # an external vehicle must have reported before tick 0: the agent has no state before that
+        return self.matched() and (self.vehicles == 'world' or bool(self.odometry))
+
+    def on_odometry(self, msg: Any) -> None:
+        try:
+            self.odometry.add(stamp_ns(msg.header.stamp), odometry_to_state(msg))
+        except ValueError as exc:
+            self.drop(self.resolve_topic_name(interface.odometry(self.uav_id).name), str(exc))
+            return
+        self.try_solve()
+
+    def own_state(self, k: int, give_up: bool) -> tuple[Any, str] | None:
+        """x_i(k) and where it came from ('odometry' | 'estimated' | 'stale'); None: wait for it.
+
+        A lockstep world's odometry of tick k is waited for (until ``give_up``); an external
+        vehicle's nearest report is flown to the tick's time (core.odometry); with neither,
+        the agent's own prediction x*(1|k-1) is flown and flagged stale.
+        """
+        t = self.epoch_ns() + k * round(self.cfg.dt * 1e9)
+        exact = self.odometry.exact(t)
+        if exact is not None:
+            return exact, 'odometry'
+        if self.vehicles == 'world' and not give_up:
+            return None
+        guess = self.odometry.estimate(t, self.agent.previous.applied_input if self.agent.previous else [0, 0, 0])
+        if guess is not None:
+            return guess[0], 'estimated'
+        return self.agent.state, 'stale'
 
     def on_neighbour(self, j: int, msg: Any) -> None:
         if self.drop_rng is not None and self.drop_rng.random() < self.drop_rate:
@@ -158,7 +198,7 @@ class AgentNode(SwarmNode):
             self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} silent for more than '
                                       f'{self.cfg.neighbour_timeout:g} s: lost, re-planning with '
                                       f'{list(self.agent.neighbour_ids)}')
-        if silent:
+        if silent or self.waiting_since is not None:
             self.try_solve()
 
     def try_solve(self, deadline_passed: bool = False) -> None:
@@ -182,14 +222,26 @@ class AgentNode(SwarmNode):
             k = self.next_tick
             self.take_back(k)
             missing = self.missing_plans(k)
-            if missing and not deadline_passed:
+            give_up = deadline_passed or self.odometry_overdue(k)
+            state = self.own_state(k, give_up)
+            if (missing or state is None) and not deadline_passed:
                 if self.rate == 'realtime' and self.deadline_timer is None:
                     arrived = self.leader_plans[k][1]
                     wait = max(0.0, arrived + self.cfg.deadline * self.cfg.dt - time.monotonic())
                     self.deadline_timer = self.create_timer(wait, self.on_deadline)
                 return
-            self.solve(k)
+            assert state is not None
+            self.solve(k, *state)
             deadline_passed = False
+
+    def odometry_overdue(self, k: int) -> bool:
+        """--rate max: the world's odometry of tick k has been waited for run.neighbour_timeout."""
+        if self.rate != 'max' or self.odometry.exact(self.epoch_ns() + k * round(self.cfg.dt * 1e9)) is not None:
+            self.waiting_since = None
+            return False
+        if self.waiting_since is None:
+            self.waiting_since = time.monotonic()
+        return time.monotonic() - self.waiting_since > self.cfg.neighbour_timeout
 
     def retry_once(self) -> None:
         for timer in [t for t in self.timers if t.callback == self.retry_once]:   # one-shot
@@ -233,7 +285,8 @@ class AgentNode(SwarmNode):
         self.deadline_timer = None
         self.try_solve(deadline_passed=True)
 
-    def solve(self, k: int) -> None:
+    def solve(self, k: int, state: Any, source: str) -> None:
+        self.waiting_since = None
         if self.deadline_timer is not None:
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
@@ -251,10 +304,18 @@ class AgentNode(SwarmNode):
         if late:
             self.late_count += len(late)
             self.get_logger().warning(f'tick {k}: plans of {late} late, extrapolated with eq. (8)')
+        if source == 'stale':
+            self.stale_count += 1
+            self.get_logger().warning(f'tick {k}: no odometry within {self.cfg.odometry_max_age:g} s of the tick: '
+                                      f'flying its own prediction x*(1|k-1) ({self.stale_count} stale so far)',
+                                      throttle_duration_sec=2.0)
+        else:
+            self.agent.observe(state)
         if self.delay:
             time.sleep(self.delay)
         leader_states, _, stamp = self.leader_plans.pop(k)
         plan = self.agent.plan(k, leader_states, assumed, late, self.late_count)
+        self.cmd_pub.publish(command_to_msg(plan.applied_input, stamp))   # before the plan: the world needs it
         msg = plan_to_msg(plan, self.cfg.dt, run_id=self.run_id)
         msg.header.stamp = stamp            # the tick's time, as the leader stamped it
         self.pub.publish(msg)
@@ -265,9 +326,10 @@ class AgentNode(SwarmNode):
         if k >= self.cfg.ticks:
             injected = f'{self.injected_drops} neighbour plans lost to --drop-rate' if self.drop_rng else ''
             coasted = f'{len(self.coasted)} ticks flown on the previous plan, unsolved' if self.coasted else ''
+            stale = f'{self.stale_count} ticks on stale odometry' if self.stale_count else ''
             self.finish('; '.join(filter(None, (f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} '
-                                                f'late plans', coasted, self.neighbours.summary(), injected))),
-                        [self.pub])
+                                                f'late plans', coasted, stale, self.neighbours.summary(),
+                                                injected))), [self.pub, self.cmd_pub])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Vector3
+from geometry_msgs.msg import AccelStamped, Point, Vector3
+from nav_msgs.msg import Odometry
 from std_msgs.msg import Header, String
 
 from uav_dmpc_msgs.msg import PredictedTrajectory, SwarmMetrics
@@ -32,6 +33,52 @@ def tick_stamp(tick: int, dt: float, epoch_ns: int = 0) -> Time:
 
 def header(tick: int, dt: float, epoch_ns: int = 0) -> Header:
     return Header(stamp=tick_stamp(tick, dt, epoch_ns), frame_id=FRAME_ID)
+
+
+def stamp_ns(stamp: Any) -> int:
+    """A header stamp (rclpy or rosbags) in ns."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def state_to_odometry(uav_id: int, state: np.ndarray, stamp: Time) -> Odometry:
+    """nav_msgs/Odometry of x = [p, v] (ENU, frame world).
+
+    Level flight: the orientation is the identity, so the twist's frame (child_frame_id
+    uav{i}/base_link) has the world's axes.
+    """
+    msg = Odometry()
+    msg.header = Header(stamp=stamp, frame_id=FRAME_ID)
+    msg.child_frame_id = f'uav{int(uav_id)}/base_link'
+    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    p.x, p.y, p.z = (float(x) for x in state[:3])
+    v.x, v.y, v.z = (float(x) for x in state[3:6])
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def odometry_to_state(msg: Any) -> np.ndarray:
+    """X = [p, v] of an Odometry (rclpy or deserialized); MessageError if not finite."""
+    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    x = np.array([p.x, p.y, p.z, v.x, v.y, v.z], dtype=float)
+    if not np.isfinite(x).all():
+        raise MessageError(f'odometry of {msg.child_frame_id or "a vehicle"} is not finite')
+    return x
+
+
+def command_to_msg(u: np.ndarray, stamp: Time) -> AccelStamped:
+    msg = AccelStamped()
+    msg.header = Header(stamp=stamp, frame_id=FRAME_ID)
+    a = msg.accel.linear
+    a.x, a.y, a.z = (float(x) for x in u[:3])
+    return msg
+
+
+def msg_to_command(msg: Any) -> np.ndarray:
+    a = msg.accel.linear
+    u = np.array([a.x, a.y, a.z], dtype=float)
+    if not np.isfinite(u).all():
+        raise MessageError('an acceleration command that is not finite')
+    return u
 
 
 def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> PredictedTrajectory:

@@ -13,6 +13,14 @@ the default namespace / gives the names below).
 | /swarm/markers                | visualization_msgs/msg/MarkerArray    | reliable, volatile, depth 100 |
 | /swarm/status                 | uav_dmpc_msgs/msg/AgentStatus         | reliable, transient local, 20 |
 | /swarm/config                 | std_msgs/msg/String                   | reliable, transient local, 1  |
+| /uav{i}/odom                  | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
+| /uav{i}/cmd_accel (i >= 1)    | geometry_msgs/msg/AccelStamped        | reliable, volatile, depth 100 |
+| /uav{i}/ground_truth          | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
+
+The vehicle topics follow ROS' vehicle stacks: whatever is the vehicle (the built-in world
+node, a simulator, a driver) publishes its odometry; the agent publishes its u*(0|k) as an
+acceleration command; the built-in world also publishes each vehicle's true state.
+Frames per REP 103/105/147: ENU, header.frame_id ``world``, child_frame_id ``uav{i}/base_link``.
 """
 from __future__ import annotations
 
@@ -81,6 +89,8 @@ METRICS_TYPE = 'uav_dmpc_msgs/msg/SwarmMetrics'
 STATUS_TYPE = 'uav_dmpc_msgs/msg/AgentStatus'
 MARKERS_TYPE = 'visualization_msgs/msg/MarkerArray'
 CONFIG_TYPE = 'std_msgs/msg/String'
+ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
+COMMAND_TYPE = 'geometry_msgs/msg/AccelStamped'
 
 STATUS = Topic('swarm/status', STATUS_TYPE, STATUS_QOS, per_tick=False)
 METRICS = Topic('swarm/metrics', METRICS_TYPE, TICK_QOS, per_tick=True)
@@ -94,9 +104,35 @@ def trajectory(uav_id: int) -> Topic:
     return Topic(f'uav{int(uav_id)}/predicted_trajectory', TRAJECTORY_TYPE, TICK_QOS, per_tick=True)
 
 
+def odometry(uav_id: int) -> Topic:
+    """uav{i}/odom: the vehicle's state as it reports it (the agent's x_i(k))."""
+    return Topic(f'uav{int(uav_id)}/odom', ODOMETRY_TYPE, TICK_QOS, per_tick=False)
+
+
+def command(uav_id: int) -> Topic:
+    """uav{i}/cmd_accel: u*(0|k), the acceleration the vehicle is to fly until the next tick."""
+    return Topic(f'uav{int(uav_id)}/cmd_accel', COMMAND_TYPE, TICK_QOS, per_tick=False)
+
+
+def ground_truth(uav_id: int) -> Topic:
+    """uav{i}/ground_truth: the vehicle's true state (the built-in world only); the metrics score it."""
+    return Topic(f'uav{int(uav_id)}/ground_truth', ODOMETRY_TYPE, TICK_QOS, per_tick=False)
+
+
+def vehicle_topics(uav_ids: Iterable[int]) -> list[Topic]:
+    """The vehicle topics: odometry and truth of UAVs 0 and ``uav_ids``, commands of ``uav_ids``.
+
+    The tracked UAV 0 takes no command from the swarm: the built-in world flies it on the
+    leader's reference, an external one flies itself.
+    """
+    ids = tuple(uav_ids)
+    return [*(odometry(i) for i in (0, *ids)), *(command(i) for i in ids), *(ground_truth(i) for i in (0, *ids))]
+
+
 def run_topics(uav_ids: Iterable[int]) -> list[Topic]:
     """Every topic of a run of the tracking UAVs ``uav_ids`` (the leader's trajectory first)."""
-    return [trajectory(0), *(trajectory(i) for i in uav_ids), *SWARM_TOPICS]
+    ids = tuple(uav_ids)
+    return [trajectory(0), *(trajectory(i) for i in ids), *SWARM_TOPICS, *vehicle_topics(ids)]
 
 
 def is_topic(name: str, topic: Topic) -> bool:

@@ -12,11 +12,14 @@ import functools
 import time
 from typing import Any
 
+import numpy as np
+
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.leader import Leader
+from ..core.odometry import OdometryBuffer
 from . import interface
-from .conversions import config_to_msg, plan_to_msg
+from .conversions import config_to_msg, odometry_to_state, plan_to_msg, stamp_ns
 from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
 
@@ -28,7 +31,11 @@ class LeaderNode(SwarmNode):
         cfg = self.cfg
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
         self.pub = self.publisher(interface.trajectory(0))
-        self.expect(self.pub, len(cfg.uavs) + 1 + self.extra_subscribers)
+        self.expect(self.pub, len(cfg.uavs) + 1 + (self.vehicles == 'world') + self.extra_subscribers)
+        self.odometry = OdometryBuffer(cfg.odometry_max_age)
+        self.stale_count = 0
+        if self.vehicles == 'external':      # the tracked UAV flies itself: its horizon is predicted from odometry
+            self.expect(self.subscribe(interface.odometry(0), self.on_odometry), 1)
         self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
         self.newest = -1                           # the newest tick any agent sent a plan of
         self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)   # the tick barrier stops waiting for lost ones
@@ -46,6 +53,26 @@ class LeaderNode(SwarmNode):
         self.config_pub.publish(config_to_msg(cfg))
         self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
         self.started_at = time.monotonic()
+
+    def ready(self) -> bool:
+        return self.matched() and (self.vehicles == 'world' or bool(self.odometry))
+
+    def on_odometry(self, msg: Any) -> None:
+        try:
+            self.odometry.add(stamp_ns(msg.header.stamp), odometry_to_state(msg))
+        except ValueError as exc:
+            self.drop(self.resolve_topic_name(interface.odometry(0).name), str(exc))
+
+    def track(self, k: int) -> None:
+        """External target: x_r(k) from its odometry at the tick's time; the horizon is then eq. (1) at u = 0."""
+        guess = self.odometry.estimate(self.epoch_ns + k * round(self.cfg.dt * 1e9), np.zeros(3))
+        if guess is not None:
+            self.leader.state = guess[0]
+            return
+        self.stale_count += 1
+        self.get_logger().warning(f'tick {k}: no odometry of uav0 within {self.cfg.odometry_max_age:g} s: '
+                                  f'predicting it at constant velocity ({self.stale_count} stale so far)',
+                                  throttle_duration_sec=2.0)
 
     def on_status(self, msg: Any) -> None:
         if not self.of_this_run(msg, self.resolve_topic_name(interface.STATUS.name)):
@@ -82,7 +109,7 @@ class LeaderNode(SwarmNode):
 
     def on_timer(self) -> None:
         if self.t0 is None:
-            if self.matched() and self.expected_nodes <= self.ready_nodes:
+            if self.ready() and self.expected_nodes <= self.ready_nodes:
                 self.t0 = time.monotonic()
                 self.epoch_ns = time.time_ns()
                 self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
@@ -103,6 +130,8 @@ class LeaderNode(SwarmNode):
                 return
         elif k > 0 and not self.all_in(k - 1):
             return
+        if self.vehicles == 'external':
+            self.track(k)
         self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns, self.run_id))
         self.last_publish = time.monotonic()
         if k == self.cfg.ticks:

@@ -6,7 +6,9 @@ run's trajectories.csv and metrics.csv, written also on Ctrl-C.
 
 A tick is scored when the leader's and every agent's tick-k message are in. In real
 time, a tick still incomplete when tick k+2 begins is scored with the UAVs present
-(num_uavs < num_uavs_expected says so).
+(num_uavs < num_uavs_expected says so). With the built-in world (parameter ground_truth) the
+metrics and the record hold the vehicles' true states from /uav{i}/ground_truth, not the
+odometry the agents planned from; a tick also waits for those.
 """
 from __future__ import annotations
 
@@ -23,17 +25,26 @@ from ..core.plan import Plan
 from ..core.records import RunRecord
 from ..storage.records import write_events, write_record
 from . import interface
-from .conversions import metrics_to_msg, msg_to_plan
+from .conversions import metrics_to_msg, msg_to_plan, odometry_to_state, stamp_ns
 from .liveness import Liveness
 from .markers import swarm_markers
 from .swarm_node import SwarmNode, run_node
+from .validation import TICK_WINDOW
 
 
 class MetricsNode(SwarmNode):
     def __init__(self) -> None:
         super().__init__('metrics', 0)
         self._declare('out_dir', '', 'write trajectories.csv and metrics.csv here at the end ("" = none)')
+        self._declare('ground_truth', False, 'score the true states on /uav{i}/ground_truth (the built-in world)')
         cfg = self.cfg
+        self.use_truth = bool(self.get_parameter('ground_truth').value)
+        self.truth: dict[int, dict[int, Any]] = {}     # tick -> {uav: true x(k)}
+        self.early: list[tuple[int, Any]] = []         # truths that came before the leader's first plan
+        self.epoch_ns: int | None = None
+        if self.use_truth:
+            for uav in cfg.ids:
+                self.expect(self.subscribe(interface.ground_truth(uav), functools.partial(self.on_truth, uav)), 1)
         self.out_dir = self.get_parameter('out_dir').value
         self.evaluator = SwarmEvaluator(cfg)
         self.record = RunRecord(cfg.dt)
@@ -53,21 +64,49 @@ class MetricsNode(SwarmNode):
 
     def on_plan(self, uav_id: int, msg: Any) -> None:
         taken = (int(msg.tick), uav_id) in self.taken
-        if not self.plan_ok(msg, uav_id, self.ticks_around(self.scored + 1), duplicate=taken):
+        # any past tick of the run (a respawned or frozen agent publishes the ticks it flew unsolved, late,
+        # and the record keeps them), future ones within the window
+        ticks = (0, self.ticks_around(self.scored + 1)[1])
+        if not self.plan_ok(msg, uav_id, ticks, duplicate=taken):
             return
         self.taken.add((int(msg.tick), uav_id))
+        if uav_id == 0 and self.epoch_ns is None:
+            self.epoch_ns = stamp_ns(msg.header.stamp) - round(int(msg.tick) * self.cfg.dt * 1e9)
+            for held in self.early:
+                self.on_truth(*held)
+            self.early.clear()
         self.uavs.heard(uav_id)           # a late plan is slow, not lost
         if self.uavs.rejoin(uav_id, int(msg.tick)):
             self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick}): scored again')
         if msg.tick <= self.scored:
             # its tick was already scored without it: keep its row, say that the metric misses it
-            self.record.add_plan(msg_to_plan(msg))
+            self.record.add_plan(msg_to_plan(msg), self.truth.get(int(msg.tick), {}).get(uav_id))
             self.get_logger().warning(f'tick {msg.tick}: plan of UAV {msg.uav_id} came after the tick was scored')
             return
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)
         self.pending.setdefault(msg.tick, {})[uav_id] = (msg_to_plan(msg), msg.header)
         self.score_ready()
+
+    def on_truth(self, uav_id: int, msg: Any) -> None:
+        if self.epoch_ns is None:
+            self.early.append((uav_id, msg))
+            return
+        sender = self.resolve_topic_name(interface.ground_truth(uav_id).name)
+        offset = (stamp_ns(msg.header.stamp) - self.epoch_ns) / (self.cfg.dt * 1e9)
+        tick = round(offset)
+        if abs(offset - tick) > 1e-6 or not 0 <= tick <= self.cfg.ticks:
+            self.drop(sender, f'a ground truth stamped at no tick of this run ({offset:.3f} ticks)')
+            return
+        try:
+            self.truth.setdefault(tick, {})[uav_id] = odometry_to_state(msg)
+        except ValueError as exc:
+            self.drop(sender, str(exc))
+            return
+        self.score_ready()
+
+    def truth_in(self, tick: int) -> bool:
+        return not self.use_truth or all(u in self.truth.get(tick, {}) for u in self.pending[tick] if u)
 
     def watch_uavs(self) -> None:
         if not self.pending:
@@ -83,7 +122,7 @@ class MetricsNode(SwarmNode):
         """Score, in order, the ticks every live UAV has sent (in real time also those two ticks overdue)."""
         alive = set(self.uavs.alive())
         for tick in sorted(self.pending):
-            complete = alive <= set(self.pending[tick])
+            complete = alive <= set(self.pending[tick]) and self.truth_in(tick)
             overdue = self.rate == 'realtime' and 0 in self.pending[tick] and \
                 any(t >= tick + 2 for t in self.pending)
             if complete or overdue:
@@ -95,7 +134,8 @@ class MetricsNode(SwarmNode):
         got = self.pending.pop(tick)
         plans = {uav: p for uav, (p, _) in got.items()}
         hdr = got[0][1] if 0 in got else next(iter(got.values()))[1]
-        states = {uav: p.state for uav, p in plans.items() if uav}
+        truth = self.truth.get(tick, {})
+        states = {uav: truth.get(uav, p.state) for uav, p in plans.items() if uav}
         if 0 not in plans or not states:
             self.get_logger().warning(f'tick {tick}: nothing to score ({sorted(plans)})')
             self.scored = tick
@@ -107,8 +147,9 @@ class MetricsNode(SwarmNode):
         msg.header.stamp = hdr.stamp
         self.pub.publish(msg)
         self.marker_pub.publish(swarm_markers(hdr, plans, self.cfg.obstacles, self.cfg.safety))
-        for p in plans.values():
-            self.record.add_plan(p)
+        for uav, p in plans.items():
+            self.record.add_plan(p, truth.get(uav))
+        self.truth.pop(tick - TICK_WINDOW, None)
         self.record.add_metrics(tick, value)
         self.scored = tick
         self.last_tick = tick

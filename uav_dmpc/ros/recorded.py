@@ -8,6 +8,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from ..core.config import SwarmConfig
 from ..core.errors import BagError, InputError
 from ..core.metrics import MetricsValue, SwarmEvaluator
@@ -16,31 +18,48 @@ from ..core.records import RunRecord
 from ..storage.bag import deserialize, is_bag, read_bag
 from ..storage.runs import Run, load_folder
 from . import interface
-from .conversions import msg_to_config, msg_to_metrics, msg_to_plan
+from .conversions import msg_to_config, msg_to_metrics, msg_to_plan, odometry_to_state, stamp_ns
 
 
 def load_bag(path: str | Path, label: str | None = None) -> Run:
-    """The run of a bag: its configuration, its plans, and metrics recomputed from the recorded states."""
+    """The run of a bag: its configuration, its plans, and metrics recomputed from the recorded states.
+
+    The states are the vehicles' true ones where the bag has them (/uav{i}/ground_truth of the
+    built-in world), as the metrics node scored them; else the x(k) of each plan.
+    """
     config: SwarmConfig | None = None
     plans_by_tick: dict[int, dict[int, Plan]] = {}
     recorded_metrics: dict[int, MetricsValue] = {}
+    truths: list[tuple[int, int, np.ndarray]] = []   # (uav, stamp ns, x)
+    epoch_ns: int | None = None
     for topic, msgtype, _, raw in read_bag(path):
         if interface.is_topic(topic, interface.CONFIG):
             config = msg_to_config(deserialize(raw, msgtype), f'{path} {topic}')
         elif msgtype == interface.TRAJECTORY_TYPE:
-            p = msg_to_plan(deserialize(raw, msgtype))
+            m = deserialize(raw, msgtype)
+            p = msg_to_plan(m)
             plans_by_tick.setdefault(p.tick, {})[p.uav_id] = p
+            if p.uav_id == 0 and epoch_ns is None:
+                epoch_ns = stamp_ns(m.header.stamp) - round(p.tick * m.dt * 1e9)
+        elif msgtype == interface.ODOMETRY_TYPE and topic.endswith('/ground_truth'):
+            m = deserialize(raw, msgtype)
+            uav = int(topic.rsplit('/', 2)[-2][3:])
+            truths.append((uav, stamp_ns(m.header.stamp), odometry_to_state(m)))
         elif msgtype == interface.METRICS_TYPE:
             m = deserialize(raw, msgtype)
             recorded_metrics[int(m.tick)] = msg_to_metrics(m)
     if config is None:
         raise BagError(f'{path}: the bag has no /swarm/config message (not a uav_dmpc run?)')
+    truth: dict[tuple[int, int], np.ndarray] = {}
+    if epoch_ns is not None:
+        for uav, stamp, x in truths:
+            truth[(round((stamp - epoch_ns) / (config.dt * 1e9)), uav)] = x
     evaluator = SwarmEvaluator(config)
     record = RunRecord(config.dt)
     for tick in sorted(plans_by_tick):
-        for p in plans_by_tick[tick].values():
-            record.add_plan(p)
-        states = {i: p.state for i, p in plans_by_tick[tick].items() if i}
+        for i, p in plans_by_tick[tick].items():
+            record.add_plan(p, truth.get((tick, i)) if i else None)
+        states = {i: truth.get((tick, i), p.state) for i, p in plans_by_tick[tick].items() if i}
         if 0 in plans_by_tick[tick] and states:
             record.add_metrics(tick, evaluator.evaluate(plans_by_tick[tick][0].state, states))
     return Run(label or Path(path).name, config, record, recorded_metrics)

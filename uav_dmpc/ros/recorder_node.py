@@ -13,6 +13,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
@@ -45,14 +47,19 @@ class RecorderNode(SwarmNode):
             self.metrics_topic = full[interface.METRICS.name]
             self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
             self.epoch_ns: int | None = None           # of this run's tick stamps, from the leader's first plan
+            self.started_ns = time.time_ns()
             self.held: list[tuple[str, bytes]] = []    # markers that came before it: (topic, data)
             self.config_text = config_to_msg(self.cfg).data
             self.classes = {full[interface.METRICS.name]: SwarmMetrics, full[interface.STATUS.name]: AgentStatus,
                             full[interface.MARKERS.name]: MarkerArray, full[interface.CONFIG.name]: String}
+            vehicle_topics = interface.vehicle_topics(self.cfg.ids)
+            for t in vehicle_topics:
+                self.classes[full[t.name]] = t.msg_class
             self.leader_topic = full[interface.trajectory(0).name]
             for topic in run_topics:
                 sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
-                if topic is not interface.STATUS:
+                # the vehicles may be external and start at any time: their topics are recorded, not waited for
+                if topic is not interface.STATUS and topic not in vehicle_topics:
                     self.expect(sub, 1)
             self.start_heartbeat()
         except BaseException:
@@ -83,11 +90,13 @@ class RecorderNode(SwarmNode):
                 self.drop(topic, 'a configuration that is not the one this run flies, or again')
                 return False
             return True
-        if cls is MarkerArray:
+        if cls is MarkerArray or cls in (Odometry, AccelStamped):
             if self.epoch_ns is None:      # they follow the leader's plan of their tick: held until it comes
                 self.held.append((topic, data))
                 return False
-            return self.marker_of_this_run(topic, msg)
+            if cls is MarkerArray:
+                return self.marker_of_this_run(topic, msg)
+            return self.in_this_run(topic, msg.header.stamp)
         return self.of_this_run(msg, topic)
 
     def marker_of_this_run(self, topic: str, msg: MarkerArray) -> bool:
@@ -96,6 +105,14 @@ class RecorderNode(SwarmNode):
         tick = (_ns(msg.markers[0].header.stamp) - (self.epoch_ns or 0)) / (self.cfg.dt * 1e9)
         if abs(tick - round(tick)) > 1e-6 or not 0 <= round(tick) <= self.cfg.ticks:
             self.drop(topic, 'markers not stamped with a tick of this run')
+            return False
+        return True
+
+    def in_this_run(self, topic: str, stamp: Any) -> bool:
+        """Odometry and commands have no run id: they must be stamped between this recorder's start and the end."""
+        end = (self.epoch_ns or 0) + round((self.cfg.ticks + 5) * self.cfg.dt * 1e9)
+        if not self.started_ns - 1_000_000_000 <= _ns(stamp) <= end:
+            self.drop(topic, 'odometry or command not stamped within this run')
             return False
         return True
 

@@ -33,6 +33,7 @@ from .environment import apply_dds_environment, exit_with_supervisor
 from .validation import TICK_WINDOW, Drops, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
+VEHICLES = ('world', 'external')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
                 'float[]': Parameter.Type.DOUBLE_ARRAY, 'int[]': Parameter.Type.INTEGER_ARRAY}
 
@@ -46,6 +47,8 @@ class SwarmNode(Node):
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
         self._declare('rate', 'realtime',
                       "'realtime' (one tick per dt of wall time) or 'max' (as fast as the slowest agent)")
+        self._declare('vehicles', 'world', "'world': the built-in world node flies the vehicles, in lockstep with "
+                      "the ticks; 'external': they fly themselves and report odometry at their own rate")
         self._declare('run_id', 0, "the run's identity: messages of any other run id are dropped (bringup draws one)")
         self._declare('extra_subscribers', 0,
                       'subscribers besides the swarm expected on every topic (recorder, bringup)')
@@ -67,6 +70,9 @@ class SwarmNode(Node):
         if self.rate not in RATES:
             raise ConfigError('parameter rate', 'rate', f'must be one of {RATES}, got {self.rate!r}')
         self.extra_subscribers = int(self.get_parameter('extra_subscribers').value)
+        self.vehicles = self.get_parameter('vehicles').value
+        if self.vehicles not in VEHICLES:
+            raise ConfigError('parameter vehicles', 'vehicles', f'must be one of {VEHICLES}, got {self.vehicles!r}')
         self.run_id = int(self.get_parameter('run_id').value)
         if not 0 <= self.run_id < 2 ** 63:
             raise ConfigError('parameter run_id', 'run_id', f'must be in [0, 2**63), got {self.run_id}')
@@ -137,6 +143,10 @@ class SwarmNode(Node):
                 return False
         return True
 
+    def ready(self) -> bool:
+        """Whether this node can fly tick 0: by default, once everything it needs has matched."""
+        return self.matched()
+
     def publish_status(self, state: int | None = None, message: str = '') -> None:
         if state is not None:
             self.state = state
@@ -148,7 +158,7 @@ class SwarmNode(Node):
     def start_heartbeat(self, period: float = 0.1) -> None:
         """Publish STARTING / READY every ``period`` until the node runs (the leader waits on READY)."""
         def beat() -> None:
-            if self.state == AgentStatus.STATE_STARTING and self.matched():
+            if self.state == AgentStatus.STATE_STARTING and self.ready():
                 self.state = AgentStatus.STATE_READY
             if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
                 self.publish_status()

@@ -1,0 +1,54 @@
+"""What a UAV takes as its state x_i(k) from the odometry its vehicle reports.
+
+A vehicle in lockstep with the ticks (the built-in world) reports its state stamped with
+each tick's time: that one is x_i(k) exactly. Any other vehicle reports at its own rate: the
+report nearest the tick is moved to the tick's time with eq. (1) under the command the
+vehicle is flying (zero-order hold), if it is at most ``max_age`` from the tick. Older
+odometry is stale: the agent then flies on its own prediction x*(1|k-1) and says so,
+never on a state it does not have.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .model import step
+
+EXACT_NS = 1_000   # stamps within 1 us of the tick's time are the tick's
+
+
+class OdometryBuffer:
+    def __init__(self, max_age: float, keep: int = 64) -> None:
+        self.max_age_ns = round(max_age * 1e9)
+        self._reports: deque[tuple[int, np.ndarray]] = deque(maxlen=keep)   # (stamp ns, x), in arrival order
+
+    def add(self, stamp_ns: int, state: ArrayLike) -> None:
+        self._reports.append((int(stamp_ns), np.array(state, dtype=float)))
+
+    def __bool__(self) -> bool:
+        return bool(self._reports)
+
+    def exact(self, t_ns: int) -> np.ndarray | None:
+        """The report stamped at ``t_ns`` (a lockstep vehicle's state at that tick), if it came."""
+        for stamp, x in reversed(self._reports):
+            if abs(stamp - t_ns) <= EXACT_NS:
+                return x
+        return None
+
+    def estimate(self, t_ns: int, command: ArrayLike) -> tuple[np.ndarray, float] | None:
+        """X at ``t_ns`` and the age (s) of the report it comes from; None if every report is stale.
+
+        The report nearest ``t_ns`` is flown to it with eq. (1) under ``command`` (a report a
+        little after the tick is flown back); none within ``max_age`` means no estimate.
+        """
+        if not self._reports:
+            return None
+        stamp, x = min(self._reports, key=lambda r: abs(r[0] - t_ns))
+        gap = t_ns - stamp
+        if abs(gap) > self.max_age_ns:
+            return None
+        if abs(gap) <= EXACT_NS:
+            return x.copy(), 0.0
+        return step(x, np.asarray(command, dtype=float), gap * 1e-9), gap * 1e-9

@@ -1,0 +1,83 @@
+"""A vehicle's true motion: the plant the controllers fly, which is not their model.
+
+The local MPCs plan with eq. (1), a perfect double integrator, and the paper's vehicles are
+exactly that. A real vehicle is not: its actuators lag, wind pushes it, its odometry is
+noisy. ``Vehicle`` is one UAV under ``config.PlantModel``; the in-process simulator and the
+world node both step their vehicles through it, so a seeded run is the same in both.
+
+- ideal: x(k+1) = A x(k) + B (u(k) + d(k)), eq. (1) with the disturbance d added.
+- lag: the acceleration follows the command with a first-order lag, da/dt = (u - a) / tau,
+  integrated exactly over dt with the command held (zero-order hold).
+- d(k) = mean + g(k): g is an Ornstein-Uhlenbeck gust per axis (std, correlation time),
+  discretised exactly: g(k+1) = g(k) e^(-dt/T) + std sqrt(1 - e^(-2 dt/T)) n, n ~ N(0, 1).
+- odometry: the state plus white noise (position_std, velocity_std).
+
+Each vehicle draws its gusts and its odometry noise from two streams seeded with
+(plant.seed, uav_id): how many vehicles there are or in which order they step changes
+nothing.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .config import PlantModel
+from .model import INPUT_DIM, STATE_DIM, rollout
+
+
+class Vehicle:
+    def __init__(self, plant: PlantModel, uav_id: int, initial_state: ArrayLike, dt: float) -> None:
+        self.plant = plant
+        self.uav_id = uav_id
+        self.dt = dt
+        self.state = np.array(initial_state, dtype=float).reshape(STATE_DIM)
+        self.acceleration = np.zeros(INPUT_DIM)    # what the actuators deliver (the lag model's state)
+        self._motion = np.random.default_rng([plant.seed, uav_id, 0])
+        self._sensing = np.random.default_rng([plant.seed, uav_id, 1])
+        self.gust = plant.disturbance_std * self._motion.standard_normal(INPUT_DIM)   # stationary from the start
+        self._mean = np.array(plant.disturbance_mean, dtype=float)
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        """d(k): the acceleration the controller does not know, m/s^2."""
+        return self._mean + self.gust
+
+    def step(self, command: ArrayLike) -> None:
+        """Fly one dt under ``command`` (the agent's u*(0|k)), held over the step."""
+        u = np.asarray(command, dtype=float).reshape(INPUT_DIM)
+        d = self.disturbance
+        if self.plant.model == 'lag':
+            self._lagged_step(u, d)
+        else:
+            # with d = 0 this is bit for bit the agent's own x*(1|k): an exact plant changes no result
+            self.state = rollout(self.state, (u + d)[None, :], self.dt)[1]
+            self.acceleration = u
+        self._next_gust()
+
+    def _lagged_step(self, u: np.ndarray, d: np.ndarray) -> None:
+        tau, dt = self.plant.actuator_lag, self.dt
+        decay = math.exp(-dt / tau)
+        a0 = self.acceleration
+        p, v = self.state[:3], self.state[3:]
+        gap = a0 - u                                 # a(t) = u + gap e^(-t/tau)
+        v_next = v + (u + d) * dt + gap * tau * (1.0 - decay)
+        p_next = p + v * dt + 0.5 * (u + d) * dt * dt + gap * tau * (dt - tau * (1.0 - decay))
+        self.state = np.concatenate([p_next, v_next])
+        self.acceleration = u + gap * decay
+
+    def _next_gust(self) -> None:
+        std = self.plant.disturbance_std
+        if not std:
+            return
+        keep = math.exp(-self.dt / self.plant.correlation_time)
+        self.gust = self.gust * keep + std * math.sqrt(1.0 - keep * keep) * self._motion.standard_normal(INPUT_DIM)
+
+    def odometry(self) -> np.ndarray:
+        """The state as the vehicle reports it: x(k) plus the odometry noise (one draw per call)."""
+        noise = self._sensing.standard_normal(STATE_DIM)
+        if not (self.plant.position_std or self.plant.velocity_std):
+            return self.state.copy()
+        scale = np.repeat([self.plant.position_std, self.plant.velocity_std], 3)
+        return self.state + scale * noise

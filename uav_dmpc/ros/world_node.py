@@ -1,0 +1,134 @@
+"""The vehicles of a run in one process: what Gazebo or the real fleet is to the swarm.
+
+Each vehicle flies its latest acceleration command (/uav{i}/cmd_accel) under the
+configuration's plant model (core.plant) and reports, once per tick and stamped with the
+tick's time, its state on /uav{i}/odom (with the odometry noise) and /uav{i}/ground_truth
+(exact). The world steps in lockstep with the leader's ticks: on the leader's tick-k plan it
+flies every vehicle from tick k-1 to k on its command of tick k-1, then publishes. At
+--rate max it waits for those commands (as the leader's barrier waits for the plans), so a
+run equals the in-process simulator; in real time a command that has not come is held from
+the tick before, as a vehicle holds its last setpoint. A vehicle silent for
+run.neighbour_timeout flies on at zero acceleration (constant velocity). The tracked UAV 0
+flies the leader's reference: no disturbance, no noise.
+"""
+from __future__ import annotations
+
+import functools
+import time
+from typing import Any
+
+import numpy as np
+
+from ..core.config import PlantModel
+from ..core.plant import Vehicle
+from . import interface
+from .conversions import msg_to_command, msg_to_plan, stamp_ns, state_to_odometry, tick_stamp
+from .liveness import Liveness
+from .swarm_node import SwarmNode, run_node
+
+
+class WorldNode(SwarmNode):
+    def __init__(self) -> None:
+        super().__init__('world', 0)
+        cfg = self.cfg
+        self.vehicles = {0: Vehicle(PlantModel(), 0, cfg.leader_initial_state, cfg.dt),
+                         **{u.id: Vehicle(cfg.plant, u.id, u.initial_state, cfg.dt) for u in cfg.uavs}}
+        self.odom_pubs = {i: self.publisher(interface.odometry(i)) for i in self.vehicles}
+        self.truth_pubs = {i: self.publisher(interface.ground_truth(i)) for i in self.vehicles}
+        for i in cfg.ids:
+            self.expect(self.odom_pubs[i], 1)         # the UAV's agent
+            self.expect(self.truth_pubs[i], 1 + self.extra_subscribers)   # the metrics (and recorder)
+            self.expect(self.subscribe(interface.command(i), functools.partial(self.on_command, i)), 1)
+        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
+        self.leader_inputs: dict[int, np.ndarray] = {}     # tick -> the reference's u(0|k) for UAV 0
+        self.commands: dict[int, dict[int, np.ndarray]] = {}   # tick -> {uav: u*(0|k)}
+        self.held = {i: np.zeros(3) for i in cfg.ids}      # each vehicle's last command
+        self.epoch_ns: int | None = None
+        self.stepped = -1                                   # the last tick published
+        self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)
+        self.held_ticks = 0                                 # vehicle-ticks flown on a held command
+        self.create_timer(0.05, self.advance)
+        self.start_heartbeat()
+
+    def on_leader(self, msg: Any) -> None:
+        taken = int(msg.tick) in self.leader_inputs or int(msg.tick) <= self.stepped
+        if not self.plan_ok(msg, 0, self.ticks_around(self.stepped + 1), duplicate=taken):
+            return
+        k = int(msg.tick)
+        if self.epoch_ns is None:
+            self.epoch_ns = stamp_ns(msg.header.stamp) - round(k * self.cfg.dt * 1e9)
+        self.leader_inputs[k] = msg_to_plan(msg).inputs[0]
+        self.advance()
+
+    def on_command(self, uav_id: int, msg: Any) -> None:
+        """A command counts for the tick its stamp names; one stamped at no tick of this run is dropped."""
+        sender = self.resolve_topic_name(interface.command(uav_id).name)
+        if self.epoch_ns is None:
+            self.drop(sender, 'a command before tick 0')
+            return
+        offset = (stamp_ns(msg.header.stamp) - self.epoch_ns) / (self.cfg.dt * 1e9)
+        k = round(offset)
+        if abs(offset - k) > 1e-6 or not self.stepped - 1 <= k <= self.cfg.ticks:
+            self.drop(sender, f'a command stamped at no current tick of this run ({offset:.3f} ticks)')
+            return
+        try:
+            u = msg_to_command(msg)
+        except ValueError as exc:
+            self.drop(sender, str(exc))
+            return
+        if uav_id in self.commands.get(k, {}):
+            self.drop(sender, 'duplicate of a command already taken')
+            return
+        self.commands.setdefault(k, {})[uav_id] = u
+        self.agents.heard(uav_id)
+        self.agents.rejoin(uav_id, k)
+        self.advance()
+
+    def advance(self) -> None:
+        """Publish every tick the leader has started whose commands are in (or not waited for)."""
+        while not self.finished and self.stepped + 1 in self.leader_inputs:
+            k = self.stepped + 1
+            if k > 0 and not self.fly(k):
+                return
+            self.publish_tick(k)
+
+    def fly(self, k: int) -> bool:
+        """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
+        got = self.commands.get(k - 1, {})
+        missing = [i for i in self.agents.alive() if i not in got]
+        for i in self.agents.newly_lost(time.monotonic(), missing, k - 1):
+            self.get_logger().warning(f'tick {k}: uav{i} sent no command for more than '
+                                      f'{self.cfg.neighbour_timeout:g} s: it flies on at zero acceleration')
+        if self.rate == 'max' and [i for i in missing if i not in self.agents.lost]:
+            return False
+        for i in self.cfg.ids:
+            if i in got:
+                self.held[i] = got[i]
+            elif i in self.agents.lost:
+                self.held[i] = np.zeros(3)
+            else:
+                self.held_ticks += 1
+            self.vehicles[i].step(self.held[i])
+        self.vehicles[0].step(self.leader_inputs[k - 1])
+        self.commands.pop(k - 1, None)
+        self.leader_inputs.pop(k - 1, None)
+        return True
+
+    def publish_tick(self, k: int) -> None:
+        stamp = tick_stamp(k, self.cfg.dt, self.epoch_ns or 0)
+        for i, vehicle in self.vehicles.items():
+            self.truth_pubs[i].publish(state_to_odometry(i, vehicle.state, stamp))
+            self.odom_pubs[i].publish(state_to_odometry(i, vehicle.odometry(), stamp))
+        self.stepped = self.last_tick = k
+        if k >= self.cfg.ticks:
+            held = f'{self.held_ticks} vehicle-ticks on a held command' if self.held_ticks else ''
+            self.finish('; '.join(filter(None, (f'ticks 0..{k} flown', held, self.agents.summary()))),
+                        [*self.odom_pubs.values(), *self.truth_pubs.values()])
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_node(WorldNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -88,7 +88,8 @@ def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, doma
         assert 'plans of [3] late, extrapolated with eq. (8)' in text
     assert '[3]' not in (logs / 'uav9.log').read_text()     # not a neighbour of 3: never waits for it
     # 350 ms a solve is slower than dt: UAV 3 flies the ticks it falls behind on on its previous plan
-    assert 'ticks behind the clock: flew tick' in (logs / 'uav3.log').read_text()
+    assert re.search(r'(ticks behind the clock|the world has flown its vehicle to tick \d+): flew tick',
+                     (logs / 'uav3.log').read_text())
     # and flagged in the published messages (read back from the run's bag)
     from uav_dmpc.storage.bag import deserialize, read_bag
     flags = {}
@@ -379,8 +380,10 @@ def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):
     # command: x(k+1) = x(k) flown with u(k) (eq. 1), before the death and after the respawn
     from uav_dmpc.core.model import step
     flown = sorted((r for r in rows if r.uav == uav), key=lambda r: r.tick)
-    solved = [(a, b) for a, b in zip(flown, flown[1:], strict=False) if a.status == 'ok']
-    assert len(solved) > ticks // 2
+    back = next(b.tick for a, b in zip(flown, flown[1:], strict=False) if a.status != 'ok' and b.status == 'ok')
+    # its first command after the respawn may reach the world after it flew that tick (it was lost)
+    solved = [(a, b) for a, b in zip(flown, flown[1:], strict=False) if a.status == 'ok' and a.tick != back]
+    assert sum(a.tick > back for a, _ in solved) >= 5          # it solved again after its respawn
     obeyed = [np.allclose(step([a.px, a.py, a.pz, a.vx, a.vy, a.vz], [a.ux, a.uy, a.uz], cfg.dt),
                           [b.px, b.py, b.pz, b.vx, b.vy, b.vz], atol=1e-6) for a, b in solved]
     # in real time a command that reaches the world after the next tick began is held from before
@@ -425,7 +428,7 @@ def test_respawn_brings_back_an_agent_killed_in_real_time(repo, tmp_path, domain
     cfg = load_config(repo / 'config' / 'paper.yaml')
     assert_respawned_and_rejoined(tmp_path / 'run', cfg, 7, 60, lockstep=False)
     text = (tmp_path / 'run' / 'logs' / 'uav7.respawn1.log').read_text()
-    assert 'ticks behind the clock: flew ticks' in text      # the ticks it was down for, flown on its last plan
+    assert re.search(r'(ticks behind the clock|the world has flown its vehicle to tick \d+): flew ticks? ', text)
 
 
 def test_an_agent_frozen_3_s_in_real_time_skips_to_the_current_tick(repo, tmp_path, domain_factory):
@@ -449,7 +452,8 @@ def test_an_agent_frozen_3_s_in_real_time_skips_to_the_current_tick(repo, tmp_pa
     finally:
         stop(proc)
     text = (tmp_path / 'run' / 'logs' / 'uav7.log').read_text()
-    skips = [(int(a), int(b)) for a, b in re.findall(r'ticks behind the clock: flew ticks (\d+)\.\.(\d+)', text)]
+    behind = r'(?:ticks behind the clock|the world has flown its vehicle to tick \d+)'
+    skips = [(int(a), int(b)) for a, b in re.findall(behind + r': flew ticks (\d+)\.\.(\d+)', text)]
     assert skips, text
     first, last = max(skips, key=lambda s: s[1] - s[0])
     assert 12 <= last - first + 1 <= 18, skips     # 3 s = 15 ticks flown on the previous plan, none solved late

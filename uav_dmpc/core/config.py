@@ -17,6 +17,7 @@ from typing import Any, NoReturn
 import numpy as np
 import yaml
 
+from . import formation
 from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
@@ -211,8 +212,24 @@ def load_raw(path: str | Path, _stack: tuple[Path, ...] = ()) -> tuple[dict[str,
         if not target.exists():
             raise ConfigError(path, 'include', f'included file {target} does not exist')
         merged, origins = load_raw(target, (*_stack, path))
+        _drop_replaced(merged, data)
     _merge(merged, data, origins, str(path))
     return merged, origins
+
+
+def _drop_replaced(included: dict[str, Any], data: Mapping[str, Any]) -> None:
+    """A file giving the UAVs or the edges one way (listed, generated) replaces what its include gave the other."""
+    if 'formation' in data:
+        included.pop('uavs', None)
+    if 'uavs' in data:
+        included.pop('formation', None)
+    mine, theirs = data.get('topology'), included.get('topology')
+    if isinstance(mine, dict) and isinstance(theirs, dict):
+        if 'generate' in mine:
+            theirs.pop('edges', None)
+        if 'edges' in mine:
+            theirs.pop('generate', None)
+            theirs.pop('k', None)
 
 
 _EXPONENT_FLOAT = re.compile(r'^[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+$')
@@ -305,6 +322,55 @@ def _terminal_weight(r: _Reader) -> np.ndarray:
     if not np.allclose(p, p.T) or np.linalg.eigvalsh(0.5 * (p + p.T)).min() <= 0:
         r.fail('mpc.terminal_weight', 'P_i must be symmetric positive definite (eq. 11)')
     return p
+
+
+def _generate(r: _Reader) -> None:
+    """Replace ``formation:`` and ``topology.generate`` by the lists they generate (core.formation)."""
+    data = dict(r.data)
+    origins = dict(r.origins)
+    form = data.get('formation')
+    shape = 'grid'                  # listed UAVs: a generated chain goes by id
+    if form is not None:
+        if not isinstance(form, dict):
+            r.fail('formation', 'must be a mapping with shape, count and spacing')
+        if 'uavs' in data:
+            r.fail('formation', 'give either formation: (generated) or uavs: (listed), not both')
+        shape = r.get('formation.shape')
+        if shape not in formation.SHAPES:
+            r.fail('formation.shape', f'must be one of {", ".join(formation.SHAPES)}, got {shape!r}')
+        count = r.number('formation.count', integer=True, minimum=1)
+        spacing = r.number('formation.spacing', positive=True)
+        leader = r.vector('leader.initial_state', 6)
+        height = r.number('formation.initial_height', float(leader[2]))
+        velocity = r.vector('formation.initial_velocity', 3, r.get('formation.initial_velocity', leader[3:].tolist()))
+        offs = formation.offsets(shape, count, spacing)
+        states = formation.initial_states(offs, leader, height, velocity.tolist())
+        data['uavs'] = [{'id': i + 1, 'initial_state': [round(float(x), 12) for x in s],
+                         'offset': [round(float(x), 12) for x in o]}
+                        for i, (s, o) in enumerate(zip(states, offs, strict=True))]
+        origins['uavs'] = r.source('formation')
+        del data['formation']
+    topology = data.get('topology')
+    if isinstance(topology, dict) and 'generate' in topology:
+        if 'edges' in topology:
+            r.fail('topology.generate', 'give either topology.generate or topology.edges, not both')
+        kind = topology['generate']
+        if kind not in formation.GRAPHS:
+            r.fail('topology.generate', f'must be one of {", ".join(formation.GRAPHS)}, got {kind!r}')
+        uavs = data.get('uavs')
+        if not isinstance(uavs, list) or not all(isinstance(u, dict) and 'offset' in u for u in uavs):
+            r.fail('topology.generate', 'needs the UAVs (uavs: or formation:) with their offsets')
+        offs = [np.array(u['offset'], dtype=float) for u in sorted(uavs, key=lambda u: u.get('id', 0))]
+        try:
+            pairs = formation.edges(kind, shape, offs, r.number('topology.k', 2, integer=True, minimum=1))
+        except ValueError as exc:
+            r.fail('topology.k', str(exc))
+        generated = {key: v for key, v in topology.items() if key not in ('generate', 'k')}
+        generated['edges'] = [list(p) for p in pairs]
+        generated.setdefault('leader_links', formation.nearest_to_leader(offs))
+        data['topology'] = generated
+        origins.setdefault('topology.edges', r.source('topology.generate'))
+    r.data, r.origins = data, origins
 
 
 def _uavs(r: _Reader) -> tuple[Uav, ...]:
@@ -418,7 +484,8 @@ SCHEMA: dict[str, Any] = {
                       'bandwidth_hz': None},
     'leader': {'initial_state': None},
     'uavs': None,        # a list, checked entry by entry in _uavs
-    'topology': {'leader_links': None, 'edges': None},
+    'topology': {'leader_links': None, 'edges': None, 'generate': None, 'k': None},
+    'formation': {'shape': None, 'count': None, 'spacing': None, 'initial_height': None, 'initial_velocity': None},
     'obstacles': None,
 }
 
@@ -444,6 +511,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     """Validate a merged mapping into a SwarmConfig."""
     r = _Reader(data, origins, source)
     _check_keys(r, data, SCHEMA)
+    _generate(r)
     dt = r.number('dynamics.dt', positive=True)
     horizon = r.number('mpc.horizon', integer=True, minimum=1)
     speed = r.interval('limits.speed')

@@ -30,6 +30,11 @@ class OdometryBuffer:
     def __bool__(self) -> bool:
         return bool(self._reports)
 
+    @property
+    def newest_ns(self) -> int:
+        """The stamp of the newest report (0 if none)."""
+        return max((s for s, _ in self._reports), default=0)
+
     def exact(self, t_ns: int) -> np.ndarray | None:
         """The report stamped at ``t_ns`` (a lockstep vehicle's state at that tick), if it came."""
         for stamp, x in reversed(self._reports):

@@ -215,6 +215,13 @@ class AgentNode(SwarmNode):
                 # the leader is past tick k: this agent was respawned, or the leader itself skipped
                 self.coast_to(first, f'the leader is at tick {first}')
                 deadline_passed = False
+            world = self.world_tick()
+            if world > self.next_tick:
+                # the world flew the vehicle past tick k without this agent (it was lost, or respawned)
+                self.coast_to(min(world, self.cfg.ticks), f'the world has flown its vehicle to tick {world}')
+                deadline_passed = False
+                if self.next_tick not in self.leader_plans:
+                    return
             if self.rate == 'realtime' and self.catch_up():
                 deadline_passed = False     # that deadline was an old tick's
                 if self.next_tick not in self.leader_plans:
@@ -247,6 +254,12 @@ class AgentNode(SwarmNode):
         for timer in [t for t in self.timers if t.callback == self.retry_once]:   # one-shot
             self.destroy_timer(timer)
         self.try_solve()
+
+    def world_tick(self) -> int:
+        """The newest tick the built-in world has reported this vehicle at (-1 if none or not the world)."""
+        if self.vehicles != 'world' or not self.odometry or not self.leader_plans:
+            return -1
+        return round((self.odometry.newest_ns - self.epoch_ns()) / (self.cfg.dt * 1e9))
 
     def catch_up(self) -> bool:
         """Tick k is ``run.catch_up`` ticks or more behind the clock: coast to the current tick (True)."""

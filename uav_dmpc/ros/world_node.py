@@ -47,6 +47,7 @@ class WorldNode(SwarmNode):
         self.stepped = -1                                   # the last tick published
         self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)
         self.held_ticks = 0                                 # vehicle-ticks flown on a held command
+        self.late_commands = 0                              # of those, commands that came after their tick
         self.create_timer(0.05, self.advance)
         self.start_heartbeat()
 
@@ -71,6 +72,9 @@ class WorldNode(SwarmNode):
         if abs(offset - k) > 1e-6 or not self.stepped - 1 <= k <= self.cfg.ticks:
             self.drop(sender, f'a command stamped at no current tick of this run ({offset:.3f} ticks)')
             return
+        if k < self.stepped:
+            self.late_commands += 1    # real time: its tick was flown on the command before (counted as held)
+            return
         try:
             u = msg_to_command(msg)
         except ValueError as exc:
@@ -84,8 +88,18 @@ class WorldNode(SwarmNode):
         self.agents.rejoin(uav_id, k)
         self.advance()
 
+    def watch(self) -> None:
+        """A vehicle owes its command of the tick just published: silent for run.neighbour_timeout, it is lost."""
+        if self.stepped < 0:
+            return
+        missing = [i for i in self.agents.alive() if i not in self.commands.get(self.stepped, {})]
+        for i in self.agents.newly_lost(time.monotonic(), missing, self.stepped):
+            self.get_logger().warning(f'tick {self.stepped}: uav{i} sent no command for more than '
+                                      f'{self.cfg.neighbour_timeout:g} s: it flies on at zero acceleration')
+
     def advance(self) -> None:
         """Publish every tick the leader has started whose commands are in (or not waited for)."""
+        self.watch()
         while not self.finished and self.stepped + 1 in self.leader_inputs:
             k = self.stepped + 1
             if k > 0 and not self.fly(k):
@@ -96,10 +110,7 @@ class WorldNode(SwarmNode):
         """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
         got = self.commands.get(k - 1, {})
         missing = [i for i in self.agents.alive() if i not in got]
-        for i in self.agents.newly_lost(time.monotonic(), missing, k - 1):
-            self.get_logger().warning(f'tick {k}: uav{i} sent no command for more than '
-                                      f'{self.cfg.neighbour_timeout:g} s: it flies on at zero acceleration')
-        if self.rate == 'max' and [i for i in missing if i not in self.agents.lost]:
+        if self.rate == 'max' and missing:
             return False
         for i in self.cfg.ids:
             if i in got:
@@ -121,7 +132,8 @@ class WorldNode(SwarmNode):
             self.odom_pubs[i].publish(state_to_odometry(i, vehicle.odometry(), stamp))
         self.stepped = self.last_tick = k
         if k >= self.cfg.ticks:
-            held = f'{self.held_ticks} vehicle-ticks on a held command' if self.held_ticks else ''
+            held = (f'{self.held_ticks} vehicle-ticks on a held command ({self.late_commands} commands came late)'
+                    if self.held_ticks else '')
             self.finish('; '.join(filter(None, (f'ticks 0..{k} flown', held, self.agents.summary()))),
                         [*self.odom_pubs.values(), *self.truth_pubs.values()])
 

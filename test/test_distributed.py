@@ -381,13 +381,16 @@ def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):
     from uav_dmpc.core.model import step
     flown = sorted((r for r in rows if r.uav == uav), key=lambda r: r.tick)
     back = next(b.tick for a, b in zip(flown, flown[1:], strict=False) if a.status != 'ok' and b.status == 'ok')
-    # its first command after the respawn may reach the world after it flew that tick (it was lost)
-    solved = [(a, b) for a, b in zip(flown, flown[1:], strict=False) if a.status == 'ok' and a.tick != back]
+    # its first commands after the respawn may reach the world after it flew their ticks (it was
+    # lost, the world ran ahead): the two are back in step within 3 ticks
+    solved = [(a, b) for a, b in zip(flown, flown[1:], strict=False) if a.status == 'ok' and not
+              back <= a.tick < back + 3]
     assert sum(a.tick > back for a, _ in solved) >= 5          # it solved again after its respawn
     obeyed = [np.allclose(step([a.px, a.py, a.pz, a.vx, a.vy, a.vz], [a.ux, a.uy, a.uz], cfg.dt),
                           [b.px, b.py, b.pz, b.vx, b.vy, b.vz], atol=1e-6) for a, b in solved]
     # in real time a command that reaches the world after the next tick began is held from before
-    assert all(obeyed) if lockstep else sum(obeyed) >= 0.9 * len(obeyed), obeyed
+    failed = [a.tick for (a, _), ok in zip(solved, obeyed, strict=True) if not ok]
+    assert not failed if lockstep else sum(obeyed) >= 0.9 * len(obeyed), (back, failed)
     resumed = (run / 'logs' / f'uav{uav}.respawn1.log').read_text()
     assert 'respawned: going on from its plan of tick' in resumed and 'done: ' in resumed
     assert 're-planning with [' in resumed               # its own neighbours taken back
@@ -428,7 +431,8 @@ def test_respawn_brings_back_an_agent_killed_in_real_time(repo, tmp_path, domain
     cfg = load_config(repo / 'config' / 'paper.yaml')
     assert_respawned_and_rejoined(tmp_path / 'run', cfg, 7, 60, lockstep=False)
     text = (tmp_path / 'run' / 'logs' / 'uav7.respawn1.log').read_text()
-    assert re.search(r'(ticks behind the clock|the world has flown its vehicle to tick \d+): flew ticks? ', text)
+    assert re.search(r'(ticks behind the clock|the (world has flown its vehicle|leader is) at tick \d+): flew ticks? ',
+                     text.replace('flown its vehicle to', 'flown its vehicle at'))
 
 
 def test_an_agent_frozen_3_s_in_real_time_skips_to_the_current_tick(repo, tmp_path, domain_factory):

@@ -281,6 +281,7 @@ class Supervisor:
         self.lost: dict[str, str] = {}        # agent -> what happened to it (the swarm flew on without it)
         self.respawned: dict[str, list[str]] = {}   # agent -> each death it was respawned after
         self.last_plans: dict[str, Any] = {}  # agent -> its last published plan (what a respawn goes on from)
+        self.node: Any = None
 
     def refuse_beside_another_run(self, node: Any) -> None:
         """InputError if a run is live in this domain and namespace: the two would take each other's plans."""
@@ -341,9 +342,10 @@ class Supervisor:
 
     def respawn_dead(self, dead: list[Child]) -> list[Child]:
         """With --on-agent-exit respawn, a dead agent is started again from its last plan; the rest as continue."""
-        if self.b.ns.on_agent_exit != 'respawn':
+        if self.b.ns.on_agent_exit != 'respawn' or not dead:
             return dead
         from .ros.conversions import msg_to_plan
+        self.drain()          # its last plans may still be on their way: the process ended just after sending
         left = []
         for c in dead:
             last = self.last_plans.get(c.name)
@@ -361,6 +363,13 @@ class Supervisor:
                   f'{child.proc.pid}) from its plan of tick {plan.tick}, {count} of {MAX_RESPAWNS} '
                   f'(--on-agent-exit respawn); log {c.log_path}:\n{c.tail()}', file=sys.stderr)
         return left
+
+    def drain(self, seconds: float = 0.3) -> None:
+        """Take the messages already on their way to bringup's node."""
+        import rclpy
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and self.node is not None:
+            rclpy.spin_once(self.node, timeout_sec=0.02)
 
     def fly_on_without(self, dead: list[Child]) -> list[Child]:
         """With --on-agent-exit continue (or respawn), a dead agent is lost and the run goes on; the rest are fatal."""
@@ -439,7 +448,7 @@ class Supervisor:
         os.environ.update(self.b.env)
         clean_zombies()   # what an earlier run left when it was killed (files in use are kept)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        node = rclpy.create_node('bringup', namespace=self.b.namespace)
+        node = self.node = rclpy.create_node('bringup', namespace=self.b.namespace)
         node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,
                                  interface.STATUS.profile())
         node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,

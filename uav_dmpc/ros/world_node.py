@@ -72,8 +72,10 @@ class WorldNode(SwarmNode):
         if abs(offset - k) > 1e-6 or not self.stepped - 1 <= k <= self.cfg.ticks:
             self.drop(sender, f'a command stamped at no current tick of this run ({offset:.3f} ticks)')
             return
+        self.agents.heard(uav_id)
+        self.agents.rejoin(uav_id, k)  # a lost vehicle's agent is back: its next commands are waited for again
         if k < self.stepped:
-            self.late_commands += 1    # real time: its tick was flown on the command before (counted as held)
+            self.late_commands += 1    # its tick was flown on the command before (counted as held)
             return
         try:
             u = msg_to_command(msg)
@@ -84,8 +86,6 @@ class WorldNode(SwarmNode):
             self.drop(sender, 'duplicate of a command already taken')
             return
         self.commands.setdefault(k, {})[uav_id] = u
-        self.agents.heard(uav_id)
-        self.agents.rejoin(uav_id, k)
         self.advance()
 
     def watch(self) -> None:

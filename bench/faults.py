@@ -99,6 +99,17 @@ def replan_delay(out, victim, since):
             f'{b - since:.2f} s' if first and b else 'no re-plan logged')
 
 
+def difference_to_simulator(base, out, ticks):
+    """The largest state difference (m, m/s) between the run in ``out`` and the simulator's ``ticks`` ticks."""
+    sim = base / f'sim{ticks}'
+    if not sim.exists():
+        subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', str(ticks), '--out', str(sim),
+                        '--quiet'], cwd=REPO, check=True, capture_output=True)
+    a = {(r.tick, r.uav): r for r in read_record(sim, CFG.dt).trajectories}
+    return max(abs(getattr(r, c) - getattr(a[(r.tick, r.uav)], c)) for r in read_record(out, CFG.dt).trajectories
+               for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz'))
+
+
 def crash_at_max_rate(base, domain):
     out = base / 'crash'
     proc = start(out, domain, '--rate', 'max', '--ticks', '100', '--inject-crash', '4:20')
@@ -128,12 +139,7 @@ def hostile_publisher(base, domain):
                  str(base / 'hostile-bag'))
     stdout, _ = proc.communicate(timeout=300)
     hostile.kill()
-    sim = base / 'sim'
-    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', '60', '--out', str(sim), '--quiet'],
-                   cwd=REPO, check=True, capture_output=True)
-    a = {(r.tick, r.uav): r for r in read_record(sim, CFG.dt).trajectories}
-    worst = max(abs(getattr(r, c) - getattr(a[(r.tick, r.uav)], c)) for r in read_record(out, CFG.dt).trajectories
-                for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz'))
+    worst = difference_to_simulator(base, out, 60)
     drops = [line.strip() for line in stdout.splitlines() if ': dropped ' in line]
     print(f'3. hostile publisher (7 kinds every 0.1 s on /uav3), --rate max: exit {proc.returncode}; largest state '
           f'difference to the simulator {worst:.3g} m')
@@ -216,12 +222,7 @@ def replayed_bag(base, domain):
     stdout, _ = proc.communicate(timeout=300)
     replay.send_signal(signal.SIGINT)
     replay.wait()
-    sim = base / 'sim60'
-    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', '60', '--out', str(sim), '--quiet'],
-                   cwd=REPO, check=True, capture_output=True)
-    a = {(r.tick, r.uav): r for r in read_record(sim, CFG.dt).trajectories}
-    worst = max(abs(getattr(r, c) - getattr(a[(r.tick, r.uav)], c)) for r in read_record(out, CFG.dt).trajectories
-                for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz'))
+    worst = difference_to_simulator(base, out, 60)
     dropped = sum(int(n) for n in re.findall(r'(\d+) run_id', stdout))
     print(f'7. a bag replayed onto a live --rate max run: exit {proc.returncode}; largest state difference to the '
           f'simulator {worst:.3g} m; {dropped} messages of the other run dropped (run_id), over all nodes')

@@ -12,7 +12,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.runs import assert_bag_opens, assert_same_run, bringup, live_children, simulate, stop
+from helpers.runs import (
+    assert_bag_opens,
+    assert_same_run,
+    bringup,
+    live_children,
+    pid_of,
+    simulate,
+    stop,
+    wait_for_tick0,
+)
 
 from uav_dmpc.storage.records import read_csv
 
@@ -44,11 +53,7 @@ def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(re
     domain = domain_factory()
     a = bringup(repo, tmp_path / 'a', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
                 wait=False)
-    log = tmp_path / 'a' / 'logs' / 'leader.log'
-    deadline = time.monotonic() + 60
-    while not (log.exists() and 'tick 0' in log.read_text()):
-        assert time.monotonic() < deadline and a.poll() is None, 'the first run did not start'
-        time.sleep(0.05)
+    wait_for_tick0(tmp_path / 'a', a, poll=0.05)
     code, _, stderr = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60')
     assert code == 2 and stderr.strip().splitlines()[-1] == (
         f'python -m uav_dmpc.bringup: error: another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace /; '
@@ -254,11 +259,7 @@ def test_a_bag_replayed_onto_a_live_swarm_is_dropped_and_changes_nothing(repo, t
     assert code == 0, stderr
     run = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
                   wait=False)
-    log = tmp_path / 'b' / 'logs' / 'leader.log'
-    deadline = time.monotonic() + 60
-    while not (log.exists() and 'tick 0' in log.read_text()):
-        assert time.monotonic() < deadline and run.poll() is None, 'run B did not start'
-        time.sleep(0.05)
+    wait_for_tick0(tmp_path / 'b', run, poll=0.05)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     replay = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.replay', str(tmp_path / 'a-bag')], cwd=repo, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -283,11 +284,7 @@ def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_f
     # bringup cannot clean up after SIGKILL: the nodes see their supervisor die (PR_SET_PDEATHSIG)
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', wait=False)
-    deadline = time.monotonic() + 60
-    log = Path(tag) / 'logs' / 'leader.log'
-    while not (log.exists() and 'tick 0' in log.read_text()):
-        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
-        time.sleep(0.2)
+    wait_for_tick0(tag, proc, poll=0.2)
     time.sleep(1.0)                              # five real-time ticks, scored and recorded
     pids = [p for p in live_children(tag) if p != proc.pid]
     assert len(pids) == 14                       # leader, 10 agents, world, metrics, recorder
@@ -343,13 +340,9 @@ def test_an_agent_killed_in_real_time_does_not_ground_the_swarm(repo, tmp_path, 
     from uav_dmpc.core.config import load_config
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '40', wait=False)
-    log = Path(tag) / 'logs' / 'leader.log'
-    deadline = time.monotonic() + 60
-    while not (log.exists() and 'tick 0' in log.read_text()):
-        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
-        time.sleep(0.1)
+    wait_for_tick0(tag, proc, poll=0.1)
     time.sleep(2.0)                              # ~10 ticks flown
-    victim = next(p for p in live_children(tag) if '__node:=uav7' in Path(f'/proc/{p}/cmdline').read_text())
+    victim = pid_of(tag, 'uav7')
     os.kill(victim, signal.SIGKILL)
     try:
         stdout, stderr = proc.communicate(timeout=120)
@@ -414,13 +407,9 @@ def test_respawn_brings_back_an_agent_killed_in_real_time(repo, tmp_path, domain
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '60', '--on-agent-exit', 'respawn',
                    wait=False)
-    log = Path(tag) / 'logs' / 'leader.log'
-    deadline = time.monotonic() + 60
-    while not (log.exists() and 'tick 0' in log.read_text()):
-        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
-        time.sleep(0.1)
+    wait_for_tick0(tag, proc, poll=0.1)
     time.sleep(2.0)
-    victim = next(p for p in live_children(tag) if '__node:=uav7' in Path(f'/proc/{p}/cmdline').read_text())
+    victim = pid_of(tag, 'uav7')
     os.kill(victim, signal.SIGKILL)
     try:
         stdout, stderr = proc.communicate(timeout=120)
@@ -441,13 +430,9 @@ def test_an_agent_frozen_3_s_in_real_time_skips_to_the_current_tick(repo, tmp_pa
     from uav_dmpc.storage.records import read_record
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '50', wait=False)
-    log = Path(tag) / 'logs' / 'leader.log'
-    deadline = time.monotonic() + 60
-    while not (log.exists() and 'tick 0' in log.read_text()):
-        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
-        time.sleep(0.1)
+    wait_for_tick0(tag, proc, poll=0.1)
     time.sleep(2.0)                              # ~10 ticks flown
-    victim = next(p for p in live_children(tag) if '__node:=uav7' in Path(f'/proc/{p}/cmdline').read_text())
+    victim = pid_of(tag, 'uav7')
     os.kill(victim, signal.SIGSTOP)
     time.sleep(3.0)
     os.kill(victim, signal.SIGCONT)

@@ -2,6 +2,7 @@
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -80,3 +81,17 @@ def assert_bag_opens(path, min_ticks):
 def live_children(tag):
     out = subprocess.run(['pgrep', '-f', tag], capture_output=True, text=True)
     return [int(p) for p in out.stdout.split()]
+
+
+def wait_for_tick0(out, proc, poll=0.1, timeout=60):
+    """Wait until the run in ``out`` has begun tick 0 (its leader's log says so); fail if it ends first."""
+    log = Path(out) / 'logs' / 'leader.log'
+    deadline = time.monotonic() + timeout
+    while not (log.exists() and 'tick 0' in log.read_text()):
+        assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'
+        time.sleep(poll)
+
+
+def pid_of(tag, node):
+    """The pid of node ``node`` (e.g. uav7) of the run whose files lie under ``tag``."""
+    return next(p for p in live_children(tag) if f'__node:={node}' in Path(f'/proc/{p}/cmdline').read_text())

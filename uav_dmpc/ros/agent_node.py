@@ -24,10 +24,9 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.agent import TrackingAgent
 from ..core.errors import ConfigError
 from ..core.neighbours import NeighbourBook
-from ..core.odometry import OdometryBuffer
 from ..core.plan import Plan
 from . import interface
-from .conversions import command_to_msg, msg_to_plan, odometry_to_state, plan_to_msg, stamp_ns
+from .conversions import command_to_msg, msg_to_plan, plan_to_msg
 from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
 
@@ -35,6 +34,8 @@ RESPAWN_MATCHING = 5.0   # s a respawned agent waits for its peers to match it (
 
 
 class AgentNode(SwarmNode):
+    FLIES_A_VEHICLE = True
+
     def __init__(self) -> None:
         super().__init__('agent', 1)
         self._declare('debug_solve_delay', 0.0, 'testing: extra seconds spent in every solve')
@@ -62,7 +63,6 @@ class AgentNode(SwarmNode):
         self.cmd_pub = self.publisher(interface.command(self.uav_id))
         if self.vehicles == 'world':
             self.expect(self.cmd_pub, 1 + self.extra_subscribers)        # the world (and the recorder)
-        self.odometry = OdometryBuffer(cfg.odometry_max_age)
         self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), 1)
         self.stale_count = 0
         self.waiting_since: float | None = None   # --rate max: since when tick next_tick waits for odometry
@@ -127,17 +127,9 @@ class AgentNode(SwarmNode):
         self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
         self.try_solve()
 
-    def ready(self) -> bool:
-        # an external vehicle must have reported before tick 0: the agent has no state before that
-        return self.matched() and (self.vehicles == 'world' or bool(self.odometry))
-
     def on_odometry(self, msg: Any) -> None:
-        try:
-            self.odometry.add(stamp_ns(msg.header.stamp), odometry_to_state(msg))
-        except ValueError as exc:
-            self.drop(self.resolve_topic_name(interface.odometry(self.uav_id).name), str(exc))
-            return
-        self.try_solve()
+        if self.take_odometry(self.uav_id, msg):
+            self.try_solve()
 
     def own_state(self, k: int, give_up: bool) -> tuple[Any, str] | None:
         """x_i(k) and where it came from ('odometry' | 'estimated' | 'stale'); None: wait for it.

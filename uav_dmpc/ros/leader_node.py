@@ -17,14 +17,15 @@ import numpy as np
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.leader import Leader
-from ..core.odometry import OdometryBuffer
 from . import interface
-from .conversions import config_to_msg, odometry_to_state, plan_to_msg, stamp_ns
+from .conversions import config_to_msg, plan_to_msg
 from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
 
 
 class LeaderNode(SwarmNode):
+    FLIES_A_VEHICLE = True
+
     def __init__(self) -> None:
         super().__init__('leader', 0)
         self._declare('expected_nodes', ['metrics'], 'nodes besides the agents that must be READY before tick 0')
@@ -32,7 +33,6 @@ class LeaderNode(SwarmNode):
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
         self.pub = self.publisher(interface.trajectory(0))
         self.expect(self.pub, len(cfg.uavs) + 1 + (self.vehicles == 'world') + self.extra_subscribers)
-        self.odometry = OdometryBuffer(cfg.odometry_max_age)
         self.stale_count = 0
         if self.vehicles == 'external':      # the tracked UAV flies itself: its horizon is predicted from odometry
             self.expect(self.subscribe(interface.odometry(0), self.on_odometry), 1)
@@ -54,14 +54,8 @@ class LeaderNode(SwarmNode):
         self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
         self.started_at = time.monotonic()
 
-    def ready(self) -> bool:
-        return self.matched() and (self.vehicles == 'world' or bool(self.odometry))
-
     def on_odometry(self, msg: Any) -> None:
-        try:
-            self.odometry.add(stamp_ns(msg.header.stamp), odometry_to_state(msg))
-        except ValueError as exc:
-            self.drop(self.resolve_topic_name(interface.odometry(0).name), str(exc))
+        self.take_odometry(0, msg)
 
     def track(self, k: int) -> None:
         """External target: x_r(k) from its odometry at the tick's time; the horizon is then eq. (1) at u = 0."""

@@ -25,10 +25,11 @@ from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.config import load_config
 from ..core.errors import ConfigError, UavDmpcError
+from ..core.odometry import OdometryBuffer
 from ..core.parameters import SCHEMA, from_parameters
 from ..storage.share import find_config
 from . import interface
-from .conversions import header
+from .conversions import header, odometry_to_state, stamp_ns
 from .environment import apply_dds_environment, exit_with_supervisor
 from .validation import TICK_WINDOW, Drops, plan_problem, run_problem
 
@@ -40,6 +41,8 @@ _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, '
 
 class SwarmNode(Node):
     """A node of a run: the swarm configuration from its parameters (or a ``config_file``)."""
+
+    FLIES_A_VEHICLE = False   # the agents and the leader: x(k) comes from their vehicle's odometry
 
     def __init__(self, name: str, uav_id: int = 0) -> None:
         super().__init__(name)
@@ -82,6 +85,7 @@ class SwarmNode(Node):
         self._expected: list[tuple[Any, int]] = []   # (entity, count) pairs that must match before READY
         self.finished = False
         self.drops = Drops()
+        self.odometry = OdometryBuffer(self.cfg.odometry_max_age)   # its vehicle's reports, if it flies one
 
     def publisher(self, topic: interface.Topic) -> Publisher:
         """A publisher of ``topic`` with the interface's type and QoS."""
@@ -144,8 +148,21 @@ class SwarmNode(Node):
         return True
 
     def ready(self) -> bool:
-        """Whether this node can fly tick 0: by default, once everything it needs has matched."""
-        return self.matched()
+        """Whether this node can fly tick 0: everything it needs has matched.
+
+        A node that flies an external vehicle also waits for its first odometry: before that it has no state.
+        """
+        external = self.FLIES_A_VEHICLE and self.vehicles == 'external'
+        return self.matched() and (not external or bool(self.odometry))
+
+    def take_odometry(self, uav_id: int, msg: Any) -> bool:
+        """Add UAV ``uav_id``'s odometry report to ``odometry``; one that is not finite is dropped and counted."""
+        try:
+            self.odometry.add(stamp_ns(msg.header.stamp), odometry_to_state(msg))
+        except ValueError as exc:
+            self.drop(self.resolve_topic_name(interface.odometry(uav_id).name), str(exc))
+            return False
+        return True
 
     def publish_status(self, state: int | None = None, message: str = '') -> None:
         if state is not None:

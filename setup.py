@@ -39,6 +39,7 @@ setup(
             'plot = uav_dmpc.plot:main',
             'reproduce = uav_dmpc.reproduce:main',
             'evaluate = uav_dmpc.evaluate:main',
+            'stability = uav_dmpc.stability:main',
         ],
     },
 )

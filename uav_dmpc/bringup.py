@@ -11,7 +11,7 @@ import argparse
 import signal
 import sys
 
-from .cli import add_config, add_lambda, add_run_length, tool
+from .cli import add_config, add_lambda, add_run_length, add_scheme, tool
 from .core.errors import EXIT_DEGRADED
 from .core.summary import format_summary
 from .storage.records import read_record
@@ -26,6 +26,7 @@ def build(ap: argparse.ArgumentParser) -> None:
                     help='realtime: one tick per dt of wall time (default); max: as fast as the slowest agent')
     add_run_length(ap)
     add_lambda(ap)
+    add_scheme(ap)
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
     ap.add_argument('--namespace', default='/', metavar='NS',
                     help='ROS namespace of the run: its topics are /NS/uav{i}/..., /NS/swarm/... (default /); '
@@ -46,6 +47,9 @@ def build(ap: argparse.ArgumentParser) -> None:
                     help='continue (default): the swarm flies on without an agent that dies (exit 3, degraded); '
                          'respawn: start it again from its last published plan, it rejoins its neighbours '
                          '(at most 3 times; exit 3); stop: stop the run (exit 1)')
+    ap.add_argument('--agents-per-process', type=int, default=1, metavar='N',
+                    help='run N agent nodes on one executor per process (ROS 2 composition; default 1, one process '
+                         'per UAV): the same topics and results in less memory and start-up')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')

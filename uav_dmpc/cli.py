@@ -90,6 +90,11 @@ def add_lambda(ap: argparse.ArgumentParser) -> None:
                     help='obstacle weight lambda_{i,1} of eq. (10) (default: the configured one)')
 
 
+def add_scheme(ap: argparse.ArgumentParser) -> None:
+    ap.add_argument('--scheme', default=None, metavar='SCHEME',
+                    help='the DMPC scheme, paper or relay (default: mpc.scheme of the configuration)')
+
+
 def positive(name: str, value: float) -> float:
     if not value > 0:
         raise InputError(f'{name} must be > 0, got {value:g}')

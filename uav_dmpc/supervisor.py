@@ -37,6 +37,8 @@ EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is kill
 # s to look for another run in the same domain and namespace before starting: discovery of a live
 # run takes ~0.17 s here (fast-discovery profile); only a start with nothing else there waits it all
 DISCOVERY_WINDOW = 0.75
+AGENT_MODULE = 'uav_dmpc.ros.agent_node'
+GROUP_MODULE = 'uav_dmpc.ros.agent_group'
 MAX_RESPAWNS = 3   # per agent: one that keeps dying is lost, not restarted forever
 STOP_GRACE = 3.0   # s between SIGTERM and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 MAX_DOMAIN_ID = 232   # the largest ROS_DOMAIN_ID Fast DDS maps to valid UDP ports on Linux
@@ -46,16 +48,28 @@ class Child:
     """One node's process, its output going to LOG_DIR/<name>.log."""
 
     def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
-                 log_dir: Path, namespace: str = '/', log_name: str = '') -> None:
+                 log_dir: Path, namespace: str = '/', log_name: str = '',
+                 group: tuple[tuple[int, ...], Path] | None = None) -> None:
+        """``group``: an agent group's UAVs and its params file of per-node sections (ros.agent_group)."""
         self.name = name
+        self.module = module
+        self.nodes = (name,) if group is None else tuple(f'uav{i}' for i in group[0])   # its ROS nodes
         self.log_path = log_dir / (log_name or f'{name}.log')
-        cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '-r', f'__ns:={namespace}',
-               '--params-file', str(params_file)]
+        if group is None:
+            cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '-r', f'__ns:={namespace}',
+                   '--params-file', str(params_file)]
+        else:
+            cmd = [sys.executable, '-m', module, '--uavs', ','.join(map(str, group[0])), '--ros-args',
+                   '-r', f'__ns:={namespace}', '--params-file', str(params_file), '--params-file', str(group[1])]
         for key, value in params.items():
             cmd += ['-p', f'{key}:={value}']
         self.log: IO[bytes] = open(self.log_path, 'wb')
         self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
+
+    @property
+    def flies_agents(self) -> bool:
+        return self.module in (AGENT_MODULE, GROUP_MODULE)
 
     def poll(self) -> int | None:
         return self.proc.poll()
@@ -96,7 +110,8 @@ class Bringup:
 
     def __init__(self, ns: argparse.Namespace) -> None:
         self.ns = ns
-        self.cfg = load_config(find_config(ns.config)).with_overrides(obstacle_weight=ns.weight, ticks=ns.ticks)
+        self.cfg = load_config(find_config(ns.config)).with_overrides(
+            obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme)
         if ns.domain_id is not None and not 0 <= ns.domain_id <= MAX_DOMAIN_ID:
             raise InputError(f'--domain-id must be in 0..{MAX_DOMAIN_ID}, got {ns.domain_id}')
         self.delays = uav_values(ns.inject_delay, '--inject-delay', float)
@@ -112,6 +127,10 @@ class Bringup:
         if ns.drop_rate and ns.rate == 'max':
             # at --rate max a tick waits for every neighbour plan: a lost one is waited for, not extrapolated
             raise InputError('--drop-rate needs --rate realtime (at --rate max a lost plan stalls the tick)')
+        if ns.agents_per_process < 1:
+            raise InputError(f'--agents-per-process must be >= 1, got {ns.agents_per_process}')
+        if ns.agents_per_process > 1 and ns.on_agent_exit == 'respawn':
+            raise InputError('--on-agent-exit respawn restarts one agent per process: it needs --agents-per-process 1')
         self.namespace = check_namespace(ns.namespace)
         # every message of this run carries it; the nodes drop any other (a replayed bag, an earlier run)
         self.run_id = secrets.randbits(63) or 1
@@ -134,7 +153,25 @@ class Bringup:
 
     @property
     def process_count(self) -> int:
-        return len(self.cfg.uavs) + 2 + (self.bag is not None) + (self.ns.vehicles == 'world')
+        return len(self.agent_groups()) + 2 + (self.bag is not None) + (self.ns.vehicles == 'world')
+
+    def agent_groups(self) -> list[tuple[int, ...]]:
+        """The UAVs of each agent process: --agents-per-process consecutive ids each."""
+        ids, n = self.cfg.ids, self.ns.agents_per_process
+        return [tuple(ids[i:i + n]) for i in range(0, len(ids), n)]
+
+    def write_group_parameters(self, uavs: tuple[int, ...], common: dict[str, Any]) -> Path:
+        """An agent group's params file: one section per node (its uav_id and options), as ROS params files go."""
+        path = self.out / f'params-agents{uavs[0]}-{uavs[-1]}.yaml'
+        prefix = '' if self.namespace == '/' else self.namespace
+        def typed(value: Any) -> Any:   # the -p form writes booleans as text
+            return {'true': True, 'false': False}.get(value, value) if isinstance(value, str) else value
+        sections = {f'{prefix}/uav{u}': {'ros__parameters': {k: typed(v) for k, v in
+                                                             {**common, **self.agent_parameters(u)}.items()}}
+                    for u in uavs}
+        text = yaml.safe_dump(sections, sort_keys=False, default_flow_style=None, width=10 ** 6)
+        path.write_text(f'# ROS 2 parameters of the agents of UAVs {", ".join(map(str, uavs))} (one process)\n{text}')
+        return path
 
     def write_parameters(self) -> Path:
         """The run's ROS params file: the validated configuration as every node's parameters."""
@@ -168,7 +205,7 @@ class Bringup:
         def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
             self.children.append(Child(name, module, params_file, {**common, **extra}, self.env, self.log_dir,
                                        self.namespace))
-        self._spawn_agent = functools.partial(Child, module='uav_dmpc.ros.agent_node', params_file=params_file,
+        self._spawn_agent = functools.partial(Child, module=AGENT_MODULE, params_file=params_file,
                                               env=self.env, log_dir=self.log_dir, namespace=self.namespace)
         self._common = common
 
@@ -179,8 +216,13 @@ class Bringup:
                                                        'ground_truth': 'true' if world else 'false'})
         if world:
             spawn('world', 'uav_dmpc.ros.world_node', {})
-        for uav in self.cfg.ids:
-            spawn(f'uav{uav}', 'uav_dmpc.ros.agent_node', self.agent_parameters(uav))
+        for uavs in self.agent_groups():
+            if len(uavs) == 1:
+                spawn(f'uav{uavs[0]}', AGENT_MODULE, self.agent_parameters(uavs[0]))
+            else:
+                group = (uavs, self.write_group_parameters(uavs, common))
+                self.children.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, self.env,
+                                           self.log_dir, self.namespace, group=group))
         expected = ['metrics', *(['recorder'] if self.bag is not None else []), *(['world'] if world else [])]
         spawn('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
 
@@ -318,15 +360,19 @@ class Supervisor:
     def excuse_exit_hangs(self) -> None:
         """A child that finished its run, then hung or watchdog-exited in DDS shutdown, keeps the run."""
         for c in self.b.children:
-            if c.name not in self.done or c.name in self.b.excused:
+            if not self.is_done(c) or c.name in self.b.excused:
                 continue
-            hung = c.poll() is None and time.monotonic() - self.done[c.name] > EXIT_GRACE
+            hung = c.poll() is None and time.monotonic() - max(self.done[n] for n in c.nodes) > EXIT_GRACE
             if hung:
                 c.kill_now()
             if hung or c.poll() not in (None, 0):
                 self.b.excused.add(c.name)
                 print(f'uav_dmpc.bringup: {c.name} finished its run but hung in DDS shutdown '
                       f'({"killed" if hung else f"exit code {c.poll()}"}); its results are complete', file=sys.stderr)
+
+    def is_done(self, c: Child) -> bool:
+        """Every node of the child's process has reported DONE."""
+        return all(n in self.done for n in c.nodes)
 
     def dead_children(self) -> list[Child]:
         return [c for c in self.b.children
@@ -350,7 +396,7 @@ class Supervisor:
         for c in dead:
             last = self.last_plans.get(c.name)
             count = len(self.respawned.get(c.name, [])) + 1
-            if not c.name.startswith('uav') or last is None or count > MAX_RESPAWNS or last.tick >= self.b.cfg.ticks:
+            if c.module != AGENT_MODULE or last is None or count > MAX_RESPAWNS or last.tick >= self.b.cfg.ticks:
                 left.append(c)
                 continue
             plan = msg_to_plan(last)
@@ -375,7 +421,7 @@ class Supervisor:
         """With --on-agent-exit continue (or respawn), a dead agent is lost and the run goes on; the rest are fatal."""
         if self.b.ns.on_agent_exit == 'stop':
             return dead
-        for c in [c for c in dead if c.name.startswith('uav')]:
+        for c in [c for c in dead if c.flies_agents]:
             self.lost[c.name] = f'died with exit code {c.poll()}'
             self.progress.end()
             print(f'uav_dmpc.bringup: {c.name} (pid {c.proc.pid}) died with exit code {c.poll()}; the swarm flies '
@@ -389,7 +435,7 @@ class Supervisor:
         if None in ends or time.monotonic() - max(e for e in ends if e is not None) < EXIT_GRACE:
             return
         for c in self.b.children:
-            if c.poll() is None and c.name not in self.done:
+            if c.poll() is None and not self.is_done(c):
                 c.kill_now()
                 self.lost[c.name] = 'did not finish its run (frozen?): killed'
                 print(f'uav_dmpc.bringup: {c.name} did not finish its run {EXIT_GRACE:g} s after the others: killed',
@@ -429,7 +475,7 @@ class Supervisor:
             return EXIT_DEGRADED if self.degraded() else 0
         if self.startup_timed_out():
             self.progress.end()
-            waiting = sorted(c.name for c in self.b.children if c.name != 'leader' and c.name not in self.ready)
+            waiting = sorted(n for c in self.b.children for n in c.nodes if n != 'leader' and n not in self.ready)
             print(f'uav_dmpc.bringup: tick 0 did not start within {self.b.ns.startup_timeout:g} s; not READY '
                   f'(publishers and subscriptions unmatched): {", ".join(waiting) or "none; the leader"}; '
                   f'logs in {self.b.log_dir}', file=sys.stderr)

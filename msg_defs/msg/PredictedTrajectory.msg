@@ -26,3 +26,8 @@ uint32 fallback_count      # ticks so far (this one included) flown on a fallbac
 # replaced by extrapolating the last plan received (eq. 8 applied again).
 uint32[] late_neighbours
 uint32 late_count          # such replacements so far, this tick included
+
+# The relay scheme (mpc.scheme: relay, see uav_dmpc/core/scheme.py): the freshest state of the
+# tracked UAV this UAV holds, passed on hop by hop to the UAVs that do not hear it (b_i = 0).
+int64 leader_tick          # the tick of leader_state; -1 = none (always, under the paper's scheme)
+float64[6] leader_state    # x_r(leader_tick) = [p (m), v (m/s)]

@@ -11,8 +11,9 @@ import numpy as np
 
 from .config import SwarmConfig
 from .controller import LocalMPC, local_problem
-from .model import INPUT_DIM, rollout, shifted_inputs
+from .model import INPUT_DIM, rollout, shifted_inputs, zero_input_prediction
 from .plan import FALLBACK, OK, Plan
+from .scheme import LeaderEstimate
 
 
 class TrackingAgent:
@@ -27,6 +28,9 @@ class TrackingAgent:
         self.fallback_count = 0
         self.obstacles = cfg.obstacles
         self.weight = cfg.obstacle_weight
+        self.relay = cfg.scheme == 'relay'
+        self.linked = cfg.graph.b(uav_id) > 0.0    # hears the leader itself (b_i = 1)
+        self.leader_estimate = LeaderEstimate()   # relay scheme: the freshest leader state heard
 
     @property
     def neighbour_ids(self) -> tuple[int, ...]:
@@ -57,11 +61,32 @@ class TrackingAgent:
             return np.zeros((self.problem.horizon, INPUT_DIM))
         return shifted_inputs(self.previous.inputs)
 
+    def reference(self, tick: int, leader_states: np.ndarray, heard: Iterable[LeaderEstimate] = ()) -> np.ndarray:
+        """The leader trajectory of eq. (7) for tick k: x_r(.|k), or under relay (core.scheme) the relayed estimate.
+
+        ``heard``: the leader estimates carried by the neighbours' plans this tick is solved from.
+        """
+        if not self.relay:
+            return leader_states
+        if self.linked:
+            self.leader_estimate = LeaderEstimate(tick, np.array(leader_states[0], dtype=float))
+            return leader_states
+        for estimate in heard:
+            self.leader_estimate = self.leader_estimate.fresher(estimate)
+        n = self.problem.horizon
+        if self.leader_estimate.known:
+            return self.leader_estimate.prediction(tick, n, self.problem.dt)
+        # no estimate yet: the relayed term holds the UAV to its own zero-input prediction (damping only)
+        return zero_input_prediction(self.state, n, self.problem.dt) - np.concatenate([self.problem.offset,
+                                                                                      np.zeros(3)])
+
     def plan(self, tick: int, leader_states: np.ndarray, assumed: Mapping[int, np.ndarray],
-             late_neighbours: Iterable[int] = (), late_count: int = 0) -> Plan:
+             late_neighbours: Iterable[int] = (), late_count: int = 0,
+             heard: Iterable[LeaderEstimate] = ()) -> Plan:
         """Solve tick k from the leader's x_r(.|k) and the neighbours' x^_j(.|k) (a mapping j -> (Np+1, 6))."""
         neighbours = np.array([assumed[j] for j in self.neighbour_ids]).reshape(
             len(self.neighbour_ids), self.problem.horizon + 1, 6)
+        leader_states = self.reference(tick, leader_states, heard)
         guess = self._guess()
         sol = self.mpc.solve(self.state, leader_states, neighbours, self.obstacles, self.weight, guess)
         if sol.ok:
@@ -74,7 +99,8 @@ class TrackingAgent:
         plan = Plan(uav_id=self.uav_id, tick=tick, states=rollout(self.state, inputs, self.problem.dt),
                     inputs=inputs, status=status, solver_status=sol.status, solve_time=sol.solve_time,
                     cost=cost, iterations=sol.iterations, fallback_count=self.fallback_count,
-                    late_neighbours=tuple(late_neighbours), late_count=late_count)
+                    late_neighbours=tuple(late_neighbours), late_count=late_count,
+                    leader_estimate=self.leader_estimate)
         self.previous = plan
         return plan
 
@@ -89,6 +115,7 @@ class TrackingAgent:
             raise ValueError(f'not a plan of UAV {self.uav_id} with horizon {self.problem.horizon}')
         self.previous = plan
         self.fallback_count = plan.fallback_count
+        self.leader_estimate = plan.leader_estimate
         self.state = plan.states[1].copy()
 
     def coast(self, tick: int) -> Plan:
@@ -100,7 +127,7 @@ class TrackingAgent:
         inputs = self._guess()
         plan = Plan(uav_id=self.uav_id, tick=tick, states=rollout(self.state, inputs, self.problem.dt),
                     inputs=inputs, status=FALLBACK, solver_status='skipped: behind the clock',
-                    fallback_count=self.fallback_count)
+                    fallback_count=self.fallback_count, leader_estimate=self.leader_estimate)
         self.previous = plan
         return plan
 

@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from . import formation
+from .scheme import SCHEMES
 from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
@@ -117,6 +118,8 @@ class SwarmConfig:
     catch_up: int = 2               # real time: an agent this many ticks behind the clock coasts to the current one
     odometry_max_age: float = 0.3   # s: older odometry is stale; the agent flies on its own prediction, flagged
     plant: PlantModel = PlantModel()
+    scheme: str = 'paper'           # mpc.scheme (core.scheme): paper | relay
+    relay_weight: float = 1.0       # mpc.relay_weight: b~ of the relayed leader term in eq. (7), relay only
 
     @property
     def ids(self) -> tuple[int, ...]:
@@ -133,9 +136,14 @@ class SwarmConfig:
         degree = max((self.graph.in_degree(u) for u in self.ids), default=0)
         return budget_problems(len(self.uavs), self.horizon, self.ticks, degree, len(self.obstacles))
 
-    def with_overrides(self, *, obstacle_weight: float | None = None, ticks: int | None = None) -> SwarmConfig:
+    def with_overrides(self, *, obstacle_weight: float | None = None, ticks: int | None = None,
+                       scheme: str | None = None) -> SwarmConfig:
         """A copy with the run-time overrides of the command-line tools."""
         out = self
+        if scheme is not None:
+            if scheme not in SCHEMES:
+                raise ConfigError('--scheme', 'mpc.scheme', f'must be one of {", ".join(SCHEMES)}, got {scheme!r}')
+            out = replace(out, scheme=scheme)
         if obstacle_weight is not None:
             if not (math.isfinite(obstacle_weight) and obstacle_weight >= 0):
                 raise ConfigError('--lambda', 'mpc.obstacle_weight',
@@ -453,6 +461,13 @@ def _plant(r: _Reader) -> PlantModel:
                       seed=r.number('plant.seed', 0, integer=True, minimum=0))
 
 
+def _scheme(r: _Reader) -> str:
+    scheme = r.get('mpc.scheme', 'paper')
+    if scheme not in SCHEMES:
+        r.fail('mpc.scheme', f'must be one of {", ".join(SCHEMES)}, got {scheme!r}')
+    return str(scheme)
+
+
 def _solver(r: _Reader) -> SolverOptions:
     backend = r.get('mpc.solver.backend', 'ipopt')
     if backend not in BACKENDS:
@@ -476,7 +491,7 @@ SCHEMA: dict[str, Any] = {
               'disturbance': {'mean': None, 'std': None, 'correlation_time': None},
               'noise': {'position_std': None, 'velocity_std': None}},
     'dynamics': {'dt': None},
-    'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None,
+    'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None, 'scheme': None, 'relay_weight': None,
             'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None}},
     'limits': {'speed': None, 'height': None, 'input': None},
     'safety': {'inter_uav_distance': None, 'obstacle_distance': None, 'detection_range': None},
@@ -563,7 +578,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
         neighbour_timeout=neighbour_timeout, catch_up=catch_up, odometry_max_age=odometry_max_age,
-        plant=_plant(r))
+        plant=_plant(r), scheme=_scheme(r), relay_weight=r.number('mpc.relay_weight', 1.0, positive=True))
     _check_budget(r, cfg)
     return cfg
 

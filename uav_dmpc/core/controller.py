@@ -26,6 +26,7 @@ import numpy as np
 
 from .config import Limits, Safety, SolverOptions, SwarmConfig
 from .model import INPUT_DIM, STATE_DIM, prediction_matrices, system_matrices
+from .scheme import leader_weight
 
 FORMS = ('epigraph', 'literal')
 # A returned plan must satisfy (14c)-(14f) to this tolerance, or it is not flown.
@@ -58,7 +59,7 @@ class LocalProblem:
     limits: Limits
     safety: Safety
     terminal_weight: np.ndarray
-    leader_link: float       # b_i
+    leader_link: float       # b_i (or the relay scheme's b~, core.scheme)
     offset: np.ndarray       # p_ir
     neighbour_ids: tuple[int, ...]   # N_i
     neighbour_offsets: np.ndarray   # p_jr, one row per neighbour
@@ -71,7 +72,7 @@ def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | N
     nbrs = cfg.graph.neighbours(uav_id) if neighbours is None else neighbours
     return LocalProblem(
         uav_id=uav_id, dt=cfg.dt, horizon=cfg.horizon, limits=cfg.limits, safety=cfg.safety,
-        terminal_weight=cfg.terminal_weight, leader_link=cfg.graph.b(uav_id),
+        terminal_weight=cfg.terminal_weight, leader_link=leader_weight(cfg, uav_id),
         offset=cfg.uav(uav_id).offset,
         neighbour_ids=nbrs,
         neighbour_offsets=np.array([cfg.uav(j).offset for j in nbrs]).reshape(-1, 3),

@@ -10,6 +10,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .model import assumed_trajectory, zero_input_prediction
+from .scheme import LeaderEstimate
 
 INITIAL = -1   # the 'plan' of tick -1: the zero-input prediction from x_j(0), used as is at k = 0
 
@@ -18,25 +19,39 @@ class NeighbourBook:
     def __init__(self, initial_states: Mapping[int, np.ndarray], dt: float, horizon: int) -> None:
         self.dt = dt
         self._plans: dict[int, dict[int, np.ndarray]] = {j: {} for j in initial_states}
+        self._estimates: dict[int, dict[int, LeaderEstimate]] = {j: {} for j in initial_states}
         self._initial = {j: zero_input_prediction(x0, horizon, dt) for j, x0 in initial_states.items()}
 
     @property
     def ids(self) -> tuple[int, ...]:
         return tuple(sorted(self._plans))
 
-    def receive(self, uav_id: int, tick: int, states: np.ndarray) -> None:
+    def receive(self, uav_id: int, tick: int, states: np.ndarray, estimate: LeaderEstimate | None = None) -> None:
         self._plans[uav_id][tick] = states
+        if estimate is not None and estimate.known:
+            self._estimates.setdefault(uav_id, {})[tick] = estimate
+
+    def leader_estimate(self, uav_id: int, tick: int) -> LeaderEstimate:
+        """The leader estimate carried by the plan that ``assumed(uav_id, tick)`` starts from (relay scheme).
+
+        From a plan older than ``tick`` only, like the assumed trajectory: a neighbour that is a tick
+        ahead must not make tick k's solve depend on when its plan arrived.
+        """
+        held = self._estimates.get(uav_id, {})
+        older = [t for t in held if t < tick]
+        return held[max(older)] if older else LeaderEstimate()
 
     def has(self, uav_id: int, tick: int) -> bool:
         return tick in self._plans[uav_id] or tick == INITIAL
 
-    def follow(self, uav_id: int, tick: int, states: np.ndarray) -> None:
+    def follow(self, uav_id: int, tick: int, states: np.ndarray, estimate: LeaderEstimate | None = None) -> None:
         """Follow ``uav_id`` again (a neighbour that rejoined), from its plan of ``tick``.
 
         That plan serves tick ``tick + 1`` on (see ``serves``): a neighbour that rejoins ahead
         of UAV i cannot be assumed at the ticks before it (its x_j(0|k) is not in the plan).
         """
         self._plans[uav_id] = {tick: states}
+        self._estimates[uav_id] = {tick: estimate} if estimate is not None and estimate.known else {}
 
     def serves(self, uav_id: int, tick: int) -> bool:
         """Whether ``assumed(uav_id, tick)`` has a plan or x_j(0) to start from."""
@@ -45,11 +60,12 @@ class NeighbourBook:
     def forget(self, uav_id: int) -> None:
         """Stop following ``uav_id`` (a lost neighbour)."""
         self._plans.pop(uav_id, None)
+        self._estimates.pop(uav_id, None)
         self._initial.pop(uav_id, None)
 
     def forget_before(self, tick: int) -> None:
         """Drop plans older than ``tick`` (keeps the newest one of each neighbour)."""
-        for plans in self._plans.values():
+        for plans in (*self._plans.values(), *self._estimates.values()):
             keep = max((t for t in plans if t < tick), default=None)
             for t in [t for t in plans if t < tick and t != keep]:
                 del plans[t]

@@ -32,6 +32,8 @@ SCHEMA = {
     'noise_power_dbm': ('float', 'sigma^2, eq. (20)'),
     'channel_gain_db': ('float', 'rho at 1 m, eq. (20)'),
     'bandwidth_hz': ('float', 'B_ij, eq. (20)'),
+    'scheme': ('str', 'the DMPC scheme: paper | relay (core.scheme)'),
+    'relay_weight': ('float', 'b~ of the relayed leader term in eq. (7), relay scheme only'),
     'solver_backend': ('str', 'ipopt | sqp'),
     'solver_qpsol': ('str', 'QP solver of sqp'),
     'solver_rescue': ('str', 'backend tried when the first fails ("" = none)'),
@@ -61,6 +63,8 @@ SCHEMA = {
     'obstacles': ('float[]', 'obstacles as x1, y1, x2, y2, ... (unset when obstacle_count = 0)'),
 }
 EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
+# added after runs were recorded: a configuration (e.g. a bag's) without them means these values
+OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -75,6 +79,7 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'detection_range': saf.detection_range,
         'transmit_power_dbm': com.transmit_power_dbm, 'noise_power_dbm': com.noise_power_dbm,
         'channel_gain_db': com.channel_gain_db, 'bandwidth_hz': com.bandwidth_hz,
+        'scheme': cfg.scheme, 'relay_weight': float(cfg.relay_weight),
         'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
@@ -116,7 +121,7 @@ def _chunks(values: Iterable[Any], n: int, name: str, source: str) -> list[list[
 
 def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
     """A SwarmConfig from flat parameters (a mapping; unset ones absent), validated."""
-    missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE]
+    missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE and k not in OPTIONAL]
     if missing:
         raise ConfigError(source, missing[0], 'parameter is not set')
     for key, count in EMPTYABLE.items():
@@ -138,6 +143,7 @@ def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
                   'noise': {'position_std': p['plant_position_std'], 'velocity_std': p['plant_velocity_std']}},
         'dynamics': {'dt': p['dt']},
         'mpc': {'horizon': p['horizon'], 'obstacle_weight': p['obstacle_weight'],
+                'scheme': p.get('scheme', OPTIONAL['scheme']), 'relay_weight': p.get('relay_weight', OPTIONAL['relay_weight']),
                 'terminal_weight': [tw[i:i + 6] for i in range(0, 36, 6)] if len(tw) == 36 else tw,
                 'solver': {'backend': p['solver_backend'], 'qpsol': p['solver_qpsol'], 'rescue': p['solver_rescue'],
                            'tolerance': p['solver_tolerance'], 'max_iterations': p['solver_max_iterations']}},

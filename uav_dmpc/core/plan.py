@@ -5,6 +5,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .scheme import LeaderEstimate
+
 OK, FALLBACK, REFERENCE = 'ok', 'fallback', 'reference'
 STATUS_CODES = {OK: 0, FALLBACK: 1, REFERENCE: 2}   # = PredictedTrajectory.STATUS_*
 STATUS_NAMES = {v: k for k, v in STATUS_CODES.items()}
@@ -24,6 +26,7 @@ class Plan:
     fallback_count: int = 0
     late_neighbours: tuple[int, ...] = ()
     late_count: int = 0
+    leader_estimate: LeaderEstimate = field(default=LeaderEstimate(), compare=False)   # relay scheme (core.scheme)
 
     @property
     def state(self) -> np.ndarray:

@@ -70,10 +70,11 @@ class Simulator:
                 agent.observe(self.vehicles[i].odometry())
                 book = self.books[i]
                 assumed = {j: book.assumed(j, k)[0] for j in agent.neighbour_ids}
-                plans[i] = agent.plan(k, leader_plan.states, assumed)
+                heard = [book.leader_estimate(j, k) for j in agent.neighbour_ids]
+                plans[i] = agent.plan(k, leader_plan.states, assumed, heard=heard)
             for i, agent in self.agents.items():           # step (1) of the next tick: exchange plans
                 for j in agent.neighbour_ids:
-                    self.books[i].receive(j, k, plans[j].states)
+                    self.books[i].receive(j, k, plans[j].states, plans[j].leader_estimate)
             value = self.evaluator.evaluate(leader_plan.state, truth)
             for i, p in plans.items():
                 result.record.add_plan(p, truth.get(i))

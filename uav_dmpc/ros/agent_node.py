@@ -36,8 +36,8 @@ RESPAWN_MATCHING = 5.0   # s a respawned agent waits for its peers to match it (
 class AgentNode(SwarmNode):
     FLIES_A_VEHICLE = True
 
-    def __init__(self) -> None:
-        super().__init__('agent', 1)
+    def __init__(self, name: str = 'agent') -> None:
+        super().__init__(name, 1)
         self._declare('debug_solve_delay', 0.0, 'testing: extra seconds spent in every solve')
         self._declare('debug_crash_tick', -1, 'testing: exit with an error at this tick (-1: never)')
         self._declare('debug_hang_on_exit', False, 'testing: hang after the last tick, as a DDS shutdown deadlock does')
@@ -160,12 +160,14 @@ class AgentNode(SwarmNode):
         self.neighbours.heard(j)
         if lost:
             self.neighbours.rejoin(j, int(msg.tick))
-            self.book.follow(j, int(msg.tick), msg_to_plan(msg).states)
+            plan = msg_to_plan(msg)
+            self.book.follow(j, plan.tick, plan.states, plan.leader_estimate)
             self.rejoining.add(j)
             self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} is back (tick {msg.tick}): '
                                       f'flown with again from tick {max(self.next_tick, int(msg.tick) + 1)}')
         else:
-            self.book.receive(j, msg.tick, msg_to_plan(msg).states)
+            plan = msg_to_plan(msg)
+            self.book.receive(j, plan.tick, plan.states, plan.leader_estimate)
         self.try_solve()
 
     def take_back(self, k: int) -> None:
@@ -319,7 +321,8 @@ class AgentNode(SwarmNode):
         if self.delay:
             time.sleep(self.delay)
         leader_states, _, stamp = self.leader_plans.pop(k)
-        plan = self.agent.plan(k, leader_states, assumed, late, self.late_count)
+        heard = [self.book.leader_estimate(j, k) for j in self.agent.neighbour_ids]   # relay scheme only
+        plan = self.agent.plan(k, leader_states, assumed, late, self.late_count, heard)
         self.cmd_pub.publish(command_to_msg(plan.applied_input, stamp))   # before the plan: the world needs it
         msg = plan_to_msg(plan, self.cfg.dt, run_id=self.run_id)
         msg.header.stamp = stamp            # the tick's time, as the leader stamped it

@@ -21,6 +21,7 @@ from ..core.errors import MessageError
 from ..core.metrics import MetricsValue
 from ..core.parameters import config_from_text, config_text
 from ..core.plan import STATUS_CODES, STATUS_NAMES, Plan
+from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
 
@@ -99,6 +100,10 @@ def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> Pr
     msg.fallback_count = int(plan.fallback_count)
     msg.late_neighbours = [int(j) for j in plan.late_neighbours]
     msg.late_count = int(plan.late_count)
+    estimate = plan.leader_estimate
+    msg.leader_tick = int(estimate.tick) if estimate.known else NO_ESTIMATE
+    if estimate.known and estimate.state is not None:
+        msg.leader_state = [float(x) for x in estimate.state]
     return msg
 
 
@@ -114,7 +119,16 @@ def msg_to_plan(msg: Any) -> Plan:
                 status=STATUS_NAMES.get(int(msg.status), 'unknown'), solver_status=str(msg.solver_status),
                 solve_time=float(msg.solve_time), cost=float(msg.cost), iterations=int(msg.iterations),
                 fallback_count=int(msg.fallback_count), late_neighbours=tuple(int(j) for j in msg.late_neighbours),
-                late_count=int(msg.late_count))
+                late_count=int(msg.late_count), leader_estimate=_leader_estimate(msg))
+
+
+def _leader_estimate(msg: Any) -> LeaderEstimate:
+    """The relayed leader state of a plan (none when leader_tick < 0, or in a bag recorded before it existed)."""
+    tick = int(getattr(msg, 'leader_tick', NO_ESTIMATE))
+    state = np.array(getattr(msg, 'leader_state', ()), dtype=float)
+    if tick < 0 or state.shape != (6,) or not np.isfinite(state).all():
+        return LeaderEstimate()
+    return LeaderEstimate(tick, state)
 
 
 def metrics_to_msg(tick: int, dt: float, value: MetricsValue, expected: int, epoch_ns: int = 0,

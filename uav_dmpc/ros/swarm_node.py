@@ -15,7 +15,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -45,7 +45,7 @@ class SwarmNode(Node):
     FLIES_A_VEHICLE = False   # the agents and the leader: x(k) comes from their vehicle's odometry
 
     def __init__(self, name: str, uav_id: int = 0) -> None:
-        super().__init__(name)
+        super().__init__(name)   # renamed by -r __node:=..., or named uav{i} in an agent group
         self._declare('config_file', '', 'a YAML configuration to read instead of the swarm parameters')
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
         self._declare('rate', 'realtime',
@@ -198,8 +198,8 @@ class SwarmNode(Node):
 SHUTDOWN_WATCHDOG = 8.0   # s; Fast DDS can deadlock destroying a participant while peers leave
 
 
-def shutdown_rclpy(node: Node | None) -> None:
-    """Destroy ``node`` and shut rclpy down; if DDS hangs in there, exit the process (code 1).
+def shutdown_rclpy(node: Node | Sequence[Node] | None, executor: Executor | None = None) -> None:
+    """Destroy ``node`` (or nodes) and shut rclpy down; if DDS hangs in there, exit the process (code 1).
 
     faulthandler's watchdog runs in C, so it fires even while the hung call holds the GIL.
     Everything the node owes (published data, bag, CSVs) is flushed before this is called.
@@ -207,8 +207,10 @@ def shutdown_rclpy(node: Node | None) -> None:
     with open(os.devnull, 'w') as null:
         faulthandler.dump_traceback_later(SHUTDOWN_WATCHDOG, exit=True, file=null)
         try:
-            if node is not None:
-                node.destroy_node()
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            for each in ([] if node is None else [node] if isinstance(node, Node) else node):
+                each.destroy_node()
             if rclpy.ok():
                 rclpy.try_shutdown()
         finally:
@@ -221,17 +223,29 @@ def run_node(factory: Callable[[], SwarmNode], args: list[str] | None = None) ->
     Exit codes as the tools' (core.errors): 2 for bad parameters or configuration; a stop
     requested with Ctrl-C or SIGTERM is a normal end (0), as for any ROS node under a launcher.
     """
+    return run_nodes([factory], args, getattr(factory, '__name__', 'node'))
+
+
+def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | None = None,
+              label: str = 'node') -> int:
+    """run_node for several nodes on one executor in this process (the composition of ROS 2).
+
+    They spin until every one has finished; one that raises ends them all (they share a process).
+    """
     apply_dds_environment()
     exit_with_supervisor()
     rclpy.init(args=args)
-    node = None
+    nodes: list[SwarmNode] = []
+    executor = SingleThreadedExecutor()
     code = 0
     try:
-        node = factory()
-        while rclpy.ok() and not node.finished:
-            rclpy.spin_once(node, timeout_sec=0.05)
+        for factory in factories:
+            nodes.append(factory())
+            executor.add_node(nodes[-1])
+        while rclpy.ok() and not all(n.finished for n in nodes):
+            executor.spin_once(timeout_sec=0.05)
     except UavDmpcError as exc:
-        print(f'uav_dmpc {getattr(factory, "__name__", "node")}: error: {exc}', file=sys.stderr)
+        print(f'uav_dmpc {label}: error: {exc}', file=sys.stderr)
         code = exc.exit_code
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 0
@@ -244,8 +258,7 @@ def run_node(factory: Callable[[], SwarmNode], args: list[str] | None = None) ->
         # or take failed on the closed context, which is part of the stop, not a crash
         code = 0
     finally:
-        if node is not None:
+        for node in nodes:
             node.on_exit()
-        shutdown_rclpy(node)
+        shutdown_rclpy(nodes, executor)
     return code
-

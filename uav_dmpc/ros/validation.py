@@ -54,6 +54,10 @@ def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int]
         return 'a state or input that is not finite'
     if int(msg.status) not in STATUS_NAMES:
         return f'unknown status {msg.status}'
+    if int(msg.leader_tick) > int(msg.tick):   # the relay scheme's leader estimate cannot come from the future
+        return f'leader_tick {msg.leader_tick} after the plan\'s tick {msg.tick}'
+    if int(msg.leader_tick) >= 0 and not all(math.isfinite(float(x)) for x in msg.leader_state):
+        return 'a leader state that is not finite'
     first, last = ticks
     if not first <= int(msg.tick) <= last:
         return f'tick {msg.tick} outside [{first}, {last}]'

@@ -218,7 +218,8 @@ def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo
 def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tmp_path, sim60, domain_factory):
     # one of each kind every 0.1 s on /uav3 for the whole run: 500 points, uav_id 99, NaN,
     # UAV 5's plan, tick 10**9, the wrong dt (what used to crash agents or stall the metrics),
-    # and a valid plan of another run (what a stale publisher or a replayed bag sends).
+    # a valid plan of another run (what a stale publisher or a replayed bag sends), and a leader
+    # state for the relay scheme from 1000 ticks ahead (it would stay the 'freshest' for good).
     # UAV 3's 50 ms per solve stretches the 60 ticks to ~4 s: time for every node to discover the
     # publisher, and the tick barrier keeps the result the simulator's.
     domain = domain_factory()
@@ -242,7 +243,7 @@ def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tm
     for node in ('leader', 'metrics', 'recorder', 'uav1', 'uav5'):
         assert f'    {node}: dropped ' in dropped, dropped
     line = next(x for x in dropped.splitlines() if x.startswith('    metrics:'))
-    for kind in ('shape', 'uav_id', 'not-finite', 'tick', 'dt', 'run_id'):
+    for kind in ('shape', 'uav_id', 'not-finite', 'tick', 'dt', 'run_id', 'leader_tick'):
         assert kind in line, line
     run_id = int(re.search(r'run id (0x[0-9a-f]+)', stdout).group(1), 16)
     from uav_dmpc.storage.bag import deserialize, read_bag
@@ -392,13 +393,15 @@ def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):
 
 def test_respawn_restarts_a_crashed_agent_from_its_last_plan_at_max_rate(repo, tmp_path, domain_factory):
     from uav_dmpc.core.config import load_config
-    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
-                                   '--inject-crash', '4:20', '--on-agent-exit', 'respawn')
+    # UAV 1's 50 ms per solve holds every tick to >= 50 ms: the 80 ticks after the crash last ~4 s,
+    # time for the new process to start and match (~1.5 s) whatever this machine's speed
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '100',
+                                   '--inject-crash', '4:20', '--on-agent-exit', 'respawn', '--inject-delay', '1:0.05')
     assert code == 3, stderr         # completed, degraded
     assert 'uav4 (pid' in stderr and 'respawned (pid' in stderr and 'from its plan of tick 19' in stderr
     assert 'uav4: died with exit code 3, respawned from its plan of tick 19' in stdout, stdout
     cfg = load_config(repo / 'config' / 'paper.yaml')
-    assert_respawned_and_rejoined(tmp_path / 'run', cfg, 4, 60)
+    assert_respawned_and_rejoined(tmp_path / 'run', cfg, 4, 100)
     assert not live_children(str(tmp_path))
 
 

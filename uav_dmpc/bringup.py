@@ -50,6 +50,12 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--agents-per-process', type=int, default=1, metavar='N',
                     help='run N agent nodes on one executor per process (ROS 2 composition; default 1, one process '
                          'per UAV): the same topics and results in less memory and start-up')
+    ap.add_argument('--only', default=None, metavar='SELECTION',
+                    help='start only these nodes of the run, e.g. uav1-5 or uav6-10,leader,metrics,recorder,world: '
+                         'one run over several hosts, each given the same command and --run-id and its own part '
+                         '(see README, "Across machines")')
+    ap.add_argument('--run-id', default=None, metavar='ID',
+                    help="the run's identity (default: drawn at random); every host of one run needs the same")
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')
@@ -67,6 +73,10 @@ def report(b: Bringup, supervisor: Supervisor) -> None:
     t = supervisor.timing
     print(f'start-up (processes + discovery) {t.startup():.2f} s, ticks {t.ticking():.2f} s '
           f'with shut-down ({t.leader})')
+    if not b.runs('metrics'):
+        print(f'  this host ran {", ".join(c.name for c in b.children)}; the run\'s CSVs are written on '
+              f'the host that runs metrics')
+        return
     print(format_summary(b.cfg, read_record(b.out, b.cfg.dt), 'distributed run'))
     dropped = supervisor.dropped()
     print(f'  invalid messages dropped: {"none" if not dropped else f"by {len(dropped)} nodes"}')

@@ -30,6 +30,7 @@ from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
 from .ros.environment import SUPERVISOR_PID, dds_environment
 from .ros.interface import check_namespace
+from .selection import parse_selection
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
 from .storage.share import find_config
 
@@ -93,6 +94,17 @@ class Child:
         return '\n'.join(f'    {line}' for line in text[-lines:])
 
 
+def parse_run_id(text: str) -> int:
+    """--run-id: an integer in 1..2**63-1, decimal or 0x hex."""
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise InputError(f'--run-id takes an integer (decimal or 0x hex), got {text!r}') from None
+    if not 0 < value < 2 ** 63:
+        raise InputError(f'--run-id must be in 1..2**63-1, got {text}')
+    return value
+
+
 def uav_values(items: list[str], option: str, cast: type) -> dict[int, Any]:
     """``['3:0.06', ...]`` of a testing option as {uav: value}."""
     out = {}
@@ -127,13 +139,19 @@ class Bringup:
         if ns.drop_rate and ns.rate == 'max':
             # at --rate max a tick waits for every neighbour plan: a lost one is waited for, not extrapolated
             raise InputError('--drop-rate needs --rate realtime (at --rate max a lost plan stalls the tick)')
+        if ns.only is not None and ns.run_id is None:
+            raise InputError('--only starts a part of a run: give every host the same --run-id (e.g. --run-id '
+                             f'{secrets.randbits(63) or 1:#x}) so their nodes take each other\'s messages')
+        if ns.only is not None and ns.on_agent_exit == 'respawn':
+            raise InputError('--on-agent-exit respawn needs the whole run on this host (it counts on seeing every '
+                             'agent\'s plans); it does not go with --only')
         if ns.agents_per_process < 1:
             raise InputError(f'--agents-per-process must be >= 1, got {ns.agents_per_process}')
         if ns.agents_per_process > 1 and ns.on_agent_exit == 'respawn':
             raise InputError('--on-agent-exit respawn restarts one agent per process: it needs --agents-per-process 1')
         self.namespace = check_namespace(ns.namespace)
         # every message of this run carries it; the nodes drop any other (a replayed bag, an earlier run)
-        self.run_id = secrets.randbits(63) or 1
+        self.run_id = (secrets.randbits(63) or 1) if ns.run_id is None else parse_run_id(ns.run_id)
         self.env = {**dds_environment(domain_id=ns.domain_id), SUPERVISOR_PID: str(os.getpid())}
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
         if self.bag is not None and self.bag.exists():
@@ -147,17 +165,27 @@ class Bringup:
         if self.bag is not None:
             ensure_output_dir(self.bag.parent)
         self.log_dir = ensure_output_dir(Path(ns.log_dir) if ns.log_dir else self.out / 'logs')
+        # --only: this host's part of a run spread over several (None: the whole run here)
+        self.only = None if ns.only is None else parse_selection(ns.only, self.cfg.ids, ns.vehicles == 'world',
+                                                                  not ns.no_record)
         self.children: list[Child] = []
         self.excused: set[str] = set()    # children that finished their run but did not exit cleanly
         self.stop_signal: int | None = None
 
     @property
     def process_count(self) -> int:
-        return len(self.agent_groups()) + 2 + (self.bag is not None) + (self.ns.vehicles == 'world')
+        others = [n for n in ('leader', 'metrics', 'recorder', 'world') if self.runs(n)]
+        return len(self.agent_groups()) + len(others)
+
+    def runs(self, node: str) -> bool:
+        """Whether this host starts ``node`` (a node of the run; every one without --only)."""
+        if node == 'recorder' and self.bag is None or node == 'world' and self.ns.vehicles != 'world':
+            return False
+        return self.only is None or node in self.only
 
     def agent_groups(self) -> list[tuple[int, ...]]:
         """The UAVs of each agent process: --agents-per-process consecutive ids each."""
-        ids, n = self.cfg.ids, self.ns.agents_per_process
+        ids, n = [i for i in self.cfg.ids if self.runs(f'uav{i}')], self.ns.agents_per_process
         return [tuple(ids[i:i + n]) for i in range(0, len(ids), n)]
 
     def write_group_parameters(self, uavs: tuple[int, ...], common: dict[str, Any]) -> Path:
@@ -203,6 +231,8 @@ class Bringup:
         write_config(self.cfg, self.out)
 
         def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
+            if not self.runs(name):
+                return
             self.children.append(Child(name, module, params_file, {**common, **extra}, self.env, self.log_dir,
                                        self.namespace))
         self._spawn_agent = functools.partial(Child, module=AGENT_MODULE, params_file=params_file,
@@ -511,7 +541,8 @@ class Supervisor:
                     node.create_subscription(topic.msg_class, topic.name, lambda _: None, topic.profile(), raw=True)
         code = None
         try:
-            self.refuse_beside_another_run(node)
+            if self.b.only is None:   # with --only the other hosts' nodes of this run are expected there
+                self.refuse_beside_another_run(node)
             self.b.start()
             while code is None:
                 rclpy.spin_once(node, timeout_sec=0.05)

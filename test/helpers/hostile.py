@@ -36,7 +36,9 @@ def hostile_messages(tick, run_id):
     far = plan(run_id, tick=10 ** 9)
     wrong_dt = plan(run_id, tick=tick, dt=0.1)
     stale = plan(run_id ^ 1, tick=tick)                         # a plausible plan of another run (run id ^ 1)
-    return [huge, foreign, nan, copied, far, wrong_dt, stale]
+    future = plan(run_id, tick=tick)                            # a relayed leader state 'newer' than any to come
+    future.leader_tick, future.leader_state = tick + 1000, [1e6] * 6
+    return [huge, foreign, nan, copied, far, wrong_dt, stale, future]
 
 
 def main(subscribers):

@@ -18,10 +18,10 @@ import numpy as np
 import yaml
 
 from . import formation
-from .scheme import SCHEMES
 from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
+from .scheme import SCHEMES
 
 BACKENDS = ('ipopt', 'sqp')
 PLANT_MODELS = ('ideal', 'lag')

@@ -6,6 +6,7 @@ solved tick k, and tick k must still be solved from that neighbour's tick k-1 pl
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,8 @@ class NeighbourBook:
 
     def forget_before(self, tick: int) -> None:
         """Drop plans older than ``tick`` (keeps the newest one of each neighbour)."""
-        for plans in (*self._plans.values(), *self._estimates.values()):
+        held: list[dict[int, Any]] = [*self._plans.values(), *self._estimates.values()]
+        for plans in held:
             keep = max((t for t in plans if t < tick), default=None)
             for t in [t for t in plans if t < tick and t != keep]:
                 del plans[t]

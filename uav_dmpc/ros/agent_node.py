@@ -74,6 +74,7 @@ class AgentNode(SwarmNode):
         self.next_tick = 0
         self.late_count = 0
         self.deadline_timer: Any = None
+        self.retry_timer: Any = None            # respawned: try again while the peers match it
         self.neighbours = Liveness(nbrs, cfg.neighbour_timeout)
         self.rejoining: set[int] = set()   # back, but ahead of this UAV: flown with from the tick after its plan
         self.coasted: set[int] = set()     # ticks flown on the previous plan, not solved (behind the clock)
@@ -198,7 +199,8 @@ class AgentNode(SwarmNode):
     def try_solve(self, deadline_passed: bool = False) -> None:
         if self.matching_until is not None:
             if not self.matched() and time.monotonic() < self.matching_until:
-                self.create_timer(0.02, self.retry_once)
+                if self.retry_timer is None:
+                    self.retry_timer = self.create_timer(0.02, self.retry_once)
                 return
             self.matching_until = None
         while not self.finished and self.leader_plans:
@@ -245,8 +247,9 @@ class AgentNode(SwarmNode):
         return time.monotonic() - self.waiting_since > self.cfg.neighbour_timeout
 
     def retry_once(self) -> None:
-        for timer in [t for t in self.timers if t.callback == self.retry_once]:   # one-shot
-            self.destroy_timer(timer)
+        if self.retry_timer is not None:     # one-shot
+            self.destroy_timer(self.retry_timer)
+            self.retry_timer = None
         self.try_solve()
 
     def world_tick(self) -> int:
@@ -298,8 +301,8 @@ class AgentNode(SwarmNode):
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
         if k == self.crash_tick:
-            self.get_logger().error(f'debug_crash_tick: crashing at tick {k} as asked')
-            raise SystemExit(3)
+            self.crash(3, f'debug_crash_tick: crashing at tick {k} as asked')
+            return
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)
         assumed: dict[int, Any] = {}

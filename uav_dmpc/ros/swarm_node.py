@@ -16,6 +16,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
@@ -84,6 +85,8 @@ class SwarmNode(Node):
         self.last_tick = 0
         self._expected: list[tuple[Any, int]] = []   # (entity, count) pairs that must match before READY
         self.finished = False
+        self._unflushed: list[Publisher] = []   # what finish() published last, flushed after spinning
+        self.exit_code: int | None = None       # set by crash(): the process ends with it, now
         self.drops = Drops()
         self.odometry = OdometryBuffer(self.cfg.odometry_max_age)   # its vehicle's reports, if it flies one
 
@@ -182,12 +185,31 @@ class SwarmNode(Node):
         self.create_timer(period, beat)
 
     def finish(self, message: str, publishers: Sequence[Publisher]) -> None:
-        """Report DONE (with the messages dropped), wait until every subscriber has the last messages, stop."""
+        """Report DONE (with the messages dropped) and stop; the last messages are flushed once spinning ends.
+
+        Not here: nodes sharing an executor (an agent group) would each block the others for an
+        acknowledgement round-trip (~0.1 s), and 25 of them long enough to be taken for lost.
+        """
         report = '; '.join(filter(None, (message, self.drops.summary())))
         self.get_logger().info(f'done: {report}')    # the log holds the summary too (bench/ reads it)
         self.publish_status(AgentStatus.STATE_DONE, report)
-        self.flush([*publishers, self._status_pub])
+        self._unflushed = [*publishers, self._status_pub]
         self.finished = True
+
+    def crash(self, code: int, message: str) -> None:
+        """End this node's process at once with exit code ``code``, publishing nothing more (testing).
+
+        Not an exception: an executor logs one raised in a callback as a fatal error with its
+        traceback, which would bury ``message`` in the log bringup shows.
+        """
+        self.get_logger().error(message)
+        self.exit_code = code
+        self.finished = True
+
+    def flush_finished(self) -> None:
+        """Wait until every subscriber has what ``finish`` published last (called after spinning)."""
+        self.flush(self._unflushed)
+        self._unflushed = []
 
     def flush(self, publishers: Iterable[Publisher], timeout: float = 1.0) -> None:
         """Wait until every reliable subscriber acknowledged what was published."""
@@ -217,6 +239,25 @@ def shutdown_rclpy(node: Node | Sequence[Node] | None, executor: Executor | None
             faulthandler.cancel_dump_traceback_later()
 
 
+EXECUTORS = ('events', 'single')
+EXECUTOR_VARIABLE = 'UAV_DMPC_EXECUTOR'
+
+
+def make_executor() -> Executor:
+    """The executor of a uav_dmpc process: rclpy's EventsExecutor unless UAV_DMPC_EXECUTOR=single.
+
+    The SingleThreadedExecutor rebuilds its wait set in Python on every spin: with a node's
+    subscriptions, timers and parameter services that is most of a tick's CPU, and an agent
+    group's 25 nodes starve the machine (bench/distributed_run.py measures both). The
+    EventsExecutor (C++, in rclpy.experimental since Jazzy) dispatches on DDS events instead.
+    """
+    kind = os.environ.get(EXECUTOR_VARIABLE, 'events')
+    if kind not in EXECUTORS:
+        raise ConfigError(f'environment {EXECUTOR_VARIABLE}', EXECUTOR_VARIABLE,
+                          f'must be one of {", ".join(EXECUTORS)}, got {kind!r}')
+    return EventsExecutor() if kind == 'events' else SingleThreadedExecutor()
+
+
 def run_node(factory: Callable[[], SwarmNode], args: list[str] | None = None) -> int:
     """Rclpy's main() pattern: init, spin until the node finishes, shut down; errors as one line.
 
@@ -236,14 +277,16 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
     exit_with_supervisor()
     rclpy.init(args=args)
     nodes: list[SwarmNode] = []
-    executor = SingleThreadedExecutor()
+    executor: Executor | None = None
     code = 0
     try:
+        executor = make_executor()
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
-        while rclpy.ok() and not all(n.finished for n in nodes):
+        while rclpy.ok() and not all(n.finished for n in nodes) and all(n.exit_code is None for n in nodes):
             executor.spin_once(timeout_sec=0.05)
+        code = next((n.exit_code for n in nodes if n.exit_code is not None), 0)
     except UavDmpcError as exc:
         print(f'uav_dmpc {label}: error: {exc}', file=sys.stderr)
         code = exc.exit_code
@@ -259,6 +302,8 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
         code = 0
     finally:
         for node in nodes:
+            if rclpy.ok():
+                node.flush_finished()
             node.on_exit()
         shutdown_rclpy(nodes, executor)
     return code

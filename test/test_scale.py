@@ -1,0 +1,190 @@
+"""Issue 11: the stability tool, the relay scheme, agent groups, one run over two hosts."""
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from helpers.runs import assert_same_run, bringup, simulate
+
+from uav_dmpc.core.checks import check_rows
+from uav_dmpc.core.config import load_config
+from uav_dmpc.core.simulator import Simulator
+from uav_dmpc.core.stability import analyse
+
+
+def v_chain(repo, tmp_path, count, graph='chain', scheme='paper', duration=200.0):
+    """The V of Table 1 with ``count`` UAVs (config/scenarios/v25.yaml), one graph, one scheme."""
+    path = tmp_path / f'v{count}-{graph}-{scheme}.yaml'
+    path.write_text(f'include: {repo / "config" / "scenarios" / "v25.yaml"}\n'
+                    f'run: {{duration: {duration}}}\n'
+                    f'formation: {{shape: v, count: {count}, spacing: 5, initial_height: 1.8, '
+                    f'initial_velocity: [2.5, 0, 0]}}\n'
+                    f'topology: {{generate: {graph}, k: 2}}\nmpc: {{scheme: {scheme}}}\n')
+    return load_config(path)
+
+
+def fly(cfg):
+    """The in-process run: final metrics, the largest input jump of the last 50 ticks, the checks."""
+    result = Simulator(cfg).run()
+    last = max(result.plans)
+    jumps = max(float(np.abs(result.plans[k][i].applied_input - result.plans[k - 1][i].applied_input).max())
+                for k in range(last - 50, last + 1) for i in result.plans[k] if i)
+    settled = [k for k in result.metrics if all(result.metrics[t].position_matching >= 0.999
+                                                for t in range(k, last + 1))]
+    return result.metrics[last], jumps, min(settled, default=None), check_rows(cfg, result.record.trajectories)
+
+
+def stability_tool(repo, *args):
+    return subprocess.run([sys.executable, '-m', 'uav_dmpc.stability', *map(str, args)], cwd=repo,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_the_stability_tool_agrees_with_the_simulator_on_both_sides_of_the_threshold(repo, tmp_path):
+    # the linearised loop of the paper's scheme leaves the unit circle between 16 and 18 UAVs
+    assert analyse(v_chain(repo, tmp_path, 16)).radius < 1 < analyse(v_chain(repo, tmp_path, 18)).radius
+    stable, unstable = v_chain(repo, tmp_path, 16), v_chain(repo, tmp_path, 20)
+    out = stability_tool(repo, stable.source)
+    assert out.returncode == 0 and 'rho = 0.99' in out.stdout and '(stable' in out.stdout, out.stdout + out.stderr
+    out = stability_tool(repo, unstable.source, '--strict')
+    assert out.returncode == 1 and 'unstable' in out.stdout and 'period-2 chatter' in out.stdout, out.stdout
+    m16, jumps16, _, _ = fly(stable)
+    assert m16.velocity_consistency > 0.999 and jumps16 < 0.05          # it said stable: the errors decay
+    m20, jumps20, _, _ = fly(unstable)
+    assert jumps20 > 2.0 and m20.velocity_consistency < 0.9              # it said chatter: at the input limits
+
+
+def test_the_relay_scheme_removes_the_25_uav_chatter_and_meets_the_targets(repo, tmp_path):
+    cfg = v_chain(repo, tmp_path, 25, scheme='relay')
+    verdict = analyse(cfg)
+    assert verdict.stable and verdict.radius < 0.95
+    final, jumps, settled, checks = fly(cfg)
+    assert final.velocity_consistency >= 0.999 and final.position_matching >= 0.995   # issue 11's targets at 200 s
+    assert jumps < 1e-3 and checks.ok() and checks.fallbacks == 0
+    assert settled is not None and settled * cfg.dt < 20.0
+
+
+@pytest.mark.parametrize('count,graph', [(50, 'chain'), (100, 'chain'), (100, 'k_nearest')])
+def test_the_relay_scheme_converges_with_50_and_100_uavs(repo, tmp_path, count, graph):
+    cfg = v_chain(repo, tmp_path, count, graph, 'relay', duration=40.0)
+    assert analyse(cfg).stable
+    assert not analyse(v_chain(repo, tmp_path, count, graph, 'paper', duration=40.0)).stable
+    final, jumps, settled, checks = fly(cfg)
+    assert final.position_matching >= 0.999 and final.velocity_consistency >= 0.999
+    assert jumps < 1e-3 and checks.ok() and settled is not None and settled * cfg.dt <= 25.0
+
+
+def test_the_relay_scheme_keeps_the_papers_scenario_1_safe(repo):
+    paper = load_config(repo / 'config' / 'paper.yaml')
+    relay = paper.with_overrides(scheme='relay')
+    results = {}
+    for name, cfg in (('paper', paper), ('relay', relay)):
+        result = Simulator(cfg).run()
+        checks = check_rows(cfg, result.record.trajectories)
+        assert checks.ok() and checks.fallbacks == 0, (name, checks)
+        assert min(m.safety for m in result.metrics.values()) == 1.0          # E3 = 1 throughout
+        results[name] = result.metrics[cfg.ticks]
+    # the relayed leader settles the formation the paper's 10 UAVs leave slightly off at 40 s
+    assert results['relay'].position_matching > results['paper'].position_matching
+    assert results['relay'].velocity_consistency >= results['paper'].velocity_consistency
+
+
+def test_relay_and_agent_groups_at_max_rate_equal_the_simulator(repo, tmp_path, domain_factory):
+    # the leader estimate travels on the plans: had the messages lost it, the UAVs with b_i = 0 would
+    # fly the no-estimate damping instead and the two runs would differ
+    config = tmp_path / 'relay.yaml'
+    config.write_text(f'include: {repo / "config" / "paper.yaml"}\nmpc: {{scheme: relay}}\n')
+    simulate(repo, tmp_path / 'sim', 60, config=config)
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
+                                   '--agents-per-process', '4', config=str(config))
+    assert code == 0, stderr
+    assert '7 processes' in stdout          # 10 agents in 3 (4 + 4 + 2), leader, metrics, world, recorder
+    logs = sorted(p.name for p in (tmp_path / 'run' / 'logs').iterdir())
+    assert logs == ['agents1-4.log', 'agents5-8.log', 'agents9-10.log', 'leader.log', 'metrics.log',
+                    'recorder.log', 'world.log'], logs
+    assert_same_run(tmp_path / 'sim', tmp_path / 'run')
+
+
+def test_only_and_groups_refuse_what_they_cannot_do_in_one_line(repo, tmp_path, domain_factory):
+    cases = ((['--only', 'uav1-5'], '--only starts a part of a run: give every host the same --run-id'),
+             (['--only', 'uav1-12', '--run-id', '7'], 'names UAVs this run does not have'),
+             (['--only', 'uav1,planner', '--run-id', '7'], "'planner' is not a node of this run"),
+             (['--only', 'uav1', '--run-id', 'x7'], '--run-id takes an integer'),
+             (['--agents-per-process', '0'], '--agents-per-process must be >= 1'),
+             (['--agents-per-process', '5', '--on-agent-exit', 'respawn'], 'it needs --agents-per-process 1'))
+    for extra, words in cases:
+        code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), *extra)
+        assert code == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
+
+
+def _netns_available():
+    if os.geteuid() != 0 or shutil.which('ip') is None:
+        return 'needs root and iproute2 (ip netns)'
+    probe = subprocess.run(['ip', 'netns', 'add', f'uavdmpc-probe{os.getpid()}'], capture_output=True, text=True)
+    if probe.returncode:
+        return f'ip netns is not permitted here: {probe.stderr.strip()}'
+    subprocess.run(['ip', 'netns', 'del', f'uavdmpc-probe{os.getpid()}'], check=True)
+    return None
+
+
+@pytest.fixture
+def two_hosts():
+    """Two network namespaces joined by a veth pair, multicast routed: two hosts on one LAN."""
+    why = _netns_available()
+    if why:
+        pytest.skip(why)
+    tag = os.getpid() % 10000
+    a, b = f'uavdmpc-a{tag}', f'uavdmpc-b{tag}'
+    net = f'10.{200 + tag % 50}.{tag // 50 % 250}'
+    steps = [['ip', 'netns', 'add', a], ['ip', 'netns', 'add', b],
+             ['ip', 'link', 'add', f'ua{tag}', 'type', 'veth', 'peer', 'name', f'ub{tag}'],
+             ['ip', 'link', 'set', f'ua{tag}', 'netns', a], ['ip', 'link', 'set', f'ub{tag}', 'netns', b],
+             ['ip', '-n', a, 'addr', 'add', f'{net}.1/24', 'dev', f'ua{tag}'],
+             ['ip', '-n', b, 'addr', 'add', f'{net}.2/24', 'dev', f'ub{tag}']]
+    for ns, dev in ((a, f'ua{tag}'), (b, f'ub{tag}')):
+        steps += [['ip', '-n', ns, 'link', 'set', 'lo', 'up'], ['ip', '-n', ns, 'link', 'set', dev, 'up'],
+                  ['ip', '-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', dev]]
+    try:
+        for step in steps:
+            subprocess.run(step, check=True, capture_output=True)
+        yield a, b
+    finally:
+        for ns in (a, b):
+            subprocess.run(['ip', 'netns', 'del', ns], capture_output=True)
+
+
+def test_one_run_over_two_hosts_equals_the_single_host_run(repo, tmp_path, domain_factory, two_hosts):
+    # 5 + 5 UAVs on two "hosts" (network namespaces: their own interfaces, only the veth between
+    # them), discovering each other over UDP multicast on the subnet as two machines on a LAN do
+    simulate(repo, tmp_path / 'sim', 60)
+    domain = domain_factory()
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+    common = [sys.executable, '-m', 'uav_dmpc.bringup', str(repo / 'config' / 'paper.yaml'), '--rate', 'max',
+              '--ticks', '60', '--domain-id', str(domain), '--no-progress', '--run-id', '0x5eed']
+    host_a, host_b = two_hosts
+    a = subprocess.Popen(['ip', 'netns', 'exec', host_a, *common, '--out', str(tmp_path / 'a'),
+                          '--only', 'uav1-5,leader,metrics,recorder,world'], cwd=repo, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    b = subprocess.Popen(['ip', 'netns', 'exec', host_b, *common, '--out', str(tmp_path / 'b'),
+                          '--only', 'uav6-10'], cwd=repo, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        out_a, err_a = a.communicate(timeout=180)
+        out_b, err_b = b.communicate(timeout=60)
+    finally:
+        for p in (a, b):
+            if p.poll() is None:
+                p.kill()
+    assert a.returncode == 0, err_a
+    assert b.returncode == 0, err_b
+    assert_same_run(tmp_path / 'sim', tmp_path / 'a')
+    # each host's run folder holds what it ran
+    assert sorted(p.name for p in (tmp_path / 'a' / 'logs').iterdir()) == [
+        'leader.log', 'metrics.log', 'recorder.log', 'uav1.log', 'uav2.log', 'uav3.log', 'uav4.log', 'uav5.log',
+        'world.log']
+    assert sorted(p.name for p in (tmp_path / 'b' / 'logs').iterdir()) == [f'uav{i}.log' for i in (10, 6, 7, 8, 9)]
+    assert (tmp_path / 'a' / 'bag' / 'metadata.yaml').is_file() and not (tmp_path / 'b' / 'bag').exists()
+    assert 'this host ran uav6, uav7, uav8, uav9, uav10' in out_b
+    for host in ('a', 'b'):
+        assert (tmp_path / host / 'config.yaml').is_file() and (tmp_path / host / 'params.yaml').is_file()

@@ -90,7 +90,8 @@ def main():
             r = bringup(path, count, ns.ticks, rate, min(ns.agents_per_process, count), ns.domain_id)
             per_tick = r['ticking'] / ns.ticks
             print(f'{count:>5} {rate:>9} {r["processes"]:>5} {r["wall"]:>7.2f} {r["startup"]:>7.2f} '
-                  f'{per_tick * 1e3:>8.1f} {sim * 1e3:>11.1f} {per_tick / sim:>6.2f} {r["late"]:>5} '
+                  f'{per_tick * 1e3:>8.1f} {sim * 1e3:>11.1f} '
+                  f'{f"{per_tick / sim:.2f}" if rate == "max" else "paced":>6} {r["late"]:>5} '
                   f'{r["coasted"]:>7} {r["rss"]:>12.0f}' + ('' if r['code'] == 0 else '  (degraded: exit 3)'),
                   flush=True)
 

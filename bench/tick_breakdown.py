@@ -1,21 +1,20 @@
-"""Where the time of a --rate max tick goes (issue 11, item 5), with either executor.
+"""Where the time of a --rate max tick goes (issue 11, item 5), by executor and agents per process.
 
-A 150-tick --rate max bringup of config/paper.yaml (10 UAVs, 14 processes) per executor
-(UAV_DMPC_EXECUTOR=single: rclpy's SingleThreadedExecutor; events: its EventsExecutor, the
-default). Measured and printed:
-- wall time per tick, split from the bag's receive times: leader tick k -> the last odometry
-  of tick k (the world), -> the last agent plan of tick k (the agents), -> leader tick k+1
-  (the barrier);
-- CPU per tick of each kind of process (from /proc), and inside the agents' CPU: the solves
-  (their solve_time) and the message conversions (each plan, odometry and command encoded and
-  decoded as often as the run does, timed here in-process); the rest is the executor, rclpy
-  and DDS;
-- the baseline: the in-process simulator on the same ticks (same machine, same moment).
+Runs of config/paper.yaml (10 UAVs) at --rate max, no bag, with rclpy's SingleThreadedExecutor
+(UAV_DMPC_EXECUTOR=single) or its EventsExecutor (the default), one agent per process or
+several. For each: the wall time per tick and the start-up, from bringup's report; the CPU
+per tick of each kind of process, as the difference between a run of T and of 3T ticks (so the
+start-up's imports and solver builds drop out), sampled from /proc; inside the agents' CPU, the
+solves (their solve_time) and the message conversions (each plan, odometry and command
+encoded and decoded as often as a tick does, timed here in-process), the rest being the
+executor, rclpy and DDS. Also the transport: one hop of a plan between two processes (half a
+round trip, measured here). Baseline: the in-process simulator on the same ticks, same machine.
 
-    python bench/tick_breakdown.py [--ticks 150]
+    python bench/tick_breakdown.py [--ticks 100]
 """
 import argparse
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -28,7 +27,6 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import numpy as np  # noqa: E402
 from proc_tree import Peaks  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
@@ -43,7 +41,19 @@ from uav_dmpc.ros.conversions import (  # noqa: E402
     state_to_odometry,
     tick_stamp,
 )
-from uav_dmpc.storage.bag import deserialize, read_bag  # noqa: E402
+from uav_dmpc.storage.records import read_csv  # noqa: E402
+
+ECHO = '''
+import sys, rclpy
+from uav_dmpc_msgs.msg import PredictedTrajectory
+from uav_dmpc.ros.interface import TICK_QOS
+rclpy.init()
+node = rclpy.create_node('echo')
+pub = node.create_publisher(PredictedTrajectory, '/bench/pong', TICK_QOS.profile())
+node.create_subscription(PredictedTrajectory, '/bench/ping', pub.publish, TICK_QOS.profile())
+print('READY', flush=True)
+rclpy.spin(node)
+'''
 
 
 def per_call(fn, n=2000):
@@ -54,7 +64,7 @@ def per_call(fn, n=2000):
 
 
 def conversion_costs(plan):
-    """S per encode + serialize, per deserialize + decode, of a plan, an odometry, a command."""
+    """Seconds per encode + serialize, per deserialize + decode, of a plan, an odometry, a command."""
     msg_type = type(plan_to_msg(plan, 0.2))
     raw = serialize_message(plan_to_msg(plan, 0.2))
     odom = state_to_odometry(1, plan.states[0], tick_stamp(3, 0.2))
@@ -76,91 +86,103 @@ def agent_conversions_per_tick(cfg, cost):
 
     Each publishes a plan and a command, and takes the leader's plan, its neighbours' plans and its odometry.
     """
-    edges = len(cfg.graph.edges)
-    m = len(cfg.uavs)
+    m, edges = len(cfg.uavs), len(cfg.graph.edges)
     return (m * (cost['plan out'] + cost['command out'] + cost['odometry in'] + cost['plan in'])
             + 2 * edges * cost['plan in'])
 
 
-def run(ticks, executor, domain):
+def one_hop(plan, domain, rounds=300):
+    """Seconds: half the median round trip of a plan to another process and back."""
+    import rclpy
+
+    from uav_dmpc.ros.interface import TICK_QOS
+    from uav_dmpc_msgs.msg import PredictedTrajectory
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+    echo = subprocess.Popen([sys.executable, '-c', ECHO], env=env, stdout=subprocess.PIPE, text=True, cwd=REPO)
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    rclpy.init()
+    node = rclpy.create_node('ping')
+    got = []
+    pub = node.create_publisher(PredictedTrajectory, '/bench/ping', TICK_QOS.profile())
+    node.create_subscription(PredictedTrajectory, '/bench/pong', lambda m: got.append(time.perf_counter()),
+                             TICK_QOS.profile())
+    try:
+        echo.stdout.readline()
+        while pub.get_subscription_count() < 1 or node.count_publishers('/bench/pong') < 1:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        time.sleep(0.5)
+        msg, trips = plan_to_msg(plan, 0.2), []
+        for _ in range(rounds):
+            got.clear()
+            sent = time.perf_counter()
+            pub.publish(msg)
+            while not got:
+                rclpy.spin_once(node, timeout_sec=1.0)
+            trips.append(got[0] - sent)
+        return statistics.median(trips) / 2
+    finally:
+        echo.kill()
+        echo.wait()
+        node.destroy_node()
+        rclpy.shutdown()
+
+
+def run(ticks, executor, per_process, domain):
     out = Path(tempfile.mkdtemp(prefix=f'bench-tick-{executor}-'))
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(REPO / 'config' / 'paper.yaml'), '--rate', 'max',
-           '--ticks', str(ticks), '--out', str(out), '--no-progress', '--domain-id', str(domain)]
+           '--ticks', str(ticks), '--out', str(out), '--no-progress', '--no-record', '--domain-id', str(domain),
+           '--agents-per-process', str(per_process)]
     env = {**os.environ, 'UAV_DMPC_EXECUTOR': executor}
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     peaks = Peaks()
     while proc.poll() is None:
         peaks.update(proc.pid)
-        time.sleep(0.1)
+        time.sleep(0.05)
     stdout, stderr = proc.communicate()
     if proc.returncode != 0:
         raise SystemExit(f'bringup failed ({proc.returncode}):\n{stderr[-3000:]}')
-    return out, peaks, stdout
-
-
-def segments(bag):
-    """Per tick k: (leader k, last odometry k, last agent plan k) receive times, s; solve times by tick."""
-    leader, odom, plans, solves = {}, defaultdict(float), defaultdict(float), defaultdict(list)
-    for topic, msgtype, t_ns, raw in read_bag(bag):
-        t = t_ns / 1e9
-        if topic.endswith('/predicted_trajectory'):
-            msg = deserialize(raw, msgtype)
-            if msg.uav_id == 0:
-                leader.setdefault(msg.tick, t)
-            else:
-                plans[msg.tick] = max(plans[msg.tick], t)
-                solves[msg.tick].append(msg.solve_time)
-        elif topic.endswith('/odom'):
-            msg = deserialize(raw, msgtype)
-            odom[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = max(
-                odom[(msg.header.stamp.sec, msg.header.stamp.nanosec)], t)
-    stamps = sorted(odom)
-    odom_by_tick = {k: odom[s] for k, s in enumerate(stamps)}   # one stamp per tick, in order
-    rows = []
-    for k in sorted(leader):
-        if k + 1 in leader and k in plans and k in odom_by_tick:
-            ready = max(leader[k], odom_by_tick[k])
-            rows.append((leader[k + 1] - leader[k], ready - leader[k], plans[k] - ready, leader[k + 1] - plans[k],
-                         max(solves[k]), sum(solves[k])))
-    return rows
+    cpu = defaultdict(float)
+    for name, seconds in peaks.by_name(peaks.cpu).items():
+        cpu['agents' if name.startswith(('uav', 'agents')) else name] += seconds
+    solves = sum(r['solve_time'] for r in read_csv(out / 'trajectories.csv') if r['uav'])
+    return {'startup': float(re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s', stdout).group(1)),
+            'ticking': float(re.search(r'published over ([\d.]+) s', stdout).group(1)), 'cpu': cpu,
+            'solves': solves, 'processes': int(re.search(r'bringup: (\d+) processes', stdout).group(1))}
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument('--ticks', type=int, default=150)
+    ap.add_argument('--ticks', type=int, default=100)
     ap.add_argument('--domain-id', type=int, default=92)
     ns = ap.parse_args()
-    cfg = load_config(REPO / 'config' / 'paper.yaml').with_overrides(ticks=ns.ticks)
+    t = ns.ticks
+    cfg = load_config(REPO / 'config' / 'paper.yaml').with_overrides(ticks=3 * t)
     sim = Simulator(cfg)
     result = sim.run()
-    sim_tick = sim.wall_time / (ns.ticks + 1)
-    sim_solve = sum(p.solve_time for plans in result.plans.values() for i, p in plans.items() if i) / (ns.ticks + 1)
+    sim_tick = sim.wall_time / (3 * t + 1)
+    solves = [p.solve_time for plans in result.plans.values() for i, p in plans.items() if i]
     cost = conversion_costs(result.plans[10][1])
     conv = agent_conversions_per_tick(cfg, cost)
+    hop = one_hop(result.plans[10][1], ns.domain_id)
     print(f'baseline, the in-process simulator: {sim_tick * 1e3:.2f} ms per tick, of which solves '
-          f'{sim_solve * 1e3:.2f} ms (10 UAVs, {ns.ticks} ticks)')
+          f'{sum(solves) / (3 * t + 1) * 1e3:.2f} ms (10 UAVs; per solve: median {statistics.median(solves) * 1e3:.3f} '
+          f'ms)')
     print('conversion, per message (encode + serialize / deserialize + decode): ' +
-          ', '.join(f'{k} {v * 1e6:.0f} us' for k, v in cost.items()))
-    for executor in ('single', 'events'):
-        out, peaks, stdout = run(ns.ticks, executor, ns.domain_id)
-        rows = segments(out / 'bag')
-        med = [statistics.median(col) for col in zip(*rows, strict=True)]
-        startup = float(stdout.split('start-up (processes + discovery) ')[1].split(' s')[0])
-        cpu = defaultdict(float)
-        for name, seconds in peaks.by_name(peaks.cpu).items():
-            cpu['agents' if name.startswith('uav') else name] += seconds
-        ticks = ns.ticks + 1
-        agents = cpu['agents'] / ticks
-        solves = float(np.mean([r[5] for r in rows]))
-        print(f'\nexecutor {executor}: {med[0] * 1e3:.1f} ms per tick (median), {med[0] / sim_tick:.1f}x the '
-              f'simulator; start-up {startup:.2f} s')
-        print(f'  wall, median per tick: leader tick -> last odometry {med[1] * 1e3:.1f} ms, -> last agent plan '
-              f'{med[2] * 1e3:.1f} ms (slowest solve {med[4] * 1e3:.2f} ms), -> next leader tick '
-              f'{med[3] * 1e3:.1f} ms')
-        print('  CPU per tick (whole process lifetimes, start-up included): ' +
-              ', '.join(f'{k} {v / ticks * 1e3:.1f} ms' for k, v in sorted(cpu.items())))
-        print(f'  agents\' CPU per tick {agents * 1e3:.1f} ms = solves {solves * 1e3:.1f} ms + conversions '
-              f'{conv * 1e3:.1f} ms + executor, rclpy, DDS and start-up {(agents - solves - conv) * 1e3:.1f} ms')
+          ', '.join(f'{k} {v * 1e6:.0f} us' for k, v in cost.items()) +
+          f'; the agents convert {conv * 1e3:.2f} ms per tick in all')
+    print(f'transport: one hop of a plan between two processes {hop * 1e3:.3f} ms (half the median round trip)')
+    for executor, per_process in (('single', 1), ('events', 1), ('events', 5), ('events', 10)):
+        short, long = run(t, executor, per_process, ns.domain_id), run(3 * t, executor, per_process, ns.domain_id)
+        per_tick = long['ticking'] / (3 * t)
+        cpu = {k: (long['cpu'][k] - short['cpu'].get(k, 0.0)) / (2 * t) for k in long['cpu']}
+        solve = (long['solves'] - short['solves']) / (2 * t)
+        print(f'\nexecutor {executor}, {per_process} agent(s) per process ({long["processes"]} processes): '
+              f'{per_tick * 1e3:.1f} ms per tick, {per_tick / sim_tick:.1f}x the simulator; start-up '
+              f'{long["startup"]:.2f} s')
+        print(f'  CPU per tick {sum(cpu.values()) * 1e3:.1f} ms on 2 cores: ' +
+              ', '.join(f'{k} {v * 1e3:.1f} ms' for k, v in sorted(cpu.items())))
+        print(f'  agents {cpu["agents"] * 1e3:.1f} ms = solves {solve * 1e3:.1f} ms + conversions {conv * 1e3:.1f} ms'
+              f' + executor, rclpy and DDS {(cpu["agents"] - solve - conv) * 1e3:.1f} ms')
 
 
 if __name__ == '__main__':

@@ -22,6 +22,8 @@
        (skip-keys "python3-casadi python3-rosbags") and install them with pip, see README. -->
   <exec_depend>python3-casadi</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
+  <!-- the interactive report and the Foxglove live view: from pip too (plotly, foxglove-sdk) -->
+  <exec_depend>python3-plotly</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

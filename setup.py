@@ -12,11 +12,11 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml') + glob('config/*.json')),
         ('share/' + package_name + '/config/scenarios', glob('config/scenarios/*.yaml')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy', 'casadi', 'pyyaml', 'rosbags', 'matplotlib'],
+    install_requires=['setuptools', 'numpy', 'casadi', 'pyyaml', 'rosbags', 'matplotlib', 'plotly', 'foxglove-sdk'],
     zip_safe=True,
     maintainer='uav_dmpc developers',
     maintainer_email='uav-dmpc@example.org',
@@ -40,6 +40,7 @@ setup(
             'reproduce = uav_dmpc.reproduce:main',
             'evaluate = uav_dmpc.evaluate:main',
             'stability = uav_dmpc.stability:main',
+            'report = uav_dmpc.report:main',
         ],
     },
 )

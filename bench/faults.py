@@ -25,6 +25,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.storage.records import read_csv, read_record  # noqa: E402
@@ -234,9 +235,13 @@ def main():
     ns = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
-        for n, fault in enumerate((crash_at_max_rate, kill_in_real_time, hostile_publisher, kill_bringup,
-                                   freeze_in_real_time, respawn_in_real_time, replayed_bag)):
+        faults = (crash_at_max_rate, kill_in_real_time, hostile_publisher, kill_bringup, freeze_in_real_time,
+                  respawn_in_real_time, replayed_bag)
+        progress = Progress()
+        for n, fault in enumerate(faults):
+            progress.update(f'fault {n + 1}/{len(faults)}: {fault.__name__.replace("_", " ")} ...')
             fault(base, ns.domain_id + n)
+            progress.end()
 
 
 if __name__ == '__main__':

@@ -23,6 +23,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import PlantModel, load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
@@ -64,8 +65,13 @@ def main():
     jobs = [(name, changes, seed, ns.ticks) for name, changes in SWEEPS
             for seed in (ns.seeds if changes.keys() - {'model', 'actuator_lag'} else ns.seeds[:1])]
     start = time.perf_counter()
+    progress = Progress()
+    runs = []
     with ProcessPoolExecutor(ns.jobs) as pool:
-        runs = list(pool.map(fly, jobs))
+        for n, r in enumerate(pool.map(fly, jobs)):
+            runs.append(r)
+            progress.update(f'{n + 1}/{len(jobs)} runs flown ({r["name"]})')
+    progress.end()
     cfg = load_config(REPO / 'config' / 'paper.yaml')
     base = next(r for r in runs if r['name'] == SWEEPS[0][0])
     print(f'scenario 1, {ns.ticks} ticks, seeds {ns.seeds}; d_o,saf {cfg.safety.obstacle_distance} m, '

@@ -24,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from proc_tree import Peaks  # noqa: E402
 
+from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
 
@@ -81,13 +82,17 @@ def main():
           f'--agents-per-process {ns.agents_per_process}')
     print(f'{"UAVs":>5} {"rate":>9} {"procs":>5} {"wall s":>7} {"start s":>7} {"ms/tick":>8} {"sim ms/tick":>11} '
           f'{"ratio":>6} {"late":>5} {"coasted":>7} {"peak RSS MiB":>12}')
+    progress = Progress()
     for count in (int(x) for x in ns.sizes.split(',')):
         path = config_for(count, folder)
+        progress.update(f'{count} UAVs: the simulator ...')
         sim = simulator_per_tick(path, ns.ticks)
         for rate in ('max', 'realtime'):
             if rate == 'realtime' and count > ns.realtime_max:
                 continue
+            progress.update(f'{count} UAVs: bringup --rate {rate} ...')
             r = bringup(path, count, ns.ticks, rate, min(ns.agents_per_process, count), ns.domain_id)
+            progress.end()
             per_tick = r['ticking'] / ns.ticks
             print(f'{count:>5} {rate:>9} {r["processes"]:>5} {r["wall"]:>7.2f} {r["startup"]:>7.2f} '
                   f'{per_tick * 1e3:>8.1f} {sim * 1e3:>11.1f} '

@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from proc_tree import Peaks  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
+from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
 from uav_dmpc.ros.conversions import (  # noqa: E402
@@ -171,8 +172,11 @@ def main():
           ', '.join(f'{k} {v * 1e6:.0f} us' for k, v in cost.items()) +
           f'; the agents convert {conv * 1e3:.2f} ms per tick in all')
     print(f'transport: one hop of a plan between two processes {hop * 1e3:.3f} ms (half the median round trip)')
+    progress = Progress()
     for executor, per_process in (('single', 1), ('events', 1), ('events', 5), ('events', 10)):
+        progress.update(f'executor {executor}, {per_process} agent(s) per process: {t} and {3 * t} ticks ...')
         short, long = run(t, executor, per_process, ns.domain_id), run(3 * t, executor, per_process, ns.domain_id)
+        progress.end()
         per_tick = long['ticking'] / (3 * t)
         cpu = {k: (long['cpu'][k] - short['cpu'].get(k, 0.0)) / (2 * t) for k in long['cpu']}
         solve = (long['solves'] - short['solves']) / (2 * t)

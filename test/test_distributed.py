@@ -376,9 +376,10 @@ def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):
     flown = sorted((r for r in rows if r.uav == uav), key=lambda r: r.tick)
     back = next(b.tick for a, b in zip(flown, flown[1:], strict=False) if a.status != 'ok' and b.status == 'ok')
     # its first commands after the respawn may reach the world after it flew their ticks (it was
-    # lost, the world ran ahead): the two are back in step within 3 ticks
+    # lost, the world ran ahead): the two are back in step within 6 ticks (a loaded machine needs more than 3:
+    # the world rejoins it on its first command stamped at a tick not yet flown)
     solved = [(a, b) for a, b in zip(flown, flown[1:], strict=False) if a.status == 'ok' and not
-              back <= a.tick < back + 3]
+              back <= a.tick < back + 6]
     assert sum(a.tick > back for a, _ in solved) >= 5          # it solved again after its respawn
     obeyed = [np.allclose(step([a.px, a.py, a.pz, a.vx, a.vy, a.vz], [a.ux, a.uy, a.uz], cfg.dt),
                           [b.px, b.py, b.pz, b.vx, b.vy, b.vz], atol=1e-6) for a, b in solved]

@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / 'uav_dmpc'
-TOOLS = {'sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce', 'evaluate', 'stability'}
-LIBRARIES = {'cli', 'supervisor', 'selection', 'figures', 'reproduction', 'evaluation', '__init__'}
+TOOLS = {'sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce', 'evaluate', 'stability',
+         'report'}
+LIBRARIES = {'cli', 'supervisor', 'selection', 'figures', 'reproduction', 'evaluation', 'reporting', '__init__'}
 RANK = {'core': 0, 'storage': 1, 'ros': 2, 'library': 3, 'tool': 4}
 
 

@@ -56,6 +56,14 @@ def build(ap: argparse.ArgumentParser) -> None:
                          '(see README, "Across machines")')
     ap.add_argument('--run-id', default=None, metavar='ID',
                     help="the run's identity (default: drawn at random); every host of one run needs the same")
+    ap.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None, metavar='PORT',
+                    help='serve the run live to the Foxglove app over its WebSocket protocol (default port 8765; '
+                         'open ws://localhost:PORT, and config/foxglove_layout.json for the panels)')
+    ap.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
+                    help='the address --foxglove serves on (default 127.0.0.1, this machine only; 0.0.0.0: every '
+                         'interface, unauthenticated)')
+    ap.add_argument('--no-report', action='store_true',
+                    help='do not write OUT/report.html (the run\'s interactive report, python -m uav_dmpc.report)')
     ap.add_argument('--no-progress', action='store_true')
     ap.add_argument('--inject-delay', action='append', default=[], metavar='UAV:SECONDS',
                     help='testing: make agent UAV spend SECONDS more in every solve')
@@ -104,7 +112,26 @@ def main(ns: argparse.Namespace) -> int:
         report(b, supervisor)
     if b.bag is not None and (b.bag / 'metadata.yaml').exists():
         print(f'  bag: {b.bag}')
+    if code in (0, EXIT_DEGRADED) and not ns.no_report and b.runs('metrics'):
+        write_run_report(b)
     return code
+
+
+def write_run_report(b: Bringup) -> None:
+    """OUT/report.html; a run that flew is not failed by its report (a warning says why there is none)."""
+    from .core.errors import UavDmpcError
+    from .reporting import write_report
+    from .ros.recorded import load_bag
+    from .storage.bag import is_bag
+    from .storage.runs import load_folder
+    try:
+        run = load_folder(b.out, b.out.name)
+        if b.bag is not None and is_bag(b.bag):
+            run.plans.update(load_bag(b.bag).plans)
+        path = write_report([run], b.out / 'report.html', f'uav_dmpc run {b.out.name}')
+        print(f'  report: {path}')
+    except (UavDmpcError, OSError, ImportError) as exc:
+        print(f'uav_dmpc.bringup: warning: no report.html ({exc})', file=sys.stderr)
 
 
 if __name__ == '__main__':

@@ -14,7 +14,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 from types import FrameType
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from .core.errors import EXIT_SIGNAL_BASE, InputError, UavDmpcError
 
@@ -52,6 +52,36 @@ def say(line: str) -> None:
     """A progress line of a long tool, and between its steps the check for a swallowed stop signal."""
     print(line, flush=True)
     raise_if_stopped()
+
+
+class Progress:
+    """A live line on a terminal (stderr) saying what a long tool is doing; nothing when not a terminal.
+
+    Like bringup's progress bar: one line rewritten in place, so a log or a pipe gets only the
+    tool's results. Between updates it checks for a stop signal that C code swallowed.
+    """
+
+    def __init__(self, enabled: bool | None = None) -> None:
+        self.live = sys.stderr.isatty() if enabled is None else enabled
+        self.shown = False
+
+    def update(self, text: str) -> None:
+        if self.live:
+            print(f'\r{text[:150]:<150}', end='', file=sys.stderr, flush=True)
+            self.shown = True
+        raise_if_stopped()
+
+    def ticks(self, label: str, ticks: int) -> Callable[[int, Any, Any], None]:
+        """An ``on_tick(k, plans, metrics)`` of the simulator that shows ``label`` and the tick."""
+        def on_tick(k: int, _plans: Any, value: Any) -> None:
+            self.update(f'{label}: tick {k}/{ticks}  E1,2 {value.position_matching:.3f}  E3 {value.safety:.3f}')
+        return on_tick
+
+    def end(self) -> None:
+        """Clear the line (the next output starts on a clean line)."""
+        if self.shown:
+            print(f'\r{"":<150}\r', end='', file=sys.stderr, flush=True)
+            self.shown = False
 
 
 def signal_exit_code(exc: KeyboardInterrupt) -> int:

@@ -1,13 +1,15 @@
-"""python -m uav_dmpc.replay BAG [--rate X] [--loop] [--topics T ...] [--wait-for-subscribers S]
+"""python -m uav_dmpc.replay BAG [--rate X] [--loop] [--topics T ...] [--foxglove [PORT]]
 
 Republishes a bag's messages with their recorded timing, as the serialized bytes that
 were recorded (nothing re-encoded), so `python -m uav_dmpc.topic echo`, RViz or any
 subscriber sees the run again. /swarm/config and /swarm/status are published latched.
+With --foxglove the same messages are served to the Foxglove app, as bringup --foxglove does live.
 """
 from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from .cli import positive, tool
 from .core.errors import BagError
@@ -23,6 +25,10 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--topics', nargs='+', default=None, help='only these topics')
     ap.add_argument('--wait-for-subscribers', type=float, default=1.0, metavar='S',
                     help='wait up to S seconds for every topic to have a subscriber before playing (default 1)')
+    ap.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None, metavar='PORT',
+                    help='also serve the replay to the Foxglove app over its WebSocket protocol (default port 8765)')
+    ap.add_argument('--foxglove-host', default='127.0.0.1', metavar='HOST',
+                    help='the address --foxglove serves on (default 127.0.0.1, this machine only)')
 
 
 @tool(PROG, __doc__, build)
@@ -31,6 +37,11 @@ def main(ns: argparse.Namespace) -> int:
     messages = list(read_bag(ns.bag, set(ns.topics) if ns.topics else None))
     if not messages:
         raise BagError(f'no messages{" on " + " ".join(ns.topics) if ns.topics else ""} in {ns.bag}')
+    relay = None
+    if ns.foxglove is not None:
+        from .ros.foxglove import FoxgloveRelay
+        relay = FoxgloveRelay(ns.foxglove_host, ns.foxglove, f'uav_dmpc replay of {ns.bag}')
+        print(f'serving the replay to Foxglove on ws://{ns.foxglove_host}:{relay.port}', flush=True)
     from .ros.environment import apply_dds_environment
     apply_dds_environment()
     import rclpy
@@ -41,17 +52,23 @@ def main(ns: argparse.Namespace) -> int:
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('uav_dmpc_replay')
+    if relay is not None:
+        for topic, msgtype, _, _ in messages:
+            relay.channel(topic, msgtype)      # advertised before playing: a viewer sees every topic at once
+    also = None if relay is None else (lambda topic, msgtype, raw: relay.log(topic, msgtype, raw, time.time_ns()))
     try:
         pubs = publishers(node, messages)
         wait_for_subscribers(node, pubs, ns.wait_for_subscribers)
-        count = play(pubs, messages, ns.rate)
+        count = play(pubs, messages, ns.rate, also)
         while ns.loop:
-            count += play(pubs, messages, ns.rate)
+            count += play(pubs, messages, ns.rate, also)
         flush(pubs)
         print(f'replayed {count} messages on {len(pubs)} topics from {ns.bag}')
         return 0
     finally:
         shutdown_rclpy(node)
+        if relay is not None:
+            relay.close()
 
 
 if __name__ == '__main__':

@@ -20,7 +20,7 @@ import numpy as np
 from .core.config import load_config
 from .core.errors import RunFailed
 from .core.records import METRICS_COLUMNS
-from .core.simulator import Simulator
+from .core.simulator import Simulator, TickCallback
 from .core.summary import solve_time_stats
 from .core.tuning import bisect
 from .figures import plot_comparison, plot_metrics, plot_speeds, plot_trajectories_2d, plot_trajectories_3d
@@ -32,11 +32,13 @@ REPO = SOURCE_TREE
 SCEN = REPO / 'config' / 'scenarios'
 STATE_FIELDS = ('px', 'py', 'pz', 'vx', 'vy', 'vz')
 Log = Callable[[str], None]
+ProgressFor = Callable[[str, int], TickCallback]    # (label, ticks) -> a simulation's on_tick
+_progress: ProgressFor | None = None                # set by write_report for the runs of one study
 
 
 def simulate(path: Path, label: str, weight: float | None = None) -> Run:
     cfg = load_config(path).with_overrides(obstacle_weight=weight)
-    result = Simulator(cfg).run()
+    result = Simulator(cfg).run(on_tick=_progress(label, cfg.ticks) if _progress else None)
     return Run(label, cfg, result.record)
 
 
@@ -156,7 +158,7 @@ def run_study(skip_distributed: bool, log: Log = print) -> Study:
     scenarios = [Run('scenario 1', obst.cfg, obst.record)]
     scenarios += [simulate(SCEN / f'scenario{n}.yaml', f'scenario {n}') for n in (2, 3, 4)]
     log('bisection of lambda (Section 5.3) ...')
-    tuned, _ = bisect(obst.cfg, 0.0, 100.0, 1.0, log=log)
+    tuned, _ = bisect(obst.cfg, 0.0, 100.0, 1.0, log=log, progress=_progress)
     if tuned is None:
         raise RunFailed('no lambda up to 100 keeps E3 = 1 on the paper scenario')
     lambdas = [simulate(REPO / 'config' / 'paper.yaml', f'lambda = {w:g}', w) for w in (42, 43, 100)]
@@ -265,12 +267,39 @@ def distributed_section(st: Study) -> list[str]:
     return lines
 
 
-def write_report(out: Path, skip_distributed: bool = False, log: Log = print) -> Path:
-    """Run the study and write OUT/reproduction.md and OUT/figures/*.png; returns the report's path."""
+def reports_section(st: Study, out: Path, log: Log = print) -> list[str]:
+    """One interactive report (uav_dmpc.report) per scenario, in OUT/reports/, linked from the text."""
+    from .reporting import write_report as write_html
+    (out / 'reports').mkdir(exist_ok=True)
+    pages = [('no_obstacles', [st.free]), *((run.label.replace(' ', ''), [run]) for run in st.scenarios),
+             ('lambda', st.lambdas)]
+    lines = ['## Interactive reports', '',
+             'One self-contained HTML page per scenario (`python -m uav_dmpc.report`: trajectories with a time slider, '
+             'the metrics with the obstacle windows shaded, the constraint margins, the summary). Written by '
+             '`make reproduce` into `docs/reports/`, not kept in git (about 5 MB each: plotly.js is inline so they '
+             'open offline):', '']
+    for name, runs in pages:
+        log(f'writing reports/{name}.html ...')
+        write_html(runs, out / 'reports' / f'{name}.html', f'Drones 2025, 9, 366 reproduced: {name}')
+        lines.append(f'- [{name}](reports/{name}.html): {", ".join(r.label for r in runs)}')
+    return [*lines, '']
+
+
+def write_report(out: Path, skip_distributed: bool = False, log: Log = print,
+                 progress: ProgressFor | None = None) -> Path:
+    """Run the study and write OUT/reproduction.md, OUT/figures/*.png and OUT/reports/*.html; returns the path.
+
+    ``progress(label, ticks)`` gives each simulation's on_tick (the tool's live line).
+    """
+    global _progress
     (out / 'figures').mkdir(parents=True, exist_ok=True)
-    st = run_study(skip_distributed, log)
+    _progress = progress
+    try:
+        st = run_study(skip_distributed, log)
+    finally:
+        _progress = None
     lines = introduction(st) + section_5_1(st, out) + section_5_2(st, out) + section_5_3(st, out) + \
-        distributed_section(st)
+        distributed_section(st) + reports_section(st, out, log)
     path = out / 'reproduction.md'
     path.write_text('\n'.join(lines))
     return path

@@ -16,16 +16,17 @@ from .core.errors import InputError
 _RANGE = re.compile(r'uav(\d+)(?:-(?:uav)?(\d+))?$')
 
 
-def run_nodes(uavs: Iterable[int], world: bool, recorder: bool) -> list[str]:
+def run_nodes(uavs: Iterable[int], world: bool, recorder: bool, foxglove: bool = False) -> list[str]:
     """The node names of a whole run, in bringup's start order."""
-    return [*(['recorder'] if recorder else []), 'metrics', *(['world'] if world else []),
-            *(f'uav{i}' for i in uavs), 'leader']
+    return [*(['recorder'] if recorder else []), *(['foxglove'] if foxglove else []), 'metrics',
+            *(['world'] if world else []), *(f'uav{i}' for i in uavs), 'leader']
 
 
-def parse_selection(text: str, uavs: Iterable[int], world: bool, recorder: bool) -> frozenset[str]:
+def parse_selection(text: str, uavs: Iterable[int], world: bool, recorder: bool,
+                    foxglove: bool = False) -> frozenset[str]:
     """The node names SELECTION picks from the run's; InputError naming the first bad item."""
     ids = list(uavs)
-    known = run_nodes(ids, world, recorder)
+    known = run_nodes(ids, world, recorder, foxglove)
     picked: set[str] = set()
     items = [item.strip() for item in text.split(',')]
     if not text.strip() or any(not item for item in items):

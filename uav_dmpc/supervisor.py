@@ -166,20 +166,23 @@ class Bringup:
             ensure_output_dir(self.bag.parent)
         self.log_dir = ensure_output_dir(Path(ns.log_dir) if ns.log_dir else self.out / 'logs')
         # --only: this host's part of a run spread over several (None: the whole run here)
+        if ns.foxglove is not None and not 0 <= ns.foxglove <= 65535:
+            raise InputError(f'--foxglove takes a TCP port in 0..65535, got {ns.foxglove}')
         self.only = None if ns.only is None else parse_selection(ns.only, self.cfg.ids, ns.vehicles == 'world',
-                                                                  not ns.no_record)
+                                                                  not ns.no_record, ns.foxglove is not None)
         self.children: list[Child] = []
         self.excused: set[str] = set()    # children that finished their run but did not exit cleanly
         self.stop_signal: int | None = None
 
     @property
     def process_count(self) -> int:
-        others = [n for n in ('leader', 'metrics', 'recorder', 'world') if self.runs(n)]
+        others = [n for n in ('leader', 'metrics', 'recorder', 'world', 'foxglove') if self.runs(n)]
         return len(self.agent_groups()) + len(others)
 
     def runs(self, node: str) -> bool:
         """Whether this host starts ``node`` (a node of the run; every one without --only)."""
-        if node == 'recorder' and self.bag is None or node == 'world' and self.ns.vehicles != 'world':
+        if node == 'recorder' and self.bag is None or node == 'world' and self.ns.vehicles != 'world' or \
+                node == 'foxglove' and self.ns.foxglove is None:
             return False
         return self.only is None or node in self.only
 
@@ -224,7 +227,7 @@ class Bringup:
 
     def start(self) -> None:
         # the recorder and, to respawn agents from their last plans, bringup itself take every topic
-        extra = (self.bag is not None) + (self.ns.on_agent_exit == 'respawn')
+        extra = (self.bag is not None) + (self.ns.on_agent_exit == 'respawn') + (self.ns.foxglove is not None)
         common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id,
                   'vehicles': self.ns.vehicles}
         params_file = self.write_parameters()
@@ -241,6 +244,8 @@ class Bringup:
 
         if self.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
+        if self.ns.foxglove is not None:
+            spawn('foxglove', 'uav_dmpc.ros.foxglove_node', {'port': self.ns.foxglove, 'host': self.ns.foxglove_host})
         world = self.ns.vehicles == 'world'
         spawn('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(self.out.resolve()),
                                                        'ground_truth': 'true' if world else 'false'})
@@ -253,7 +258,8 @@ class Bringup:
                 group = (uavs, self.write_group_parameters(uavs, common))
                 self.children.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, self.env,
                                            self.log_dir, self.namespace, group=group))
-        expected = ['metrics', *(['recorder'] if self.bag is not None else []), *(['world'] if world else [])]
+        expected = ['metrics', *(['recorder'] if self.bag is not None else []), *(['world'] if world else []),
+                    *(['foxglove'] if self.ns.foxglove is not None else [])]
         spawn('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import add_config, add_run_length, say, tool
+from .cli import Progress, add_config, add_run_length, say, tool
 from .core.config import load_config
 from .core.errors import InputError, RunFailed
 from .core.summary import HEADLINE_METRICS
@@ -33,7 +33,15 @@ def main(ns: argparse.Namespace) -> int:
         raise InputError('need 0 <= --low < --high and --resolution > 0')
     cfg = load_config(find_config(ns.config))
     print(f'bisection of lambda in [{ns.low:g}, {ns.high:g}] for E3 = 1 over the run ({cfg.source})', flush=True)
-    best, probes = bisect(cfg, ns.low, ns.high, ns.resolution, ns.ticks, log=say)
+    progress = Progress()
+
+    def log(line: str) -> None:
+        progress.end()
+        say(line)
+    try:
+        best, probes = bisect(cfg, ns.low, ns.high, ns.resolution, ns.ticks, log=log, progress=progress.ticks)
+    finally:
+        progress.end()
     if best is None:
         raise RunFailed(f'no lambda up to {ns.high:g} keeps E3 = 1; raise --high')
     print(f'smallest lambda keeping E3 = 1: {best:g} (resolution {ns.resolution:g})')

@@ -15,11 +15,14 @@ METRIC_COLUMNS = ('velocity_consistency', 'position_matching', 'communication_eq
                   'min_inter_uav_distance', 'min_obstacle_distance')
 
 
-def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', record=None):
-    """A bringup run; it records to ``record`` (default OUT/../<name>-bag, never into the repo)."""
+def bringup(repo, out, domain, *extra, wait=True, config='config/paper.yaml', record=None, report=False):
+    """A bringup run; it records to ``record`` (default OUT/../<name>-bag, never into the repo).
+
+    No report.html unless ``report`` (bringup's default; test_view tests it): it adds ~1 s a run.
+    """
     record = record or Path(out).parent / f'{Path(out).name}-bag'
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(repo / config), '--domain-id', str(domain),
-           '--out', str(out), '--no-progress', '--record', str(record), *extra]
+           '--out', str(out), '--no-progress', '--record', str(record), *([] if report else ['--no-report']), *extra]
     proc = subprocess.Popen(cmd, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     if wait:
         try:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import SwarmConfig
-from .simulator import Simulator
+from .simulator import Simulator, TickCallback
 from .summary import HEADLINE_METRICS
 
 REFERENCE_WEIGHT = 100.0
@@ -28,9 +28,9 @@ class Probe:
         return self.min_safety >= 1.0
 
 
-def probe(cfg: SwarmConfig, weight: float, ticks: int | None = None) -> Probe:
+def probe(cfg: SwarmConfig, weight: float, ticks: int | None = None, on_tick: TickCallback | None = None) -> Probe:
     """One simulation at lambda = ``weight``: min E3 and the (min, mean) of the headline metrics."""
-    result = Simulator(cfg.with_overrides(obstacle_weight=weight, ticks=ticks)).run()
+    result = Simulator(cfg.with_overrides(obstacle_weight=weight, ticks=ticks)).run(on_tick=on_tick)
     values = list(result.metrics.values())
     stats = {name: (min(getattr(v, name) for v in values), float(np.mean([getattr(v, name) for v in values])))
              for name in HEADLINE_METRICS}
@@ -38,13 +38,19 @@ def probe(cfg: SwarmConfig, weight: float, ticks: int | None = None) -> Probe:
 
 
 def bisect(cfg: SwarmConfig, low: float, high: float, resolution: float, ticks: int | None = None,
-           log: Callable[[str], None] = print) -> tuple[float | None, dict[float, Probe]]:
-    """The smallest safe lambda in [low, high] to ``resolution``, assuming safety is monotone in lambda."""
+           log: Callable[[str], None] = print,
+           progress: Callable[[str, int], TickCallback] | None = None) -> tuple[float | None, dict[float, Probe]]:
+    """The smallest safe lambda in [low, high] to ``resolution``, assuming safety is monotone in lambda.
+
+    ``progress(label, ticks)`` gives each probe's on_tick (a tool's live progress line).
+    """
     probes: dict[float, Probe] = {}
+    total = cfg.ticks if ticks is None else ticks
 
     def run(w: float) -> Probe:
         if w not in probes:
-            probes[w] = probe(cfg, w, ticks)
+            on_tick = progress(f'probe {len(probes) + 1}, lambda {w:g}', total) if progress else None
+            probes[w] = probe(cfg, w, ticks, on_tick)
             log(f'  lambda {w:8.3f}: min E3 {probes[w].min_safety:.4f} ({"safe" if probes[w].safe else "unsafe"})')
         return probes[w]
 

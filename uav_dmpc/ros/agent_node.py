@@ -211,6 +211,12 @@ class AgentNode(SwarmNode):
                 # the leader is past tick k: this agent was respawned, or the leader itself skipped
                 self.coast_to(first, f'the leader is at tick {first}')
                 deadline_passed = False
+            newest = max(self.leader_plans)
+            if newest - self.next_tick >= self.cfg.catch_up:
+                # the leader flew on without this agent (lost, respawned): its old ticks are past for everyone;
+                # solving them one by one would keep it behind (and its vehicle off its commands) for as many ticks
+                self.coast_to(newest, f'the leader is already at tick {newest}')
+                deadline_passed = False
             world = self.world_tick()
             if world > self.next_tick:
                 # the world flew the vehicle past tick k without this agent (it was lost, or respawned)

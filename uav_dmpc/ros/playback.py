@@ -6,7 +6,7 @@ timing, on the interface's QoS.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.duration import Duration
@@ -35,15 +35,21 @@ def wait_for_subscribers(node: Node, pubs: dict[str, Publisher], timeout: float)
         rclpy.spin_once(node, timeout_sec=0.02)
 
 
-def play(pubs: dict[str, Publisher], messages: Sequence[Message], rate: float) -> int:
-    """Publish ``messages`` once at ``rate`` times the recorded speed; returns the count published."""
+def play(pubs: dict[str, Publisher], messages: Sequence[Message], rate: float,
+         also: Callable[[str, str, bytes], None] | None = None) -> int:
+    """Publish ``messages`` once at ``rate`` times the recorded speed; returns the count published.
+
+    ``also(topic, type, bytes)`` is called with each message as it goes out (the Foxglove relay).
+    """
     first = messages[0][2]
     start = time.monotonic()
-    for topic, _, stamp, raw in messages:
+    for topic, msgtype, stamp, raw in messages:
         due = start + (stamp - first) / 1e9 / rate
         while (delay := due - time.monotonic()) > 0:
             time.sleep(min(delay, 0.05))
         pubs[topic].publish(bytes(raw))
+        if also is not None:
+            also(topic, msgtype, raw)
     return len(messages)
 
 

@@ -62,7 +62,7 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
         states = {i: truth.get((tick, i), p.state) for i, p in plans_by_tick[tick].items() if i}
         if 0 in plans_by_tick[tick] and states:
             record.add_metrics(tick, evaluator.evaluate(plans_by_tick[tick][0].state, states))
-    return Run(label or Path(path).name, config, record, recorded_metrics)
+    return Run(label or Path(path).name, config, record, recorded_metrics, plans_by_tick)
 
 
 def load_run(path: str | Path, label: str | None = None) -> Run:

@@ -14,6 +14,7 @@ from ..core.config import SwarmConfig
 from ..core.errors import InputError
 from ..core.metrics import MetricsValue
 from ..core.parameters import config_from_text, config_text
+from ..core.plan import Plan
 from ..core.records import MetricsRow, RunRecord, TrajectoryRow
 from .records import METRICS_CSV, TRAJECTORIES_CSV, read_record, write_record
 
@@ -29,6 +30,7 @@ class Run:
     cfg: SwarmConfig
     record: RunRecord
     recorded_metrics: dict[int, MetricsValue] = field(default_factory=dict)
+    plans: dict[int, dict[int, Plan]] = field(default_factory=dict)   # tick -> uav -> Plan (from a bag)
 
     def trajectories(self) -> list[TrajectoryRow]:
         return self.record.sorted_trajectories()

@@ -1,0 +1,168 @@
+"""Issue 12: the live view over the Foxglove WebSocket protocol, and the interactive report in a real browser."""
+import asyncio
+import io
+import json
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from helpers.browser import find_chromium, render
+from helpers.runs import bringup
+
+from uav_dmpc.storage.bag import deserialize
+from uav_dmpc.storage.records import read_csv
+
+# foxglove-sdk's server speaks foxglove.sdk.v1 (as the Foxglove app does; foxglove_bridge the older .websocket.v1)
+SUBPROTOCOL = 'foxglove.sdk.v1'
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+async def watch_metrics(port, seconds):
+    """A plain WebSocket client of the Foxglove protocol: the channels advertised, and /swarm/metrics decoded."""
+    import websockets
+    end = time.monotonic() + seconds
+    while True:
+        try:
+            ws = await websockets.connect(f'ws://127.0.0.1:{port}', subprotocols=[SUBPROTOCOL], max_size=None)
+            break
+        except OSError:
+            if time.monotonic() > end:
+                raise
+            await asyncio.sleep(0.1)
+    channels, metrics, subscribed = {}, [], False
+    async with ws:
+        while time.monotonic() < end:
+            try:
+                raw = await asyncio.wait_for(ws.recv(), timeout=max(0.1, end - time.monotonic()))
+            except asyncio.TimeoutError:
+                break
+            except websockets.ConnectionClosed:
+                break
+            if isinstance(raw, str):
+                msg = json.loads(raw)
+                if msg.get('op') == 'advertise':
+                    for c in msg['channels']:
+                        channels[c['topic']] = c
+                if not subscribed and '/swarm/metrics' in channels:
+                    await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+                        {'id': 1, 'channelId': channels['/swarm/metrics']['id']}]}))
+                    subscribed = True
+            elif raw[0] == 1:                           # message data: op, subscription id, log time, payload
+                sub_id, _ = struct.unpack_from('<IQ', raw, 1)
+                if sub_id == 1:
+                    metrics.append(deserialize(raw[13:], 'uav_dmpc_msgs/msg/SwarmMetrics'))
+    return ws.subprotocol, channels, metrics
+
+
+def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, domain_factory):
+    pytest.importorskip('foxglove')
+    port = free_port()
+    run = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '40', '--foxglove', str(port), wait=False)
+    protocol, channels, metrics = asyncio.run(watch_metrics(port, 60))
+    stdout, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr
+    assert protocol == SUBPROTOCOL
+    expected = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics',
+                '/swarm/markers': 'visualization_msgs/msg/MarkerArray',
+                '/swarm/status': 'uav_dmpc_msgs/msg/AgentStatus', '/uav3/predicted_trajectory':
+                'uav_dmpc_msgs/msg/PredictedTrajectory', '/uav3/odom': 'nav_msgs/msg/Odometry',
+                '/uav3/cmd_accel': 'geometry_msgs/msg/AccelStamped'}
+    for topic, schema in expected.items():
+        c = channels[topic]
+        assert c['schemaName'] == schema and c['encoding'] == 'cdr' and c['schemaEncoding'] == 'ros2msg', c
+    assert 'float64 velocity_consistency' in channels['/swarm/metrics']['schema']
+    assert 'MSG: std_msgs/Header' in channels['/uav3/predicted_trajectory']['schema']   # dependencies included
+    rows = {r['tick']: r for r in read_csv(tmp_path / 'run' / 'metrics.csv')}
+    assert len(metrics) >= 20                          # the run's ticks, as they came
+    for m in metrics:
+        row = rows[int(m.tick)]
+        for field in ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety'):
+            assert getattr(m, field) == pytest.approx(row[field], abs=1e-12), (m.tick, field)
+    assert 'foxglove: ' not in stderr
+    assert 'served to Foxglove' in (tmp_path / 'run' / 'logs' / 'foxglove.log').read_text()
+
+
+def test_the_shipped_foxglove_layout_is_the_generated_one(repo):
+    pytest.importorskip('foxglove')
+    from uav_dmpc.ros.foxglove import layout
+    shipped = json.loads((repo / 'config' / 'foxglove_layout.json').read_text())
+    assert shipped == layout()
+    text = json.dumps(shipped)
+    for needed in ('/swarm/markers', '/swarm/metrics.velocity_consistency', '/swarm/metrics.safety',
+                   '/swarm/status'):
+        assert needed in text
+
+
+PROBE = '''(() => {
+  if (document.body.dataset.drawn !== 'all') return null;
+  return [...document.querySelectorAll('.js-plotly-plot')].map(p => {
+    const r = p.getBoundingClientRect();
+    return {id: p.id, traces: p.data.length, frames: (p._transitionData._frames || []).length,
+            paths: p.querySelectorAll('.scatterlayer path.js-line').length,
+            canvases: p.querySelectorAll('canvas').length,
+            box: [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height]};
+  });
+})()'''
+
+
+def test_report_renders_in_headless_chromium(repo, tmp_path, domain_factory):
+    # how fast it opens is measured by bench/report_load.py (speed lives in the benches, not in tests)
+    pytest.importorskip('plotly')
+    chromium = find_chromium()
+    if chromium is None:
+        pytest.skip('no chromium on this machine (Debian: apt-get install chromium; .ci/run installs it)')
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', report=True)
+    assert code == 0, stderr
+    page = tmp_path / 'run' / 'report.html'
+    assert f'  report: {page}' in stdout
+    assert page.stat().st_size < 10e6
+    _, errors, plots, png = render(chromium, page.as_uri(), PROBE, timeout=120)
+    (tmp_path / 'report.png').write_bytes(png)
+    assert not errors, errors
+    assert plots is not None, 'the page did not finish drawing its figures'
+    by_id = {p['id']: p for p in plots}
+    assert sorted(by_id) == ['margins', 'metrics', 'trajectories-0', 'trajectories-3d-0'], sorted(by_id)
+    # the paper run: the leader and 10 UAVs, 2 obstacles with two circles each, the UAVs and their horizons
+    # slider: ticks 0, 2, ..., 200 (at most reporting.MAX_FRAMES = 200 positions, the last tick included)
+    for name in ('trajectories-0', 'trajectories-3d-0'):
+        assert by_id[name]['traces'] == 11 + 2 * 2 + 2 and by_id[name]['frames'] == 101, by_id[name]
+    assert by_id['trajectories-0']['paths'] >= 11
+    assert by_id['trajectories-3d-0']['canvases'] >= 1
+    assert by_id['metrics']['traces'] == 6 + 2 + 2 and by_id['metrics']['paths'] >= 8    # + distances, events
+    assert by_id['margins']['traces'] == 4 and by_id['margins']['paths'] >= 4
+    from matplotlib.image import imread
+    image = imread(io.BytesIO(png))
+    for name in ('trajectories-0', 'trajectories-3d-0'):     # drawn, not blank: many colours in its box
+        x, y, w, h = (int(v) for v in by_id[name]['box'])
+        region = image[y:y + h, x:x + w, :3]
+        assert region.size and len(np.unique(region.reshape(-1, 3).round(2), axis=0)) > 20, name
+
+
+def test_report_of_two_sources_overlays_them_and_bad_input_is_one_line(repo, tmp_path):
+    pytest.importorskip('plotly')
+    for name, weight in (('l43', '43'), ('l100', '100')):
+        subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', '60', '--lambda', weight,
+                        '--out', str(tmp_path / name), '--quiet'], cwd=repo, check=True, capture_output=True)
+    out = subprocess.run([sys.executable, '-m', 'uav_dmpc.report', str(tmp_path / 'l43'), str(tmp_path / 'l100'),
+                          '--labels', 'lambda 43', 'lambda 100', '--out', str(tmp_path / 'both.html')], cwd=repo,
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    text = (tmp_path / 'both.html').read_text()
+    assert text.count('"lambda 43"') >= 6 and text.count('"lambda 100"') >= 6   # each metric overlaid
+    assert 'no predicted horizons' in text                                    # sim folders have no plans
+    for args, words in ((['nowhere', '--out', str(tmp_path / 'x.html')], 'no such bag or folder'),
+                        ([str(tmp_path / 'l43'), '--out', str(tmp_path)], 'is a folder'),
+                        ([str(tmp_path / 'l43'), '--out', str(tmp_path / 'l43'), '--labels', 'a', 'b'],
+                         'one --labels entry per source')):
+        bad = subprocess.run([sys.executable, '-m', 'uav_dmpc.report', *args], cwd=repo, capture_output=True,
+                             text=True)
+        assert bad.returncode == 2 and words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr

@@ -17,6 +17,9 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from uav_dmpc.cli import Progress  # noqa: E402
 
 
 def rss_of(root):
@@ -71,14 +74,19 @@ def main():
     ap.add_argument('--skip-realtime', action='store_true')
     ap.add_argument('--domain-id', type=int, default=90)
     ns = ap.parse_args()
+    progress = Progress()
+    progress.update(f'--rate max, {ns.ticks} ticks ...')
     total, startup, ticking, peak, late, stdout = run(ns.ticks, 'max', ns.domain_id)
+    progress.end()
     print(f'--rate max, {ns.ticks} ticks: total {total:.2f} s, start-up {startup:.2f} s (processes + discovery), '
           f'tick 0 to tick {ns.ticks} {ticking:.2f} s ({ticking / ns.ticks * 1e3:.1f} ms per tick)')
     print('  ' + next(l for l in stdout.splitlines() if 'solve time' in l).strip())
     print('  peak RSS per process (MiB): ' + ', '.join(f'{k} {v:.0f}' for k, v in sorted(peak.items())))
     print(f'  sum {sum(peak.values()):.0f} MiB over {len(peak)} processes')
     if not ns.skip_realtime:
+        progress.update(f'real time, {ns.ticks} ticks ({ns.ticks * 0.2:g} s) ...')
         total, startup, ticking, _, late, _ = run(ns.ticks, 'realtime', ns.domain_id)
+        progress.end()
         target = ns.ticks * 0.2
         print(f'realtime, {ns.ticks} ticks: tick 0 to tick {ns.ticks} took {ticking:.3f} s for {target:.1f} s of dt '
               f'({100 * (ticking - target) / target:+.2f} %), start-up {startup:.2f} s, late plans {late}')

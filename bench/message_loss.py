@@ -16,6 +16,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.storage.records import read_csv, read_record  # noqa: E402
@@ -49,8 +50,12 @@ def main():
     ap.add_argument('--domain-id', type=int, default=84)
     ns = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
+        progress = Progress()
         for n, rate in enumerate(ns.rates):
-            print(run(rate, ns.ticks, ns.seed, ns.domain_id + n, Path(tmp) / f'p{n}'), flush=True)
+            progress.update(f'run {n + 1}/{len(ns.rates)}: {rate:.0%} of the plans lost, {ns.ticks} ticks ...')
+            line = run(rate, ns.ticks, ns.seed, ns.domain_id + n, Path(tmp) / f'p{n}')
+            progress.end()
+            print(line, flush=True)
 
 
 if __name__ == '__main__':

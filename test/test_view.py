@@ -89,6 +89,20 @@ def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, do
             assert getattr(m, field) == pytest.approx(row[field], abs=1e-12), (m.tick, field)
     assert 'foxglove: ' not in stderr
     assert 'served to Foxglove' in (tmp_path / 'run' / 'logs' / 'foxglove.log').read_text()
+    # the recorded run, watched the same way: replay --foxglove
+    port = free_port()
+    replay = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.replay', str(tmp_path / 'run-bag'), '--rate', '2',
+                               '--foxglove', str(port), '--wait-for-subscribers', '0'], cwd=repo,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _, replayed_channels, replayed = asyncio.run(watch_metrics(port, 20))
+    finally:
+        out, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    assert replayed_channels['/swarm/metrics']['schemaName'] == 'uav_dmpc_msgs/msg/SwarmMetrics'
+    assert len(replayed) >= 20 and 'Traceback' not in err
+    for m in replayed:
+        assert m.position_matching == pytest.approx(rows[int(m.tick)]['position_matching'], abs=1e-12)
 
 
 def test_the_shipped_foxglove_layout_is_the_generated_one(repo):

@@ -180,3 +180,15 @@ def test_report_of_two_sources_overlays_them_and_bad_input_is_one_line(repo, tmp
         bad = subprocess.run([sys.executable, '-m', 'uav_dmpc.report', *args], cwd=repo, capture_output=True,
                              text=True)
         assert bad.returncode == 2 and words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+
+
+def test_foxglove_on_a_port_in_use_is_refused_in_one_line_before_anything_starts(repo, tmp_path, domain_factory):
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        for value, words in ((str(port), 'cannot serve there (Address already in use)'),
+                             ('70000', 'a TCP port in 0..65535')):
+            code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--foxglove', value)
+            assert code == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
+            assert not (tmp_path / 'run').exists()      # refused before the run folder or any process

@@ -94,6 +94,20 @@ class Child:
         return '\n'.join(f'    {line}' for line in text[-lines:])
 
 
+def check_port(host: str, port: int) -> None:
+    """--foxglove: InputError now, before any process starts, if ``host:port`` cannot be served."""
+    import socket
+    if not 0 <= port <= 65535:
+        raise InputError(f'--foxglove takes a TCP port in 0..65535, got {port}')
+    try:
+        with socket.socket(socket.AF_INET6 if ':' in host else socket.AF_INET) as s:
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            s.bind((host, port))
+    except OSError as exc:
+        raise InputError(f'--foxglove {port} --foxglove-host {host}: cannot serve there ({exc.strerror or exc})') \
+            from None
+
+
 def parse_run_id(text: str) -> int:
     """--run-id: an integer in 1..2**63-1, decimal or 0x hex."""
     try:
@@ -139,6 +153,8 @@ class Bringup:
         if ns.drop_rate and ns.rate == 'max':
             # at --rate max a tick waits for every neighbour plan: a lost one is waited for, not extrapolated
             raise InputError('--drop-rate needs --rate realtime (at --rate max a lost plan stalls the tick)')
+        if ns.foxglove is not None:
+            check_port(ns.foxglove_host, ns.foxglove)
         if ns.only is not None and ns.run_id is None:
             raise InputError('--only starts a part of a run: give every host the same --run-id (e.g. --run-id '
                              f'{secrets.randbits(63) or 1:#x}) so their nodes take each other\'s messages')
@@ -166,8 +182,6 @@ class Bringup:
             ensure_output_dir(self.bag.parent)
         self.log_dir = ensure_output_dir(Path(ns.log_dir) if ns.log_dir else self.out / 'logs')
         # --only: this host's part of a run spread over several (None: the whole run here)
-        if ns.foxglove is not None and not 0 <= ns.foxglove <= 65535:
-            raise InputError(f'--foxglove takes a TCP port in 0..65535, got {ns.foxglove}')
         self.only = None if ns.only is None else parse_selection(ns.only, self.cfg.ids, ns.vehicles == 'world',
                                                                   not ns.no_record, ns.foxglove is not None)
         self.children: list[Child] = []

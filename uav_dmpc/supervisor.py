@@ -36,8 +36,9 @@ from .storage.share import find_config
 
 EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is killed (DDS shutdown hang)
 # s to look for another run in the same domain and namespace before starting: discovery of a live
-# run takes ~0.17 s here (fast-discovery profile); only a start with nothing else there waits it all
-DISCOVERY_WINDOW = 0.75
+# run takes ~0.17 s here (fast-discovery profile: a new participant is answered at once); 0.5 s is 3x that,
+# and only a start with nothing else there waits it all (the run id still keeps two runs apart)
+DISCOVERY_WINDOW = 0.5
 AGENT_MODULE = 'uav_dmpc.ros.agent_node'
 GROUP_MODULE = 'uav_dmpc.ros.agent_group'
 MAX_RESPAWNS = 3   # per agent: one that keeps dying is lost, not restarted forever

@@ -188,3 +188,22 @@ def test_one_run_over_two_hosts_equals_the_single_host_run(repo, tmp_path, domai
     assert 'this host ran uav6, uav7, uav8, uav9, uav10' in out_b
     for host in ('a', 'b'):
         assert (tmp_path / host / 'config.yaml').is_file() and (tmp_path / host / 'params.yaml').is_file()
+
+
+def test_the_relayed_leader_estimate_comes_from_the_plan_a_tick_is_solved_from():
+    from uav_dmpc.core.neighbours import NeighbourBook
+    from uav_dmpc.core.scheme import LeaderEstimate
+    leader = np.array([0.0, 0.0, 2.0, 3.0, 0.0, 0.0])
+    book = NeighbourBook({2: np.zeros(6)}, 0.2, 5)
+    plan = np.zeros((6, 6))
+    book.receive(2, 3, plan, LeaderEstimate(3, leader))
+    book.receive(2, 4, plan, LeaderEstimate(4, leader + 1))    # a neighbour already a tick ahead
+    assert book.leader_estimate(2, 4).tick == 3               # tick 4 is solved from the tick-3 plan
+    assert book.leader_estimate(2, 5).tick == 4
+    assert not book.leader_estimate(2, 3).known
+    held = LeaderEstimate(3, leader)
+    predicted = held.prediction(5, 5, 0.2)                    # flown on with u = 0 from tick 3 to 5, then 5 more
+    assert predicted.shape == (6, 6)
+    assert predicted[0, 0] == pytest.approx(2 * 0.2 * 3.0) and predicted[5, 0] == pytest.approx(7 * 0.2 * 3.0)
+    assert LeaderEstimate().fresher(held) is held and held.fresher(LeaderEstimate(2, leader)) is held
+    assert held.fresher(LeaderEstimate(4, leader)).tick == 4

@@ -26,8 +26,12 @@ def free_port():
         return s.getsockname()[1]
 
 
-async def watch_metrics(port, seconds):
-    """A plain WebSocket client of the Foxglove protocol: the channels advertised, and /swarm/metrics decoded."""
+TYPES = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics', '/uav3/predicted_trajectory':
+         'uav_dmpc_msgs/msg/PredictedTrajectory'}
+
+
+async def watch(port, seconds, topics=('/swarm/metrics',)):
+    """A plain WebSocket client of the Foxglove protocol: the channels advertised, and ``topics`` decoded."""
     import websockets
     end = time.monotonic() + seconds
     while True:
@@ -38,37 +42,49 @@ async def watch_metrics(port, seconds):
             if time.monotonic() > end:
                 raise
             await asyncio.sleep(0.1)
-    channels, metrics, subscribed = {}, [], False
+    channels, got, subscribed = {}, {t: [] for t in topics}, {}
     async with ws:
         while time.monotonic() < end:
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=max(0.1, end - time.monotonic()))
-            except asyncio.TimeoutError:
-                break
-            except websockets.ConnectionClosed:
+            except (asyncio.TimeoutError, websockets.ConnectionClosed):
                 break
             if isinstance(raw, str):
                 msg = json.loads(raw)
                 if msg.get('op') == 'advertise':
                     for c in msg['channels']:
                         channels[c['topic']] = c
-                if not subscribed and '/swarm/metrics' in channels:
+                wanted = [t for t in topics if t in channels and t not in subscribed.values()]
+                for t in wanted:
+                    subscribed[len(subscribed) + 1] = t
+                if wanted:
                     await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                        {'id': 1, 'channelId': channels['/swarm/metrics']['id']}]}))
-                    subscribed = True
+                        {'id': n, 'channelId': channels[t]['id']} for n, t in subscribed.items() if t in wanted]}))
             elif raw[0] == 1:                           # message data: op, subscription id, log time, payload
                 sub_id, _ = struct.unpack_from('<IQ', raw, 1)
-                if sub_id == 1:
-                    metrics.append(deserialize(raw[13:], 'uav_dmpc_msgs/msg/SwarmMetrics'))
-    return ws.subprotocol, channels, metrics
+                if sub_id in subscribed:
+                    topic = subscribed[sub_id]
+                    got[topic].append(deserialize(raw[13:], TYPES[topic]))
+    return ws.subprotocol, channels, got
 
 
 def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, domain_factory):
+    # with a hostile publisher on /uav3 (tests/helpers/hostile.py): the view shows what the nodes take
     pytest.importorskip('foxglove')
-    port = free_port()
-    run = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '40', '--foxglove', str(port), wait=False)
-    protocol, channels, metrics = asyncio.run(watch_metrics(port, 60))
-    stdout, stderr = run.communicate(timeout=120)
+    import os
+    from pathlib import Path
+    port, domain = free_port(), domain_factory()
+    run = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', '--foxglove', str(port), wait=False)
+    helpers = Path(__file__).resolve().parent / 'helpers'
+    hostile = subprocess.Popen([sys.executable, str(helpers / 'hostile.py'), '6'], stdout=subprocess.PIPE, text=True,
+                               env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    try:
+        protocol, channels, got = asyncio.run(watch(port, 60, ('/swarm/metrics', '/uav3/predicted_trajectory')))
+        stdout, stderr = run.communicate(timeout=120)
+    finally:
+        hostile.kill()
+        hostile.wait()
+    metrics, plans = got['/swarm/metrics'], got['/uav3/predicted_trajectory']
     assert run.returncode == 0, stderr
     assert protocol == SUBPROTOCOL
     expected = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics',
@@ -87,15 +103,22 @@ def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, do
         row = rows[int(m.tick)]
         for field in ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety'):
             assert getattr(m, field) == pytest.approx(row[field], abs=1e-12), (m.tick, field)
-    assert 'foxglove: ' not in stderr
-    assert 'served to Foxglove' in (tmp_path / 'run' / 'logs' / 'foxglove.log').read_text()
+    run_id = int(stdout.split('run id ')[1].split(',')[0], 16)
+    assert len(plans) >= 20 and {p.run_id for p in plans} == {run_id} and {p.uav_id for p in plans} == {3}
+    assert len({p.tick for p in plans}) == len(plans) and all(len(p.positions) == 6 for p in plans)
+    done = next(line for line in (tmp_path / 'run' / 'logs' / 'foxglove.log').read_text().splitlines()
+                if 'done:' in line)
+    assert 'served to Foxglove' in done
+    for kind in ('shape', 'uav_id', 'not-finite', 'tick', 'dt', 'run_id', 'leader_tick'):   # the hostile kinds
+        assert kind in done, done
     # the recorded run, watched the same way: replay --foxglove
     port = free_port()
     replay = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.replay', str(tmp_path / 'run-bag'), '--rate', '2',
                                '--foxglove', str(port), '--wait-for-subscribers', '0'], cwd=repo,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        _, replayed_channels, replayed = asyncio.run(watch_metrics(port, 20))
+        _, replayed_channels, replayed = asyncio.run(watch(port, 20))
+        replayed = replayed['/swarm/metrics']
     finally:
         out, err = replay.communicate(timeout=60)
     assert replay.returncode == 0, err

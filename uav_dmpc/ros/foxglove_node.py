@@ -1,7 +1,10 @@
 """The live view: every topic of a run served to the Foxglove app (bringup --foxglove [PORT]).
 
 Raw subscriptions to the run's topics, their bytes relayed as they come (ros.foxglove), like
-foxglove_bridge on a full ROS install. It is a node of the run: tick 0 waits until it has
+foxglove_bridge on a full ROS install, except that what the nodes would drop is not shown:
+plans must pass the checks every node applies (ros.validation), metrics and status must carry
+this run's id; the drops are counted and reported. (Markers, odometry and commands carry no
+run id and go through as they are.) It is a node of the run: tick 0 waits until it has
 matched the run's topics, so a viewer sees the run from its first tick. It stops a second
 after the last tick's metrics, as the recorder does.
 """
@@ -12,7 +15,7 @@ from collections.abc import Callable
 
 from rclpy.serialization import deserialize_message
 
-from uav_dmpc_msgs.msg import AgentStatus, SwarmMetrics
+from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
 
 from . import interface
 from .foxglove import DEFAULT_HOST, DEFAULT_PORT, FoxgloveRelay
@@ -33,6 +36,9 @@ class FoxgloveNode(SwarmNode):
         topics = interface.run_topics(self.cfg.ids)
         vehicle = set(interface.vehicle_topics(self.cfg.ids))
         self.metrics_topic = self.resolve_topic_name(interface.METRICS.name)
+        self.plan_topics = {self.resolve_topic_name(interface.trajectory(i).name): i for i in (0, *self.cfg.ids)}
+        self.status_topic = self.resolve_topic_name(interface.STATUS.name)
+        self.shown: set[tuple[str, int]] = set()     # (plan topic, tick) already relayed
         for topic in topics:
             name = self.resolve_topic_name(topic.name)
             self.relay.channel(name, topic.type_name)      # advertised now: a viewer sees every topic at once
@@ -41,15 +47,34 @@ class FoxgloveNode(SwarmNode):
                 self.expect(sub, 1)
         self.start_heartbeat()
 
+    def shows(self, topic: str, data: bytes) -> bool:
+        """Whether a message is this run's and valid, as the nodes judge it (drops counted)."""
+        try:
+            if topic in self.plan_topics:
+                msg = deserialize_message(data, PredictedTrajectory)
+                key = (topic, int(msg.tick))
+                if not self.plan_ok(msg, self.plan_topics[topic], (0, self.cfg.ticks), duplicate=key in self.shown):
+                    return False
+                self.shown.add(key)
+                return True
+            if topic in (self.metrics_topic, self.status_topic):
+                cls = SwarmMetrics if topic == self.metrics_topic else AgentStatus
+                return self.of_this_run(deserialize_message(data, cls), topic)
+        except Exception as exc:   # noqa: BLE001 - bytes that are not of the topic's type at all
+            self.drop(topic, f'not a message of the topic\'s type ({exc})')
+            return False
+        return True
+
     def _callback(self, topic: str, msgtype: str) -> Callable[[bytes], None]:
         def on_message(data: bytes) -> None:
+            if not self.shows(topic, data):
+                return
             self.relay.log(topic, msgtype, data, time.time_ns())
             if topic != self.metrics_topic or self.finished:
                 return
             if self.state != AgentStatus.STATE_RUNNING:
                 self.publish_status(AgentStatus.STATE_RUNNING)
-            msg = deserialize_message(data, SwarmMetrics)
-            if int(msg.run_id) == self.run_id and int(msg.tick) >= self.cfg.ticks:
+            if int(deserialize_message(data, SwarmMetrics).tick) >= self.cfg.ticks:
                 self.create_timer(GRACE, self.done)
         return on_message
 

@@ -8,7 +8,6 @@
     python bench/distributed_run.py [--ticks 150] [--skip-realtime]
 """
 import argparse
-import os
 import re
 import subprocess
 import sys
@@ -18,32 +17,11 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from proc_tree import Peaks  # noqa: E402
 
 from uav_dmpc.cli import Progress  # noqa: E402
-
-
-def rss_of(root):
-    """{name: RSS MiB} of process ``root`` (bringup) and its children."""
-    out = {}
-    for pid in os.listdir('/proc'):
-        if not pid.isdigit():
-            continue
-        try:
-            ppid = int(Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[1])
-            if int(pid) != root and ppid != root:
-                continue
-            cmd = Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode()
-            status = Path(f'/proc/{pid}/status').read_text()
-        except OSError:
-            continue
-        found = re.search(r'VmRSS:\s+(\d+)', status)
-        if not found:     # a zombie has no memory left
-            continue
-        rss = int(found.group(1)) / 1024
-        m = re.search(r'__node:=(\S+)', cmd)
-        name = m.group(1) if m else ('bringup' if 'uav_dmpc.bringup' in cmd else f'pid {pid}')
-        out[name] = rss
-    return out
 
 
 def run(ticks, rate, domain):
@@ -52,11 +30,11 @@ def run(ticks, rate, domain):
            '--ticks', str(ticks), '--out', str(out), '--no-progress', '--domain-id', str(domain)]
     start = time.monotonic()
     proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    peak = {}
+    peaks = Peaks()
     while proc.poll() is None:
-        for name, rss in rss_of(proc.pid).items():
-            peak[name] = max(peak.get(name, 0.0), rss)
+        peaks.update(proc.pid)
         time.sleep(0.1)
+    peak = peaks.by_name(peaks.rss)
     stdout, stderr = proc.communicate()
     total = time.monotonic() - start
     if proc.returncode != 0:

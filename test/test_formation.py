@@ -1,6 +1,7 @@
 """Formations and graphs generated for any M (core.formation), through the configuration."""
 import numpy as np
 import pytest
+from helpers.chains import fly, v_chain
 
 from uav_dmpc.core import formation
 from uav_dmpc.core.config import load_config
@@ -72,25 +73,11 @@ def test_generation_errors_name_the_key(tmp_path, repo):
         load_config(both)
 
 
-def chain_run(repo, tmp_path, count):
-    """The V of Table 1 with ``count`` UAVs (config/scenarios/v25.yaml's shape), 200 s, in-process."""
-    from uav_dmpc.core.simulator import Simulator
-    path = tmp_path / f'v{count}.yaml'
-    path.write_text(f'include: {repo / "config" / "scenarios" / "v25.yaml"}\n'
-                    f'formation: {{shape: v, count: {count}, spacing: 5, initial_height: 1.8, '
-                    f'initial_velocity: [2.5, 0, 0]}}\n')
-    result = Simulator(load_config(path)).run()
-    last = max(result.plans)
-    jumps = max(float(np.abs(result.plans[k][i].applied_input - result.plans[k - 1][i].applied_input).max())
-                for k in range(last - 50, last + 1) for i in result.plans[k] if i)
-    return result.metrics[last], jumps
-
-
 def test_the_papers_scheme_converges_on_a_16_uav_chain_and_chatters_on_25(repo, tmp_path):
     # issue 11: the published scheme (synchronous updates against assumed neighbour trajectories)
     # goes unstable on long chains; this pins the threshold the stabilised scheme must remove
-    m16, jumps16 = chain_run(repo, tmp_path, 16)
+    m16, jumps16, _, _ = fly(v_chain(repo, tmp_path, 16))
     assert m16.velocity_consistency > 0.999 and jumps16 < 0.05
-    m25, jumps25 = chain_run(repo, tmp_path, 25)
+    m25, jumps25, _, _ = fly(v_chain(repo, tmp_path, 25))
     assert jumps25 == pytest.approx(3.0)           # period-2 chatter between the +-1.5 m/s^2 limits
     assert m25.velocity_consistency < 0.6

@@ -6,34 +6,13 @@ import sys
 
 import numpy as np
 import pytest
+from helpers.chains import fly, v_chain
 from helpers.runs import assert_same_run, bringup, simulate
 
 from uav_dmpc.core.checks import check_rows
 from uav_dmpc.core.config import load_config
 from uav_dmpc.core.simulator import Simulator
 from uav_dmpc.core.stability import analyse
-
-
-def v_chain(repo, tmp_path, count, graph='chain', scheme='paper', duration=200.0):
-    """The V of Table 1 with ``count`` UAVs (config/scenarios/v25.yaml), one graph, one scheme."""
-    path = tmp_path / f'v{count}-{graph}-{scheme}.yaml'
-    path.write_text(f'include: {repo / "config" / "scenarios" / "v25.yaml"}\n'
-                    f'run: {{duration: {duration}}}\n'
-                    f'formation: {{shape: v, count: {count}, spacing: 5, initial_height: 1.8, '
-                    f'initial_velocity: [2.5, 0, 0]}}\n'
-                    f'topology: {{generate: {graph}, k: 2}}\nmpc: {{scheme: {scheme}}}\n')
-    return load_config(path)
-
-
-def fly(cfg):
-    """The in-process run: final metrics, the largest input jump of the last 50 ticks, the checks."""
-    result = Simulator(cfg).run()
-    last = max(result.plans)
-    jumps = max(float(np.abs(result.plans[k][i].applied_input - result.plans[k - 1][i].applied_input).max())
-                for k in range(last - 50, last + 1) for i in result.plans[k] if i)
-    settled = [k for k in result.metrics if all(result.metrics[t].position_matching >= 0.999
-                                                for t in range(k, last + 1))]
-    return result.metrics[last], jumps, min(settled, default=None), check_rows(cfg, result.record.trajectories)
 
 
 def stability_tool(repo, *args):

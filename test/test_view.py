@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from helpers.browser import find_chromium, render
+from helpers.browser import find_chromium, free_port, render
 from helpers.runs import bringup
 
 from uav_dmpc.storage.bag import deserialize
@@ -18,12 +18,6 @@ from uav_dmpc.storage.records import read_csv
 
 # foxglove-sdk's server speaks foxglove.sdk.v1 (as the Foxglove app does; foxglove_bridge the older .websocket.v1)
 SUBPROTOCOL = 'foxglove.sdk.v1'
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(('127.0.0.1', 0))
-        return s.getsockname()[1]
 
 
 TYPES = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics', '/uav3/predicted_trajectory':

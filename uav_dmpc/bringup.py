@@ -120,14 +120,10 @@ def main(ns: argparse.Namespace) -> int:
 def write_run_report(b: Bringup) -> None:
     """OUT/report.html; a run that flew is not failed by its report (a warning says why there is none)."""
     from .core.errors import UavDmpcError
-    from .reporting import write_report
-    from .ros.recorded import load_bag
-    from .storage.bag import is_bag
+    from .reporting import with_plans, write_report
     from .storage.runs import load_folder
     try:
-        run = load_folder(b.out, b.out.name)
-        if b.bag is not None and is_bag(b.bag):
-            run.plans.update(load_bag(b.bag).plans)
+        run = with_plans(load_folder(b.out, b.out.name), b.bag)
         path = write_report([run], b.out / 'report.html', f'uav_dmpc run {b.out.name}')
         print(f'  report: {path}')
     except (UavDmpcError, OSError, ImportError) as exc:

@@ -83,6 +83,11 @@ class Progress:
             print(f'\r{"":<150}\r', end='', file=sys.stderr, flush=True)
             self.shown = False
 
+    def say(self, line: str) -> None:
+        """``say(line)`` of a tool, the live line cleared first (a log callback of the libraries)."""
+        self.end()
+        say(line)
+
 
 def signal_exit_code(exc: KeyboardInterrupt) -> int:
     """128 + N for the signal that stopped the tool (Ctrl-C is SIGINT, 2)."""

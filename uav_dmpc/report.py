@@ -37,7 +37,8 @@ def main(ns: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise InputError(f'--out {out}: the folder {out.parent} does not exist')
     labels = ns.labels or [None] * len(ns.sources)
-    runs = [with_plans(load_run(s, label), s) for s, label in zip(ns.sources, labels, strict=True)]
+    # a run folder of bringup holds its bag in OUT/bag: the plans (horizons, late plans) come from there
+    runs = [with_plans(load_run(s, label), Path(s) / 'bag') for s, label in zip(ns.sources, labels, strict=True)]
     path = write_report(runs, out, ns.title)
     say(f'{path} ({path.stat().st_size / 1e6:.1f} MB): {", ".join(r.label for r in runs)}')
     return 0

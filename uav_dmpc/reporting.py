@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .core.checks import CONSTRAINTS, tick_margins
 from .core.parameters import config_text
 from .core.summary import format_summary
 from .storage.bag import is_bag
@@ -28,7 +29,6 @@ METRIC_PANELS = (('velocity_consistency', 'E1,1 velocity consistency (15)'),
                  ('safety', 'E3 safety (21)'),
                  ('velocity_alignment_baseline', 'velocity alignment, comparison (23)'),
                  ('position_matching_baseline', 'position matching, comparison (24)'))
-MARGINS = ('speed (14c)', 'height (14d)', 'input (14e)', 'inter-UAV (14f)')
 DASHES = ('solid', 'dash', 'dot', 'dashdot', 'longdash')
 RUN_COLOURS = ('#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#8c564b')   # one per source, every panel
 
@@ -83,27 +83,8 @@ def avoidance_windows(run: Run) -> list[tuple[float, float]]:
 
 def margins(run: Run) -> dict[str, tuple[list[float], list[float]]]:
     """Per constraint of (14c)-(14f): t and the smallest margin over the UAVs at t (< 0: violated)."""
-    cfg, lim = run.cfg, run.cfg.limits
-    by_tick: dict[int, list[Any]] = {}
-    for r in run.trajectories():
-        by_tick.setdefault(r.tick, []).append(r)
-    out: dict[str, tuple[list[float], list[float]]] = {k: ([], []) for k in MARGINS}
-    for tick in sorted(by_tick):
-        rows = [r for r in by_tick[tick] if r.uav]
-        if not rows:
-            continue
-        t = rows[0].t
-        speed = min(min(np.linalg.norm(r.velocity) - lim.speed_min, lim.speed_max - np.linalg.norm(r.velocity))
-                    for r in rows)
-        height = min(min(r.pz - lim.height_min, lim.height_max - r.pz) for r in rows)
-        inputs = min(min(min(c - lim.input_min, lim.input_max - c) for c in (r.ux, r.uy, r.uz)) for r in rows)
-        pos = {r.uav: r.position for r in rows}
-        pairs = [float(np.linalg.norm(pos[i] - pos[j])) for i, j in cfg.graph.edges if i in pos and j in pos]
-        values = (speed, height, inputs, (min(pairs) - cfg.safety.inter_uav_distance) if pairs else np.nan)
-        for key, value in zip(MARGINS, values, strict=True):
-            out[key][0].append(t)
-            out[key][1].append(float(value))
-    return out
+    ticks = tick_margins(run.cfg, run.trajectories()).values()
+    return {k: ([t for t, _ in ticks], [m[k] for _, m in ticks]) for k in CONSTRAINTS}
 
 
 def events(run: Run) -> dict[str, tuple[list[float], list[int]]]:
@@ -243,12 +224,11 @@ def metrics_figure(runs: Sequence[Run]) -> Any:
                                      legendgroup=run.label, showlegend=True,
                                      marker={'symbol': 'x' if label.startswith('fallback') else 'circle-open',
                                              'size': 8, 'color': style['color']}), row=4, col=2)
-    if runs:
-        for t0, t1 in avoidance_windows(runs[0]):
-            fig.add_vrect(x0=t0, x1=t1, fillcolor='#ff9896', opacity=0.2, line_width=0, row='all', col='all')
+    windows = avoidance_windows(runs[0]) if runs else []
+    for t0, t1 in windows:
+        fig.add_vrect(x0=t0, x1=t1, fillcolor='#ff9896', opacity=0.2, line_width=0, row='all', col='all')
     fig.update_layout(height=900, title='Cooperative capability over time'
-                      + (f' (shaded: a UAV of {runs[0].label} within d_det of an obstacle)' if runs and
-                         avoidance_windows(runs[0]) else ''))
+                      + (f' (shaded: a UAV of {runs[0].label} within d_det of an obstacle)' if windows else ''))
     fig.update_xaxes(title_text='t (s)', row=4)
     return fig
 
@@ -257,7 +237,7 @@ def margins_figure(runs: Sequence[Run]) -> Any:
     """The smallest margin of each constraint (14c)-(14f) over the UAVs against time."""
     go = _go()
     from plotly.subplots import make_subplots
-    fig = make_subplots(rows=2, cols=2, subplot_titles=[f'{k} margin' for k in MARGINS], shared_xaxes=True)
+    fig = make_subplots(rows=2, cols=2, subplot_titles=[f'{k} margin' for k in CONSTRAINTS], shared_xaxes=True)
     for n, run in enumerate(runs):
         for p, (t, values) in enumerate(margins(run).values()):
             fig.add_trace(go.Scatter(x=t, y=values, mode='lines', name=run.label, legendgroup=run.label,
@@ -269,10 +249,9 @@ def margins_figure(runs: Sequence[Run]) -> Any:
     return fig
 
 
-def with_plans(run: Run, source: str | Path) -> Run:
-    """The run with the plans of the bag in its folder (bringup writes OUT/bag), if it has none yet."""
-    bag = Path(source) / 'bag'
-    if run.plans or not is_bag(bag):
+def with_plans(run: Run, bag: str | Path | None) -> Run:
+    """The run with the plans (predicted horizons, late neighbours) of ``bag``, if it has none and that is a bag."""
+    if run.plans or bag is None or not is_bag(bag):
         return run
     from .ros.recorded import load_bag
     run.plans.update(load_bag(bag).plans)
@@ -318,23 +297,19 @@ def render(runs: Sequence[Run], title: str) -> str:
     figures += [('metrics', metrics_figure(runs)), ('margins', margins_figure(runs))]
     figures += [(f'trajectories-3d-{n}', trajectory_figure(r, three_d=True)) for n, r in enumerate(runs)]
 
-    def place(name: str) -> str:
-        height = next(f for i, f in figures if i == name).layout.height
-        return f'<div id="{name}" style="height:{height}px">drawing ...</div>'
+    places = [f'<div id="{name}" style="height:{fig.layout.height}px">drawing ...</div>' for name, fig in figures]
     n = len(runs)
     summaries = ''.join(
         f'<h2>{html.escape(r.label)}</h2><pre>{html.escape(format_summary(r.cfg, r.record, r.label))}</pre>'
         f'<details><summary>configuration (as flown)</summary><pre>{html.escape(config_text(r.cfg))}</pre></details>'
         for r in runs)
-    # '</' cannot end the script element early: JSON allows its slash escaped
     data = ''.join(f'<script type="application/json" id="{name}-data">{_script_safe(fig.to_json())}</script>'
                    for name, fig in figures)
     return (f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
             f'<script type="text/javascript">{get_plotlyjs()}</script>'
             '<style>body{font-family:sans-serif;margin:1em 2em}pre{background:#f6f6f6;padding:.6em;'
             'overflow-x:auto}</style></head><body>'
-            f'<h1>{html.escape(title)}</h1>{"".join(place(name) for name, _ in figures[:n + 2])}'
-            f'<h1>In 3D</h1>{"".join(place(name) for name, _ in figures[n + 2:])}'
+            f'<h1>{html.escape(title)}</h1>{"".join(places[:n + 2])}<h1>In 3D</h1>{"".join(places[n + 2:])}'
             f'<h1>Summaries</h1>{summaries}{data}'
             f'{DRAW.format(names=json.dumps([name for name, _ in figures]), config=json.dumps(CONFIG))}</body></html>')
 

@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .cli import Progress, say, tool
+from .cli import Progress, tool
 from .reproduction import REPO, write_report
 from .storage.runs import ensure_output_dir
 
@@ -26,12 +26,8 @@ def build(ap: argparse.ArgumentParser) -> None:
 def main(ns: argparse.Namespace) -> int:
     out = ensure_output_dir(Path(ns.out))
     progress = Progress()
-
-    def log(line: str) -> None:
-        progress.end()
-        say(line)
     try:
-        path = write_report(out, ns.skip_distributed, log=log, progress=progress.ticks)
+        path = write_report(out, ns.skip_distributed, log=progress.say, progress=progress.ticks)
     finally:
         progress.end()
     print(f'wrote {path} and {len(list((out / "figures").glob("*.png")))} figures')

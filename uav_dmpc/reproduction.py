@@ -33,12 +33,11 @@ SCEN = REPO / 'config' / 'scenarios'
 STATE_FIELDS = ('px', 'py', 'pz', 'vx', 'vy', 'vz')
 Log = Callable[[str], None]
 ProgressFor = Callable[[str, int], TickCallback]    # (label, ticks) -> a simulation's on_tick
-_progress: ProgressFor | None = None                # set by write_report for the runs of one study
 
 
-def simulate(path: Path, label: str, weight: float | None = None) -> Run:
+def simulate(path: Path, label: str, weight: float | None = None, progress: ProgressFor | None = None) -> Run:
     cfg = load_config(path).with_overrides(obstacle_weight=weight)
-    result = Simulator(cfg).run(on_tick=_progress(label, cfg.ticks) if _progress else None)
+    result = Simulator(cfg).run(on_tick=progress(label, cfg.ticks) if progress else None)
     return Run(label, cfg, result.record)
 
 
@@ -150,20 +149,20 @@ class Study:
     distributed: tuple[float | None, list[str]]   # largest state difference bringup vs sim, and a note
 
 
-def run_study(skip_distributed: bool, log: Log = print) -> Study:
+def run_study(skip_distributed: bool, log: Log = print, progress: ProgressFor | None = None) -> Study:
     log('simulating Section 5.1 ...')
-    free = simulate(SCEN / 'no_obstacles.yaml', 'no obstacles')
-    obst = simulate(REPO / 'config' / 'paper.yaml', 'with obstacles')
+    free = simulate(SCEN / 'no_obstacles.yaml', 'no obstacles', progress=progress)
+    obst = simulate(REPO / 'config' / 'paper.yaml', 'with obstacles', progress=progress)
     log('simulating Section 5.2 ...')
     scenarios = [Run('scenario 1', obst.cfg, obst.record)]
-    scenarios += [simulate(SCEN / f'scenario{n}.yaml', f'scenario {n}') for n in (2, 3, 4)]
+    scenarios += [simulate(SCEN / f'scenario{n}.yaml', f'scenario {n}', progress=progress) for n in (2, 3, 4)]
     log('bisection of lambda (Section 5.3) ...')
-    tuned, _ = bisect(obst.cfg, 0.0, 100.0, 1.0, log=log, progress=_progress)
+    tuned, _ = bisect(obst.cfg, 0.0, 100.0, 1.0, log=log, progress=progress)
     if tuned is None:
         raise RunFailed('no lambda up to 100 keeps E3 = 1 on the paper scenario')
-    lambdas = [simulate(REPO / 'config' / 'paper.yaml', f'lambda = {w:g}', w) for w in (42, 43, 100)]
+    lambdas = [simulate(REPO / 'config' / 'paper.yaml', f'lambda = {w:g}', w, progress) for w in (42, 43, 100)]
     if tuned not in (42, 43, 100):
-        lambdas.append(simulate(REPO / 'config' / 'paper.yaml', f'lambda = {tuned:g} (tuned)', tuned))
+        lambdas.append(simulate(REPO / 'config' / 'paper.yaml', f'lambda = {tuned:g} (tuned)', tuned, progress))
     distributed: tuple[float | None, list[str]] = (None, ['skipped']) if skip_distributed else \
         distributed_check(REPO / 'config' / 'paper.yaml', obst.cfg.ticks)
     return Study(free, obst, scenarios, lambdas, tuned, distributed)
@@ -291,13 +290,8 @@ def write_report(out: Path, skip_distributed: bool = False, log: Log = print,
 
     ``progress(label, ticks)`` gives each simulation's on_tick (the tool's live line).
     """
-    global _progress
     (out / 'figures').mkdir(parents=True, exist_ok=True)
-    _progress = progress
-    try:
-        st = run_study(skip_distributed, log)
-    finally:
-        _progress = None
+    st = run_study(skip_distributed, log, progress)
     lines = introduction(st) + section_5_1(st, out) + section_5_2(st, out) + section_5_3(st, out) + \
         distributed_section(st) + reports_section(st, out, log)
     path = out / 'reproduction.md'

@@ -9,24 +9,22 @@ against the run's nodes and the READY handshake (over DDS) checks the whole.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 from .core.errors import InputError
 
 _RANGE = re.compile(r'uav(\d+)(?:-(?:uav)?(\d+))?$')
 
 
-def run_nodes(uavs: Iterable[int], world: bool, recorder: bool, foxglove: bool = False) -> list[str]:
+def run_node_names(uavs: Iterable[int], world: bool, recorder: bool, foxglove: bool) -> list[str]:
     """The node names of a whole run, in bringup's start order."""
     return [*(['recorder'] if recorder else []), *(['foxglove'] if foxglove else []), 'metrics',
             *(['world'] if world else []), *(f'uav{i}' for i in uavs), 'leader']
 
 
-def parse_selection(text: str, uavs: Iterable[int], world: bool, recorder: bool,
-                    foxglove: bool = False) -> frozenset[str]:
-    """The node names SELECTION picks from the run's; InputError naming the first bad item."""
-    ids = list(uavs)
-    known = run_nodes(ids, world, recorder, foxglove)
+def parse_selection(text: str, known: Sequence[str]) -> frozenset[str]:
+    """The node names SELECTION picks from ``known`` (run_node_names); InputError naming the first bad item."""
+    ids = [int(n[3:]) for n in known if n.startswith('uav')]
     picked: set[str] = set()
     items = [item.strip() for item in text.split(',')]
     if not text.strip() or any(not item for item in items):

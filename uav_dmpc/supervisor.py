@@ -30,7 +30,7 @@ from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
 from .ros.environment import SUPERVISOR_PID, dds_environment
 from .ros.interface import check_namespace
-from .selection import parse_selection
+from .selection import parse_selection, run_node_names
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
 from .storage.share import find_config
 
@@ -182,24 +182,21 @@ class Bringup:
         if self.bag is not None:
             ensure_output_dir(self.bag.parent)
         self.log_dir = ensure_output_dir(Path(ns.log_dir) if ns.log_dir else self.out / 'logs')
+        self.nodes = run_node_names(self.cfg.ids, ns.vehicles == 'world', self.bag is not None, ns.foxglove is not None)
         # --only: this host's part of a run spread over several (None: the whole run here)
-        self.only = None if ns.only is None else parse_selection(ns.only, self.cfg.ids, ns.vehicles == 'world',
-                                                                  not ns.no_record, ns.foxglove is not None)
+        self.only = None if ns.only is None else parse_selection(ns.only, self.nodes)
         self.children: list[Child] = []
         self.excused: set[str] = set()    # children that finished their run but did not exit cleanly
         self.stop_signal: int | None = None
 
     @property
     def process_count(self) -> int:
-        others = [n for n in ('leader', 'metrics', 'recorder', 'world', 'foxglove') if self.runs(n)]
+        others = [n for n in self.nodes if not n.startswith('uav') and self.runs(n)]
         return len(self.agent_groups()) + len(others)
 
     def runs(self, node: str) -> bool:
-        """Whether this host starts ``node`` (a node of the run; every one without --only)."""
-        if node == 'recorder' and self.bag is None or node == 'world' and self.ns.vehicles != 'world' or \
-                node == 'foxglove' and self.ns.foxglove is None:
-            return False
-        return self.only is None or node in self.only
+        """Whether this host starts ``node``: a node of the run, in --only's selection if there is one."""
+        return node in self.nodes and (self.only is None or node in self.only)
 
     def agent_groups(self) -> list[tuple[int, ...]]:
         """The UAVs of each agent process: --agents-per-process consecutive ids each."""
@@ -241,8 +238,8 @@ class Bringup:
         return extra
 
     def start(self) -> None:
-        # the recorder and, to respawn agents from their last plans, bringup itself take every topic
-        extra = (self.bag is not None) + (self.ns.on_agent_exit == 'respawn') + (self.ns.foxglove is not None)
+        # the recorder, the live view and, to respawn agents from their last plans, bringup itself take every topic
+        extra = ('recorder' in self.nodes) + ('foxglove' in self.nodes) + (self.ns.on_agent_exit == 'respawn')
         common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id,
                   'vehicles': self.ns.vehicles}
         params_file = self.write_parameters()
@@ -259,13 +256,10 @@ class Bringup:
 
         if self.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(self.bag.resolve())})
-        if self.ns.foxglove is not None:
-            spawn('foxglove', 'uav_dmpc.ros.foxglove_node', {'port': self.ns.foxglove, 'host': self.ns.foxglove_host})
-        world = self.ns.vehicles == 'world'
+        spawn('foxglove', 'uav_dmpc.ros.foxglove_node', {'port': self.ns.foxglove, 'host': self.ns.foxglove_host})
         spawn('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(self.out.resolve()),
-                                                       'ground_truth': 'true' if world else 'false'})
-        if world:
-            spawn('world', 'uav_dmpc.ros.world_node', {})
+                                                       'ground_truth': 'true' if 'world' in self.nodes else 'false'})
+        spawn('world', 'uav_dmpc.ros.world_node', {})
         for uavs in self.agent_groups():
             if len(uavs) == 1:
                 spawn(f'uav{uavs[0]}', AGENT_MODULE, self.agent_parameters(uavs[0]))
@@ -273,8 +267,7 @@ class Bringup:
                 group = (uavs, self.write_group_parameters(uavs, common))
                 self.children.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, self.env,
                                            self.log_dir, self.namespace, group=group))
-        expected = ['metrics', *(['recorder'] if self.bag is not None else []), *(['world'] if world else []),
-                    *(['foxglove'] if self.ns.foxglove is not None else [])]
+        expected = [n for n in self.nodes if n != 'leader' and not n.startswith('uav')]
         spawn('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import Progress, add_config, add_run_length, say, tool
+from .cli import Progress, add_config, add_run_length, tool
 from .core.config import load_config
 from .core.errors import InputError, RunFailed
 from .core.summary import HEADLINE_METRICS
@@ -34,12 +34,8 @@ def main(ns: argparse.Namespace) -> int:
     cfg = load_config(find_config(ns.config))
     print(f'bisection of lambda in [{ns.low:g}, {ns.high:g}] for E3 = 1 over the run ({cfg.source})', flush=True)
     progress = Progress()
-
-    def log(line: str) -> None:
-        progress.end()
-        say(line)
     try:
-        best, probes = bisect(cfg, ns.low, ns.high, ns.resolution, ns.ticks, log=log, progress=progress.ticks)
+        best, probes = bisect(cfg, ns.low, ns.high, ns.resolution, ns.ticks, log=progress.say, progress=progress.ticks)
     finally:
         progress.end()
     if best is None:

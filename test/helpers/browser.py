@@ -21,7 +21,7 @@ def find_chromium():
     return next((path for path in map(shutil.which, CANDIDATES) if path), None)
 
 
-def _free_port():
+def free_port():
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))
         return s.getsockname()[1]
@@ -105,7 +105,7 @@ async def _drive(ws_url, url, probe, width, height, timeout):
 
 
 def render(browser, url, probe, width=1400, height=3000, timeout=60.0):
-    port = _free_port()
+    port = free_port()
     with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         proc = subprocess.Popen([browser, '--headless=new', '--no-sandbox', '--disable-dev-shm-usage',
                                  '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-first-run',

@@ -23,22 +23,42 @@ class ConstraintReport:
         return all(v <= tolerance for v in self.worst.values())
 
 
+CONSTRAINTS = ('speed (14c)', 'height (14d)', 'input (14e)', 'inter-UAV (14f)')
+
+
+def tick_margins(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> dict[int, tuple[float, dict[str, float]]]:
+    """Per tick: t and the smallest margin of each of (14c)-(14f) over the tracking UAVs (< 0: violated).
+
+    The inter-UAV margin is over the pairs (14f) constrains (the graph's edges); NaN at a tick with none.
+    """
+    lim, saf = cfg.limits, cfg.safety
+    by_tick: dict[int, list[TrajectoryRow]] = defaultdict(list)
+    for r in rows:
+        if r.uav:
+            by_tick[r.tick].append(r)
+    out: dict[int, tuple[float, dict[str, float]]] = {}
+    for tick in sorted(by_tick):
+        uavs = by_tick[tick]
+        speeds = [float(np.linalg.norm([r.vx, r.vy, r.vz])) for r in uavs]
+        pos = {r.uav: np.array([r.px, r.py, r.pz]) for r in uavs}
+        pairs = [float(np.linalg.norm(pos[i] - pos[j])) for i, j in cfg.graph.edges if i in pos and j in pos]
+        out[tick] = (uavs[0].t, {
+            'speed (14c)': min(min(v - lim.speed_min, lim.speed_max - v) for v in speeds),
+            'height (14d)': min(min(r.pz - lim.height_min, lim.height_max - r.pz) for r in uavs),
+            'input (14e)': min(min(c - lim.input_min, lim.input_max - c) for r in uavs for c in (r.ux, r.uy, r.uz)),
+            'inter-UAV (14f)': min(pairs) - saf.inter_uav_distance if pairs else float('nan')})
+    return out
+
+
 def check_rows(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> ConstraintReport:
     """Check the trajectory rows of a run (the leader's rows count for distances only)."""
-    lim, saf = cfg.limits, cfg.safety
-    worst = dict.fromkeys(('speed (14c)', 'height (14d)', 'input (14e)', 'inter-UAV (14f)'), 0.0)
+    rows = list(rows)
+    margins = [m for _, m in tick_margins(cfg, rows).values()]
+    worst = {k: max(0.0, -min((m[k] for m in margins if not np.isnan(m[k])), default=0.0)) for k in CONSTRAINTS}
     by_tick: dict[int, dict[int, TrajectoryRow]] = defaultdict(dict)
-    fallbacks = 0
     for r in rows:
         by_tick[r.tick][r.uav] = r
-        if r.uav == 0:
-            continue
-        fallbacks += r.status == 'fallback'
-        speed = float(np.linalg.norm([r.vx, r.vy, r.vz]))
-        worst['speed (14c)'] = max(worst['speed (14c)'], lim.speed_min - speed, speed - lim.speed_max)
-        worst['height (14d)'] = max(worst['height (14d)'], lim.height_min - r.pz, r.pz - lim.height_max)
-        for c in (r.ux, r.uy, r.uz):
-            worst['input (14e)'] = max(worst['input (14e)'], lim.input_min - c, c - lim.input_max)
+    fallbacks = sum(r.uav != 0 and r.status == 'fallback' for r in rows)
     min_all = min_nb = min_obs = float('inf')
     for uavs in by_tick.values():
         pos = {i: np.array([r.px, r.py, r.pz]) for i, r in uavs.items()}
@@ -52,6 +72,4 @@ def check_rows(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> ConstraintRep
         for i in ids:
             if i and len(cfg.obstacles):
                 min_obs = min(min_obs, float(np.min(np.linalg.norm(cfg.obstacles - pos[i][:2], axis=1))))
-    worst['inter-UAV (14f)'] = max(0.0, saf.inter_uav_distance - min_nb)
-    worst = {k: max(v, 0.0) for k, v in worst.items()}
     return ConstraintReport(worst, min_all, min_nb, min_obs, fallbacks)

@@ -21,7 +21,7 @@ from . import formation
 from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
-from .scheme import SCHEMES
+from .scheme import scheme_problem
 
 BACKENDS = ('ipopt', 'sqp')
 PLANT_MODELS = ('ideal', 'lag')
@@ -141,8 +141,9 @@ class SwarmConfig:
         """A copy with the run-time overrides of the command-line tools."""
         out = self
         if scheme is not None:
-            if scheme not in SCHEMES:
-                raise ConfigError('--scheme', 'mpc.scheme', f'must be one of {", ".join(SCHEMES)}, got {scheme!r}')
+            problem = scheme_problem(scheme)
+            if problem:
+                raise ConfigError('--scheme', 'mpc.scheme', problem)
             out = replace(out, scheme=scheme)
         if obstacle_weight is not None:
             if not (math.isfinite(obstacle_weight) and obstacle_weight >= 0):
@@ -463,8 +464,9 @@ def _plant(r: _Reader) -> PlantModel:
 
 def _scheme(r: _Reader) -> str:
     scheme = r.get('mpc.scheme', 'paper')
-    if scheme not in SCHEMES:
-        r.fail('mpc.scheme', f'must be one of {", ".join(SCHEMES)}, got {scheme!r}')
+    problem = scheme_problem(scheme)
+    if problem:
+        r.fail('mpc.scheme', problem)
     return str(scheme)
 
 

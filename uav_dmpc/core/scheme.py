@@ -27,13 +27,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .model import system_matrices
+from .model import zero_input_prediction
 
 if TYPE_CHECKING:
     from .config import SwarmConfig
 
 SCHEMES = ('paper', 'relay')
 NO_ESTIMATE = -1   # the tick of a leader estimate not yet received
+
+
+def scheme_problem(scheme: object) -> str | None:
+    """Why ``scheme`` is not a scheme of ``SCHEMES``, or None."""
+    return None if scheme in SCHEMES else f'must be one of {", ".join(SCHEMES)}, got {scheme!r}'
 
 
 def leader_weight(cfg: SwarmConfig, uav: int) -> float:
@@ -62,11 +67,5 @@ class LeaderEstimate:
     def prediction(self, tick: int, horizon: int, dt: float) -> np.ndarray:
         """x^_r(0..Np|tick): the estimate flown on with u = 0 (eq. 1) from its tick to tick + l."""
         assert self.state is not None, 'prediction() of an unknown estimate'
-        a, _ = system_matrices(dt)
-        x = np.asarray(self.state, dtype=float)
-        for _ in range(max(tick - self.tick, 0)):
-            x = a @ x
-        out = [x]
-        for _ in range(horizon):
-            out.append(a @ out[-1])
-        return np.array(out)
+        age = max(tick - self.tick, 0)
+        return zero_input_prediction(self.state, age + horizon, dt)[age:]

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import SwarmConfig
+from .model import INPUT_DIM, STATE_DIM, prediction_matrices
 from .scheme import leader_weight
 
 
@@ -56,8 +57,6 @@ class Stability:
 def _axis_weight(p: np.ndarray, axis: int) -> np.ndarray:
     """P_i restricted to one axis' [p, v]; raises ValueError if P_i couples the axes."""
     idx = [axis, axis + 3]
-    mask = np.zeros((6, 6), dtype=bool)
-    mask[np.ix_(idx, idx)] = True
     for other in range(3):
         if other != axis:
             o = [other, other + 3]
@@ -69,13 +68,12 @@ def _axis_weight(p: np.ndarray, axis: int) -> np.ndarray:
 def closed_loop(cfg: SwarmConfig, axis: int = 0) -> np.ndarray:
     """T of one axis: [E_i(1..Np|k)]_i = T [E_i(1..Np|k-1)]_i, UAVs in cfg.ids order, 2 Np rows each."""
     n, dt = cfg.horizon, cfg.dt
-    a = np.array([[1.0, dt], [0.0, 1.0]])
-    b = np.array([[dt * dt / 2.0], [dt]])
-    phi = np.vstack([np.linalg.matrix_power(a, l) for l in range(1, n + 1)])          # e(1..Np) from e(0)
-    gamma = np.zeros((2 * n, n))
-    for l in range(1, n + 1):
-        for j in range(l):
-            gamma[2 * (l - 1):2 * l, j:j + 1] = np.linalg.matrix_power(a, l - 1 - j) @ b
+    # eq. (14b) stacked (core.model), restricted to this axis' position and velocity, x(1..Np)
+    full_phi, full_gamma = prediction_matrices(float(dt), n)
+    rows = [l * STATE_DIM + c for l in range(1, n + 1) for c in (axis, axis + 3)]
+    phi = full_phi[np.ix_(rows, [axis, axis + 3])]                                # e(1..Np) from e(0)
+    gamma = full_gamma[np.ix_(rows, [j * INPUT_DIM + axis for j in range(n)])]     # ... from u(0..Np-1)
+    a = phi[:2]                                                                   # A of eq. (6), one axis
     w = np.eye(2 * n)
     w[-2:, -2:] = _axis_weight(np.asarray(cfg.terminal_weight, dtype=float), axis)   # eq. (11)
     # eq. (8) on a plan E(1..Np|k-1): e^(l|k) = E(l+1|k-1) for l < Np, A E(Np|k-1) for l = Np

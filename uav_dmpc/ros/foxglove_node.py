@@ -13,8 +13,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from rclpy.serialization import deserialize_message
-
 from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
 
 from . import interface
@@ -49,33 +47,32 @@ class FoxgloveNode(SwarmNode):
 
     def shows(self, topic: str, data: bytes) -> bool:
         """Whether a message is this run's and valid, as the nodes judge it (drops counted)."""
-        try:
-            if topic in self.plan_topics:
-                msg = deserialize_message(data, PredictedTrajectory)
-                key = (topic, int(msg.tick))
-                if not self.plan_ok(msg, self.plan_topics[topic], (0, self.cfg.ticks), duplicate=key in self.shown):
-                    return False
-                self.shown.add(key)
-                return True
-            if topic in (self.metrics_topic, self.status_topic):
-                cls = SwarmMetrics if topic == self.metrics_topic else AgentStatus
-                return self.of_this_run(deserialize_message(data, cls), topic)
-        except Exception as exc:   # noqa: BLE001 - bytes that are not of the topic's type at all
-            self.drop(topic, f'not a message of the topic\'s type ({exc})')
-            return False
+        if topic in self.plan_topics:
+            msg = self.decode(topic, PredictedTrajectory, data)
+            return msg is not None and self.first_of_run(topic, self.plan_topics[topic], msg, self.shown)
+        if topic == self.status_topic:
+            msg = self.decode(topic, AgentStatus, data)
+            return msg is not None and self.of_this_run(msg, topic)
+        if topic == self.metrics_topic:
+            msg = self.decode(topic, SwarmMetrics, data)
+            if msg is None or not self.of_this_run(msg, topic):
+                return False
+            self.on_metrics(int(msg.tick))
         return True
+
+    def on_metrics(self, tick: int) -> None:
+        """The run is on (RUNNING); a second after its last tick's metrics this node is done."""
+        if self.finished:
+            return
+        if self.state != AgentStatus.STATE_RUNNING:
+            self.publish_status(AgentStatus.STATE_RUNNING)
+        if tick >= self.cfg.ticks:
+            self.create_timer(GRACE, self.done)
 
     def _callback(self, topic: str, msgtype: str) -> Callable[[bytes], None]:
         def on_message(data: bytes) -> None:
-            if not self.shows(topic, data):
-                return
-            self.relay.log(topic, msgtype, data, time.time_ns())
-            if topic != self.metrics_topic or self.finished:
-                return
-            if self.state != AgentStatus.STATE_RUNNING:
-                self.publish_status(AgentStatus.STATE_RUNNING)
-            if int(deserialize_message(data, SwarmMetrics).tick) >= self.cfg.ticks:
-                self.create_timer(GRACE, self.done)
+            if self.shows(topic, data):
+                self.relay.log(topic, msgtype, data, time.time_ns())
         return on_message
 
     def done(self) -> None:

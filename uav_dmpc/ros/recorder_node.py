@@ -15,7 +15,6 @@ from typing import Any
 
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
@@ -71,17 +70,12 @@ class RecorderNode(SwarmNode):
         cls = PredictedTrajectory if topic in self.plan_topics else self.classes.get(topic)
         if cls is None:
             return True
-        try:
-            msg = deserialize_message(data, cls)
-        except Exception as exc:   # noqa: BLE001 - bytes that are not of the topic's type at all
-            self.drop(topic, f'not a {cls.__name__} ({exc})')
+        msg = self.decode(topic, cls, data)
+        if msg is None:
             return False
         if cls is PredictedTrajectory:
-            # the recorder follows no tick: the whole run's ticks are its window
-            if not self.plan_ok(msg, self.plan_topics[topic], (0, self.cfg.ticks),
-                                duplicate=(topic, int(msg.tick)) in self.taken):
+            if not self.first_of_run(topic, self.plan_topics[topic], msg, self.taken):
                 return False
-            self.taken.add((topic, int(msg.tick)))
             if topic == self.leader_topic and self.epoch_ns is None:
                 self.epoch_ns = _ns(msg.header.stamp) - int(round(msg.tick * self.cfg.dt * 1e9))
             return True

@@ -20,6 +20,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
+from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
 from uav_dmpc_msgs.msg import AgentStatus
@@ -114,6 +115,25 @@ class SwarmNode(Node):
             return True
         self.drop(self.resolve_topic_name(interface.trajectory(uav_id).name), reason)
         return False
+
+    def decode(self, topic: str, cls: Any, data: bytes) -> Any | None:
+        """The message a raw subscription received, or None (dropped, counted) if its bytes are not a ``cls``."""
+        try:
+            return deserialize_message(data, cls)
+        except Exception as exc:   # noqa: BLE001 - bytes that are not of the topic's type at all
+            self.drop(topic, f'not a {cls.__name__} ({exc})')
+            return None
+
+    def first_of_run(self, topic: str, uav_id: int, msg: Any, taken: set[tuple[str, int]]) -> bool:
+        """Whether a plan is valid at any tick of the run and the first of its (topic, tick), noted in ``taken``.
+
+        For the nodes that follow no tick (the recorder, the live view): the whole run is their window.
+        """
+        key = (topic, int(msg.tick))
+        if not self.plan_ok(msg, uav_id, (0, self.cfg.ticks), duplicate=key in taken):
+            return False
+        taken.add(key)
+        return True
 
     def of_this_run(self, msg: Any, sender: str) -> bool:
         """Whether a status or metrics message is this run's; another run's is dropped and counted."""

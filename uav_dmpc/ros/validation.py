@@ -89,8 +89,7 @@ class Drops:
 def _kind(reason: str) -> str:
     """The reason's category (its first word, or the field it is about) for the counts."""
     for kind in ('run_id', 'configuration', 'stamped', 'uav_id', 'positions', 'dt', 'finite', 'status', 'leader_tick',
-                 'tick',
-                 'duplicate'):
+                 'tick', 'duplicate'):
         if kind in reason:
             return {'positions': 'shape', 'finite': 'not-finite', 'configuration': 'config',
                     'stamped': 'stamp'}.get(kind, kind)

@@ -9,17 +9,15 @@
 """
 import argparse
 import re
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from proc_tree import Peaks  # noqa: E402
+from proc_tree import watch  # noqa: E402
 
 from uav_dmpc.cli import Progress  # noqa: E402
 
@@ -28,17 +26,10 @@ def run(ticks, rate, domain):
     out = Path(tempfile.mkdtemp(prefix=f'bench-{rate}-'))
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(REPO / 'config' / 'paper.yaml'), '--rate', rate,
            '--ticks', str(ticks), '--out', str(out), '--no-progress', '--domain-id', str(domain)]
-    start = time.monotonic()
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    peaks = Peaks()
-    while proc.poll() is None:
-        peaks.update(proc.pid)
-        time.sleep(0.1)
+    code, stdout, stderr, peaks, total = watch(cmd, REPO)
     peak = peaks.by_name(peaks.rss)
-    stdout, stderr = proc.communicate()
-    total = time.monotonic() - start
-    if proc.returncode != 0:
-        raise SystemExit(f'bringup failed ({proc.returncode}):\n{stderr}')
+    if code != 0:
+        raise SystemExit(f'bringup failed ({code}):\n{stderr}')
     m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s, ticks ([\d.]+) s', stdout)
     late = sum(int(x) for x in re.findall(r'(\d+) late plans', ''.join(
         p.read_text() for p in (out / 'logs').glob('uav*.log'))))

@@ -1,6 +1,8 @@
 """What the benches sample of a running bringup: every process of its tree, its RSS and CPU time."""
 import os
 import re
+import subprocess
+import time
 from pathlib import Path
 
 TICKS_PER_S = os.sysconf('SC_CLK_TCK')
@@ -51,3 +53,15 @@ class Peaks:
 
     def by_name(self, values):
         return {self.names[pid]: v for pid, v in values.items()}
+
+
+def watch(cmd, cwd, env=None, interval=0.1):
+    """Run ``cmd`` to its end, sampling its process tree: (return code, stdout, stderr, Peaks, wall s)."""
+    start = time.monotonic()
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    peaks = Peaks()
+    while proc.poll() is None:
+        peaks.update(proc.pid)
+        time.sleep(interval)
+    stdout, stderr = proc.communicate()
+    return proc.returncode, stdout, stderr, peaks, time.monotonic() - start

@@ -12,17 +12,15 @@ in-process simulator's time per tick on the same ticks.
 """
 import argparse
 import re
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from proc_tree import Peaks  # noqa: E402
+from proc_tree import watch  # noqa: E402
 
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
@@ -42,16 +40,9 @@ def bringup(cfg_path, count, ticks, rate, per_process, domain):
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(cfg_path), '--rate', rate, '--ticks', str(ticks),
            '--out', str(out), '--no-progress', '--no-record', '--domain-id', str(domain),
            '--agents-per-process', str(per_process)]
-    start = time.monotonic()
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    peaks = Peaks()
-    while proc.poll() is None:
-        peaks.update(proc.pid)
-        time.sleep(0.1)
-    stdout, stderr = proc.communicate()
-    wall = time.monotonic() - start
-    if proc.returncode not in (0, 3):
-        raise SystemExit(f'bringup of {count} UAVs ({rate}) failed ({proc.returncode}):\n{stderr[-3000:]}')
+    code, stdout, stderr, peaks, wall = watch(cmd, REPO)
+    if code not in (0, 3):
+        raise SystemExit(f'bringup of {count} UAVs ({rate}) failed ({code}):\n{stderr[-3000:]}')
     m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s', stdout)
     pacing = re.search(r'ticks 0\.\.\d+ published over ([\d.]+) s', stdout)
     logs = ''.join(p.read_text(errors='replace') for p in (out / 'logs').glob('*.log') if 'leader' not in p.name)
@@ -59,7 +50,7 @@ def bringup(cfg_path, count, ticks, rate, per_process, domain):
     coasted = sum(int(x) for x in re.findall(r'(\d+) ticks flown on the previous plan', logs))
     processes = int(re.search(r'bringup: (\d+) processes', stdout).group(1))
     return {'wall': wall, 'startup': float(m.group(1)), 'ticking': float(pacing.group(1)), 'late': late,
-            'coasted': coasted, 'rss': sum(peaks.rss.values()), 'processes': processes, 'code': proc.returncode}
+            'coasted': coasted, 'rss': sum(peaks.rss.values()), 'processes': processes, 'code': code}
 
 
 def simulator_per_tick(cfg_path, ticks):

@@ -27,7 +27,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from proc_tree import Peaks  # noqa: E402
+from proc_tree import watch  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from uav_dmpc.cli import Progress  # noqa: E402
@@ -134,14 +134,9 @@ def run(ticks, executor, per_process, domain):
            '--ticks', str(ticks), '--out', str(out), '--no-progress', '--no-record', '--domain-id', str(domain),
            '--agents-per-process', str(per_process)]
     env = {**os.environ, 'UAV_DMPC_EXECUTOR': executor}
-    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    peaks = Peaks()
-    while proc.poll() is None:
-        peaks.update(proc.pid)
-        time.sleep(0.05)
-    stdout, stderr = proc.communicate()
-    if proc.returncode != 0:
-        raise SystemExit(f'bringup failed ({proc.returncode}):\n{stderr[-3000:]}')
+    code, stdout, stderr, peaks, _ = watch(cmd, REPO, env, interval=0.05)
+    if code != 0:
+        raise SystemExit(f'bringup failed ({code}):\n{stderr[-3000:]}')
     cpu = defaultdict(float)
     for name, seconds in peaks.by_name(peaks.cpu).items():
         cpu['agents' if name.startswith(('uav', 'agents')) else name] += seconds

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.procs import read_line, reap, start_helper
 from helpers.runs import (
     assert_bag_opens,
     assert_same_run,
@@ -220,21 +221,21 @@ def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tm
     # UAV 5's plan, tick 10**9, the wrong dt (what used to crash agents or stall the metrics),
     # a valid plan of another run (what a stale publisher or a replayed bag sends), and a leader
     # state for the relay scheme from 1000 ticks ahead (it would stay the 'freshest' for good).
-    # UAV 3's 50 ms per solve stretches the 60 ticks to ~4 s: time for every node to discover the
-    # publisher, and the tick barrier keeps the result the simulator's.
-    domain = domain_factory()
+    # The publisher is up before bringup starts (it knows the run id in advance), so the run's
+    # nodes discover it as they discover each other; UAV 3's 50 ms per solve stretches the 60
+    # ticks to >= 3 s, and the tick barrier keeps the result the simulator's.
+    domain, run_id = domain_factory(), 0x5EED0001
     helpers = Path(__file__).resolve().parent / 'helpers'
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    hostile = subprocess.Popen([sys.executable, str(helpers / 'hostile.py'), '5'], env=env, stdout=subprocess.PIPE,
-                               text=True)
-    run = bringup(repo, tmp_path / 'run', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
-                  wait=False)
+    hostile = start_helper([sys.executable, str(helpers / 'hostile.py'), '5', hex(run_id)], 'PUBLISHING',
+                           dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     try:
-        assert hostile.stdout.readline().strip() == 'READY'   # uav1, uav5, leader, metrics, recorder subscribed
+        run = bringup(repo, tmp_path / 'run', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
+                      '--run-id', hex(run_id), wait=False)
         stdout, stderr = run.communicate(timeout=300)
+        # uav1, uav5, the leader, the metrics and the recorder matched it while the run flew
+        read_line(hostile, 10, expect='MATCHED')
     finally:
-        hostile.kill()
-        hostile.wait()
+        reap(hostile)
         stop(run)
     assert run.returncode == 0, stderr
     assert 'Traceback' not in stderr
@@ -245,7 +246,7 @@ def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tm
     line = next(x for x in dropped.splitlines() if x.startswith('    metrics:'))
     for kind in ('shape', 'uav_id', 'not-finite', 'tick', 'dt', 'run_id', 'leader_tick'):
         assert kind in line, line
-    run_id = int(re.search(r'run id (0x[0-9a-f]+)', stdout).group(1), 16)
+    assert int(re.search(r'run id (0x[0-9a-f]+)', stdout).group(1), 16) == run_id
     from uav_dmpc.storage.bag import deserialize, read_bag
     plans = [deserialize(raw, t) for _, t, _, raw in read_bag(tmp_path / 'run-bag', {'/uav3/predicted_trajectory'})]
     assert len(plans) == 61 and {p.uav_id for p in plans} == {3} and sorted(p.tick for p in plans) == list(range(61))
@@ -253,29 +254,36 @@ def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tm
 
 
 def test_a_bag_replayed_onto_a_live_swarm_is_dropped_and_changes_nothing(repo, tmp_path, sim60, domain_factory):
-    # run A's bag (real time, 12 s) played into run B on the same domain and namespace: every
-    # message is A's, valid in all else, for B's ticks; B must take none of them (run id)
+    # run A's bag (real time, 12 s) played in a loop into run B on the same domain and namespace:
+    # every message is A's, valid in all else, for B's ticks; B must take none of them (run id).
+    # The replay plays before B starts and loops until B has ended, so it overlaps the whole of B
+    # however slow the machine is. It leaves out A's /swarm/status and /swarm/config: on them B
+    # would see a live run in its namespace and refuse to start (test_two_runs_on_one_domain...).
     domain = domain_factory()
     code, _, stderr = bringup(repo, tmp_path / 'a', domain, '--ticks', '60')
     assert code == 0, stderr
-    run = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
-                  wait=False)
-    wait_for_tick0(tmp_path / 'b', run, poll=0.05)
+    from uav_dmpc.storage.bag import deserialize, read_bag
+    topics = sorted({t for t, *_ in read_bag(tmp_path / 'a-bag')} - {'/swarm/status', '/swarm/config'})
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    replay = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.replay', str(tmp_path / 'a-bag')], cwd=repo, env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    replay = start_helper([sys.executable, '-m', 'uav_dmpc.replay', str(tmp_path / 'a-bag'), '--loop',
+                           '--wait-for-subscribers', '0', '--topics', *topics], 'playing ', env, cwd=repo,
+                          stderr=subprocess.PIPE, text=True)
     try:
+        run = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
+                      wait=False)
         stdout, stderr = run.communicate(timeout=300)
     finally:
         replay.send_signal(signal.SIGINT)
-        replay.communicate(timeout=30)
+        try:
+            replay.communicate(timeout=30)
+        finally:
+            reap(replay)
         stop(run)
     assert run.returncode == 0, stderr
     assert_same_run(sim60, tmp_path / 'b')        # nothing of A in B's trajectories.csv or metrics.csv
     dropped = stdout[stdout.index('  invalid messages dropped: by '):]
     assert 'run_id' in dropped and 'recorder: dropped' in dropped, dropped
     run_id = int(re.search(r'run id (0x[0-9a-f]+)', stdout).group(1), 16)
-    from uav_dmpc.storage.bag import deserialize, read_bag
     ids = {deserialize(raw, t).run_id for topic, t, _, raw in read_bag(tmp_path / 'b-bag')
            if t.startswith('uav_dmpc_msgs/')}
     assert ids == {run_id}
@@ -290,7 +298,7 @@ def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_f
     pids = [p for p in live_children(tag) if p != proc.pid]
     assert len(pids) == 14                       # leader, 10 agents, world, metrics, recorder
     proc.kill()
-    proc.wait()
+    proc.wait(timeout=30)
     killed = time.monotonic()
     while any(os.path.exists(f'/proc/{p}') and not Path(f'/proc/{p}/stat').read_text().split()[2] == 'Z'
               for p in pids):
@@ -527,14 +535,16 @@ def test_external_vehicles_that_do_not_import_the_package_fly_scenario_1_safely(
     helper = Path(__file__).resolve().parent / 'helpers' / 'external_vehicles.py'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                FASTRTPS_DEFAULT_PROFILES_FILE=str(repo / 'config' / 'fastdds.xml'))
-    vehicles = subprocess.Popen([sys.executable, str(helper), str(repo / 'config' / 'paper.yaml')], env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    vehicles = start_helper([sys.executable, str(helper), str(repo / 'config' / 'paper.yaml')], 'READY', env,
+                            stderr=subprocess.PIPE, text=True)
     try:
-        assert vehicles.stdout.readline().strip() == 'READY'
         code, stdout, stderr = bringup(repo, tmp_path / 'run', domain, '--vehicles', 'external', '--ticks', '120')
     finally:
         vehicles.send_signal(signal.SIGINT)
-        vehicles.communicate(timeout=30)
+        try:
+            vehicles.communicate(timeout=30)
+        finally:
+            reap(vehicles)
     assert code == 0, stderr
     assert 'world' not in {p.stem for p in (tmp_path / 'run' / 'logs').glob('*.log')}   # no built-in world
     cfg = load_config(repo / 'config' / 'paper.yaml')

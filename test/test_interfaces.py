@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 from helpers.echo_types import sample_messages
+from helpers.procs import reap, start_helper
 
 from uav_dmpc.ros.introspection import message_to_dict as message_to_ordereddict
 
@@ -22,14 +23,13 @@ def test_interface_module_imports_in_a_clean_interpreter(repo):
 
 def test_messages_arrive_field_for_field_in_another_process():
     env = dict(os.environ, PYTHONPATH=os.path.dirname(__file__) + os.pathsep + os.environ.get('PYTHONPATH', ''))
-    sub = subprocess.Popen([sys.executable, HELPER, 'sub'], env=env, stdout=subprocess.PIPE, text=True)
+    sub = start_helper([sys.executable, HELPER, 'sub'], 'READY', env, text=True)
     try:
-        assert sub.stdout.readline().strip() == 'READY'
         pub = subprocess.run([sys.executable, HELPER, 'pub'], env=env, timeout=60, capture_output=True, text=True)
         assert pub.returncode == 0, pub.stderr
         out, _ = sub.communicate(timeout=60)
     finally:
-        sub.kill()
+        reap(sub)
     got = json.loads(out.strip().splitlines()[-1])
     traj, metrics = sample_messages()
     expected_traj = json.loads(json.dumps(message_to_ordereddict(traj), default=str))

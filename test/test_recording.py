@@ -12,6 +12,7 @@ import textwrap
 
 import pytest
 from helpers.domains import allocate_domain_id
+from helpers.procs import reap, start_helper
 from helpers.runs import STATE_COLUMNS, bringup, simulate
 
 from uav_dmpc.storage.records import read_csv
@@ -85,18 +86,17 @@ def test_replay_republishes_the_recorded_bytes(repo, recorded, domain_factory):
         expected[topic].append(hashlib.sha256(bytes(raw)).hexdigest())
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_factory()),
                PYTHONPATH=HELPERS + os.pathsep + os.environ.get('PYTHONPATH', ''))
-    sink = subprocess.Popen([sys.executable, os.path.join(HELPERS, 'raw_sink.py'),
-                             str(sum(map(len, expected.values())))] + [f'{t}={m}' for t, m in topics.items()],
-                            env=env, stdout=subprocess.PIPE, text=True)
+    sink = start_helper([sys.executable, os.path.join(HELPERS, 'raw_sink.py'),
+                         str(sum(map(len, expected.values())))] + [f'{t}={m}' for t, m in topics.items()],
+                        'READY', env, text=True)
     try:
-        assert sink.stdout.readline().strip() == 'READY'
         replay = subprocess.run([sys.executable, '-m', 'uav_dmpc.replay', str(recorded / 'bag'), '--rate', '20',
                                  '--topics', *topics, '--wait-for-subscribers', '20'],
                                 cwd=repo, env=env, capture_output=True, text=True, timeout=120)
         assert replay.returncode == 0, replay.stderr
         out, _ = sink.communicate(timeout=120)
     finally:
-        sink.kill()
+        reap(sink)
     assert json.loads(out.strip().splitlines()[-1]) == expected
 
 

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 from helpers.browser import find_chromium, free_port, render
+from helpers.procs import reap, start_helper
 from helpers.runs import bringup
 
 from uav_dmpc.storage.bag import deserialize
@@ -67,17 +68,17 @@ def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, do
     pytest.importorskip('foxglove')
     import os
     from pathlib import Path
-    port, domain = free_port(), domain_factory()
-    run = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', '--foxglove', str(port), wait=False)
+    port, domain, run_id = free_port(), domain_factory(), 0x5EED0002
     helpers = Path(__file__).resolve().parent / 'helpers'
-    hostile = subprocess.Popen([sys.executable, str(helpers / 'hostile.py'), '6'], stdout=subprocess.PIPE, text=True,
-                               env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    hostile = start_helper([sys.executable, str(helpers / 'hostile.py'), '6', hex(run_id)], 'PUBLISHING',
+                           dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     try:
+        run = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', '--foxglove', str(port),
+                      '--run-id', hex(run_id), wait=False)
         protocol, channels, got = asyncio.run(watch(port, 60, ('/swarm/metrics', '/uav3/predicted_trajectory')))
         stdout, stderr = run.communicate(timeout=120)
     finally:
-        hostile.kill()
-        hostile.wait()
+        reap(hostile)
     metrics, plans = got['/swarm/metrics'], got['/uav3/predicted_trajectory']
     assert run.returncode == 0, stderr
     assert protocol == SUBPROTOCOL
@@ -97,7 +98,7 @@ def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, do
         row = rows[int(m.tick)]
         for field in ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety'):
             assert getattr(m, field) == pytest.approx(row[field], abs=1e-12), (m.tick, field)
-    run_id = int(stdout.split('run id ')[1].split(',')[0], 16)
+    assert int(stdout.split('run id ')[1].split(',')[0], 16) == run_id
     assert len(plans) >= 20 and {p.run_id for p in plans} == {run_id} and {p.uav_id for p in plans} == {3}
     assert len({p.tick for p in plans}) == len(plans) and all(len(p.positions) == 6 for p in plans)
     done = next(line for line in (tmp_path / 'run' / 'logs' / 'foxglove.log').read_text().splitlines()

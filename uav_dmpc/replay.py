@@ -59,6 +59,8 @@ def main(ns: argparse.Namespace) -> int:
     try:
         pubs = publishers(node, messages)
         wait_for_subscribers(node, pubs, ns.wait_for_subscribers)
+        # said before the first message goes out: a script (or a test) can start what it disturbs after this line
+        print(f'playing {len(messages)} messages on {len(pubs)} topics{" in a loop" if ns.loop else ""}', flush=True)
         count = play(pubs, messages, ns.rate, also)
         while ns.loop:
             count += play(pubs, messages, ns.rate, also)

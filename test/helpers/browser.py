@@ -116,4 +116,4 @@ def render(browser, url, probe, width=1400, height=3000, timeout=60.0):
             return asyncio.run(_drive(_page_socket(port, timeout), url, probe, width, height, timeout))
         finally:
             proc.kill()
-            proc.wait()
+            proc.wait(timeout=30)

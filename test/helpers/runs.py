@@ -52,7 +52,7 @@ def stop(proc, timeout=30):
             proc.communicate(timeout=timeout)
         except subprocess.TimeoutExpired:
             proc.kill()
-            proc.communicate()
+            proc.communicate(timeout=30)
 
 
 def simulate(repo, out, ticks, config='config/paper.yaml'):

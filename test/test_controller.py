@@ -85,13 +85,24 @@ def test_failed_solve_flies_the_shifted_previous_plan(cfg):
     assert np.isfinite(second.cost)
 
 
-def test_infeasible_problem_never_returns_nan_or_unsafe_input(cfg):
+@pytest.mark.parametrize('mode', ['hard', 'soft'])
+def test_infeasible_problem_never_returns_nan_or_unsafe_input(cfg, mode):
+    cfg = replace(cfg, constraints=replace(cfg.constraints, mode=mode))
     agent = TrackingAgent(cfg, 3)
     leader, assumed = neighbour_inputs(cfg, agent)
-    # a neighbour 'assumed' to sit on UAV 3 for the whole horizon: (14f) cannot hold
+    # the neighbours 'assumed' 0.3 m beside UAV 3 for the whole horizon: (14f) cannot hold
     own = rollout(agent.state, np.zeros((cfg.horizon, 3)), cfg.dt)
-    assumed = {j: own.copy() for j in assumed}
+    beside = own + np.array([0.0, 0.3, 0.0, 0.0, 0.0, 0.0])
+    assumed = {j: beside.copy() for j in assumed}
     plan = agent.plan(0, leader, assumed)
-    assert plan.status == 'fallback'
     assert np.all(np.isfinite(plan.inputs)) and np.all(np.isfinite(plan.states))
     assert np.all(plan.inputs >= cfg.limits.input_min) and np.all(plan.inputs <= cfg.limits.input_max)
+    if mode == 'hard':
+        assert plan.status == 'fallback'
+    else:   # always an answer: the best it can do, and the slack it needed, never silent
+        assert plan.status == 'ok', plan.solver_status
+        speed, height, inter_uav, obstacle = plan.slack
+        assert 0 < inter_uav <= cfg.safety.inter_uav_distance and max(speed, height, obstacle) < 1e-9
+        # it moves away from where the neighbours are assumed to be: the gap opens over the horizon
+        gaps = np.linalg.norm(plan.states[1:, :3] - beside[1:, :3], axis=1)
+        assert gaps[0] > 0.3 and np.all(np.diff(gaps) > 0), gaps

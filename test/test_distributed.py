@@ -527,38 +527,48 @@ def test_twenty_stops_at_random_moments_are_twenty_clean_stops(repo, tmp_path, d
                 assert reader.message_count >= 0
 
 
-def test_external_vehicles_that_do_not_import_the_package_fly_scenario_1_safely(repo, tmp_path, domain_factory):
+def test_external_vehicles_in_flight_are_engaged_from_where_they_are(repo, tmp_path, domain_factory):
+    # vehicles that are not uav_dmpc's (the helper imports none of it), in the air before the swarm
+    # starts: config/scenarios/engage.yaml hovers the tracking UAVs (below the speed band), UAV 3
+    # 2.06 m from an obstacle (inside d_o,saf) and UAV 5 at 2.9 m (above the height band), while
+    # UAV 0 flies on at 3 m/s; tick 0 takes them wherever they are by then (issue 16, item 3)
     from uav_dmpc.core.checks import check_rows
     from uav_dmpc.core.config import load_config
     from uav_dmpc.storage.records import read_record
-    domain = domain_factory()
+    domain, config = domain_factory(), repo / 'config' / 'scenarios' / 'engage.yaml'
     helper = Path(__file__).resolve().parent / 'helpers' / 'external_vehicles.py'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                FASTRTPS_DEFAULT_PROFILES_FILE=str(repo / 'config' / 'fastdds.xml'))
-    vehicles = start_helper([sys.executable, str(helper), str(repo / 'config' / 'paper.yaml')], 'READY', env,
-                            stderr=subprocess.PIPE, text=True)
+    vehicles = start_helper([sys.executable, str(helper), str(config)], 'READY', env, stderr=subprocess.PIPE,
+                            text=True)
     try:
-        code, stdout, stderr = bringup(repo, tmp_path / 'run', domain, '--vehicles', 'external', '--ticks', '120')
+        code, stdout, stderr = bringup(repo, tmp_path / 'run', domain, '--vehicles', 'external', '--ticks', '120',
+                                       config=str(config.relative_to(repo)))
     finally:
         vehicles.send_signal(signal.SIGINT)
         try:
             vehicles.communicate(timeout=30)
         finally:
             reap(vehicles)
-    assert code == 0, stderr
+    assert code == 0, stderr                                        # no UAV lost (that would be exit 3)
     assert 'world' not in {p.stem for p in (tmp_path / 'run' / 'logs').glob('*.log')}   # no built-in world
-    cfg = load_config(repo / 'config' / 'paper.yaml')
+    cfg = load_config(config)
     rows = read_record(tmp_path / 'run', cfg.dt).trajectories
     assert {(r.tick, r.uav) for r in rows} == {(k, u) for k in range(121) for u in range(11)}
-    report = check_rows(cfg, [r for r in rows if r.uav])
+    start = {r.uav: r for r in rows if r.tick == 0}
+    assert np.hypot(start[3].px - 25, start[3].py - 11) < cfg.safety.obstacle_distance and start[5].pz > 2.5
+    assert max(np.hypot(r.vx, r.vy) for r in start.values() if r.uav) < 0.05          # hovering at tick 0
     # the vehicles hold each command from when it arrives, a few ms after its tick, until the next:
-    # the speed limit (14c) holds to u_max times that jitter (50 ms allowed), the rest exactly
+    # from tick 10 on the bands hold to 0.1 (m/s, m), the distances to d_c,saf and d_o,saf
+    report = check_rows(cfg, [r for r in rows if r.uav and r.tick >= 10])
     worst = dict(report.worst)
-    assert worst.pop('speed (14c)') <= cfg.limits.input_max * 0.05, report.worst
-    assert max(worst.values()) <= 1e-6, report.worst
-    assert report.min_obstacle > cfg.safety.obstacle_distance and report.min_inter_uav > cfg.safety.inter_uav_distance
-    assert all(m['safety'] == 1.0 for m in read_csv(tmp_path / 'run' / 'metrics.csv'))
+    assert worst['speed (14c)'] <= 0.1 and worst['height (14d)'] <= 0.1 and worst['input (14e)'] <= 1e-6, worst
+    assert report.min_obstacle >= cfg.safety.obstacle_distance and report.min_inter_uav >= \
+        cfg.safety.inter_uav_distance, (report.min_obstacle, report.min_inter_uav)
+    assert not [r for r in rows if r.uav and r.tick >= 10 and r.status != 'ok']      # no fallback after tick 10
     assert max(r.px for r in rows if r.uav == 1) > 55 + 5        # past the second obstacle
+    # the slack the first ticks used is in the record and the summary, never silent
+    assert max(r.slack_speed for r in rows if r.tick == 0) > 0.5 and 'UAV-ticks with slack' in stdout
     # the bag holds the vehicles' odometry and the agents' commands, both ways of the loop
     from uav_dmpc.storage.bag import read_bag
     topics = {t for t, *_ in read_bag(tmp_path / 'run-bag', {'/uav3/odom', '/uav3/cmd_accel'})}

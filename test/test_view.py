@@ -162,7 +162,7 @@ def test_report_renders_in_headless_chromium(repo, tmp_path, domain_factory):
     assert not errors, errors
     assert plots is not None, 'the page did not finish drawing its figures'
     by_id = {p['id']: p for p in plots}
-    assert sorted(by_id) == ['margins', 'metrics', 'trajectories-0', 'trajectories-3d-0'], sorted(by_id)
+    assert sorted(by_id) == ['margins', 'metrics', 'slack', 'trajectories-0', 'trajectories-3d-0'], sorted(by_id)
     # the paper run: the leader and 10 UAVs, 2 obstacles with two circles each, the UAVs and their horizons
     # slider: ticks 0, 2, ..., 200 (at most reporting.MAX_FRAMES = 200 positions, the last tick included)
     for name in ('trajectories-0', 'trajectories-3d-0'):
@@ -171,6 +171,7 @@ def test_report_renders_in_headless_chromium(repo, tmp_path, domain_factory):
     assert by_id['trajectories-3d-0']['canvases'] >= 1
     assert by_id['metrics']['traces'] == 6 + 2 + 2 and by_id['metrics']['paths'] >= 8    # + distances, events
     assert by_id['margins']['traces'] == 4 and by_id['margins']['paths'] >= 4
+    assert by_id['slack']['traces'] == 4 and by_id['slack']['paths'] >= 4
     from matplotlib.image import imread
     image = imread(io.BytesIO(png))
     for name in ('trajectories-0', 'trajectories-3d-0'):     # drawn, not blank: many colours in its box

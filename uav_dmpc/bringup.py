@@ -11,7 +11,7 @@ import argparse
 import signal
 import sys
 
-from .cli import add_config, add_lambda, add_run_length, add_scheme, tool
+from .cli import add_config, add_engage, add_lambda, add_run_length, add_scheme, tool
 from .core.errors import EXIT_DEGRADED
 from .core.summary import format_summary
 from .storage.records import read_record
@@ -27,6 +27,7 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_run_length(ap)
     add_lambda(ap)
     add_scheme(ap)
+    add_engage(ap)
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
     ap.add_argument('--namespace', default='/', metavar='NS',
                     help='ROS namespace of the run: its topics are /NS/uav{i}/..., /NS/swarm/... (default /); '

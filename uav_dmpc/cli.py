@@ -130,6 +130,32 @@ def add_scheme(ap: argparse.ArgumentParser) -> None:
                     help='the DMPC scheme, paper or relay (default: mpc.scheme of the configuration)')
 
 
+def add_engage(ap: argparse.ArgumentParser) -> None:
+    """--initial-state and --constraints: where the vehicles are at tick 0, and how the local problem takes it."""
+    ap.add_argument('--initial-state', action='append', default=[], metavar='ID=PX,PY,PZ,VX,VY,VZ',
+                    help='UAV ID starts at this state x_i(0) (m, m/s), whatever the bands say; repeatable')
+    ap.add_argument('--constraints', choices=('soft', 'hard'), default=None,
+                    help='the state and safety constraints: soft (always a solution) or hard (the paper\'s '
+                         'problem); default: mpc.constraints of the configuration')
+
+
+def initial_states(values: Sequence[str]) -> dict[int, list[float]]:
+    """The --initial-state arguments as {uav id: [px, py, pz, vx, vy, vz]}; InputError if malformed."""
+    out: dict[int, list[float]] = {}
+    for text in values:
+        uav, sep, numbers = text.partition('=')
+        try:
+            state = [float(x) for x in numbers.split(',')]
+            uav_id = int(uav)
+        except ValueError:
+            state, uav_id = [], -1
+        if not sep or len(state) != 6 or uav_id < 1:
+            raise InputError(f'--initial-state takes ID=PX,PY,PZ,VX,VY,VZ (a tracking UAV id >= 1 and 6 numbers), '
+                             f'got {text!r}')
+        out[uav_id] = state
+    return out
+
+
 def positive(name: str, value: float) -> float:
     if not value > 0:
         raise InputError(f'{name} must be > 0, got {value:g}')

@@ -93,7 +93,7 @@ def evaluate(path: str | Path, cfg: SwarmConfig, pattern: str = DEFAULT_PATTERN,
             px, py, pz, vx, vy, vz = (float(v) for v in x)
             ux, uy, uz = (float(v) for v in u)
             record.trajectories.append(TrajectoryRow(k, k * cfg.dt, i, px, py, pz, vx, vy, vz, ux, uy, uz,
-                                                     'observed', 0.0))
+                                                     'observed'))
         tracking = {i: x for i, x in states.items() if i}
         if 0 in states and tracking:
             record.add_metrics(k, evaluator.evaluate(states[0], tracking))

@@ -4,7 +4,8 @@ Per run: the swarm's top-down and 3D trajectories with the obstacles and their d
 circles, each with a time slider that moves every UAV and its predicted horizon (from the plans
 of a bag; a folder without its bag has no horizons). For all runs overlaid: the four metrics and the
 comparison metrics against time, with the obstacle-avoidance windows shaded; the margins of
-(14c)-(14f); the fallback and late-plan events. Then each run's summary and configuration.
+(14c)-(14f) and the slack the plans used (soft constraints); the fallback and late-plan events. Then
+each run's summary and configuration.
 """
 from __future__ import annotations
 
@@ -16,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from .core.checks import CONSTRAINTS, tick_margins
+from .core.config import SLACK_KINDS
 from .core.parameters import config_text
-from .core.summary import format_summary
+from .core.summary import SLACK_UNITS, format_summary
 from .storage.bag import is_bag
 from .storage.runs import Run
 
@@ -249,6 +251,28 @@ def margins_figure(runs: Sequence[Run]) -> Any:
     return fig
 
 
+def slack_figure(runs: Sequence[Run]) -> Any:
+    """The largest slack of each constraint kind over the UAVs' plans against time (soft constraints; 0: none)."""
+    go = _go()
+    from plotly.subplots import make_subplots
+    fig = make_subplots(rows=2, cols=2, shared_xaxes=True,
+                        subplot_titles=[f'{k} slack ({SLACK_UNITS[k]})' for k in SLACK_KINDS])
+    for n, run in enumerate(runs):
+        largest: dict[float, list[float]] = {}
+        for r in run.trajectories():
+            if r.uav:
+                largest[r.t] = [max(a, b) for a, b in zip(largest.get(r.t, [0.0] * 4), r.slack, strict=True)]
+        t = sorted(largest)
+        for p in range(len(SLACK_KINDS)):
+            fig.add_trace(go.Scatter(x=t, y=[largest[x][p] for x in t], mode='lines', name=run.label,
+                                     legendgroup=run.label, showlegend=p == 0, line=_style(n)),
+                          row=p // 2 + 1, col=p % 2 + 1)
+    fig.update_layout(height=560, title='Slack used by the plans, the largest over the UAVs (0: inside every '
+                                        'constraint)')
+    fig.update_xaxes(title_text='t (s)', row=2)
+    return fig
+
+
 def with_plans(run: Run, bag: str | Path | None) -> Run:
     """The run with the plans (predicted horizons, late neighbours) of ``bag``, if it has none and that is a bag."""
     if run.plans or bag is None or not is_bag(bag):
@@ -294,7 +318,7 @@ def render(runs: Sequence[Run], title: str) -> str:
 
     from plotly.offline import get_plotlyjs
     figures = [(f'trajectories-{n}', trajectory_figure(r, three_d=False)) for n, r in enumerate(runs)]
-    figures += [('metrics', metrics_figure(runs)), ('margins', margins_figure(runs))]
+    figures += [('metrics', metrics_figure(runs)), ('margins', margins_figure(runs)), ('slack', slack_figure(runs))]
     figures += [(f'trajectories-3d-{n}', trajectory_figure(r, three_d=True)) for n, r in enumerate(runs)]
 
     places = [f'<div id="{name}" style="height:{fig.layout.height}px">drawing ...</div>' for name, fig in figures]

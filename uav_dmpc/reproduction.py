@@ -260,9 +260,12 @@ def distributed_section(st: Study) -> list[str]:
                      f'{" ".join(note)}.')
     solves = solve_time_stats(st.obst.trajectories())
     assert solves is not None, 'the obstacle run has tracking UAVs'
+    sol, cons = st.obst.cfg.solver, st.obst.cfg.constraints
+    solver = ('IPOPT' if sol.backend == 'ipopt' else f'SQP + {sol.qpsol}') + (
+        f' with an {sol.rescue.upper() if sol.rescue == "ipopt" else sol.rescue} rescue' if sol.rescue else '')
     lines += ['', f'Solver: per-solve median {solves[0] * 1e3:.3f} ms, p95 {solves[1] * 1e3:.3f} ms, '
-              f'max {solves[2] * 1e3:.3f} ms ({solves[3]} solves of the obstacle run, '
-              'SQP + qpOASES with an IPOPT rescue).', '']
+              f'p99 {solves[2] * 1e3:.3f} ms, max {solves[3] * 1e3:.3f} ms ({solves[4]} solves of the obstacle run, '
+              f'{solver}, {cons.mode} state constraints).', '']
     return lines
 
 

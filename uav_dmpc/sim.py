@@ -1,4 +1,4 @@
-"""python -m uav_dmpc.sim CONFIG [--ticks K] [--lambda L] [--scheme S] [--out DIR]
+"""python -m uav_dmpc.sim CONFIG [--ticks K] [--lambda L] [--scheme S] [--initial-state ID=X..] [--out DIR]
 
 Runs Algorithm 1 for the whole swarm in this one process and writes trajectories.csv,
 metrics.csv and config.yaml in DIR. Ctrl-C or SIGTERM writes the ticks flown so far, then exits 130 / 143.
@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import add_config, add_lambda, add_run_length, add_scheme, raise_if_stopped, tool
+from .cli import add_config, add_engage, add_lambda, add_run_length, add_scheme, initial_states, raise_if_stopped, tool
 from .core.config import load_config
 from .core.metrics import MetricsValue
 from .core.plan import Plan
@@ -26,6 +26,7 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_run_length(ap)
     add_lambda(ap)
     add_scheme(ap)
+    add_engage(ap)
     ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
 
@@ -43,8 +44,9 @@ def after_tick(ticks: int, show: bool) -> TickCallback:
 
 @tool(PROG, __doc__, build)
 def main(ns: argparse.Namespace) -> int:
-    cfg = load_config(find_config(ns.config)).with_overrides(obstacle_weight=ns.weight, ticks=ns.ticks,
-                                                                    scheme=ns.scheme)
+    cfg = load_config(find_config(ns.config)).with_overrides(
+        obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme, constraints=ns.constraints,
+        initial_states=initial_states(ns.initial_state))
     out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
     sim = Simulator(cfg)
     show = not ns.quiet and sys.stderr.isatty()

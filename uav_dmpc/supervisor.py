@@ -25,6 +25,7 @@ from typing import IO, Any
 
 import yaml
 
+from .cli import initial_states
 from .core.config import load_config
 from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
@@ -138,7 +139,8 @@ class Bringup:
     def __init__(self, ns: argparse.Namespace) -> None:
         self.ns = ns
         self.cfg = load_config(find_config(ns.config)).with_overrides(
-            obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme)
+            obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme, constraints=ns.constraints,
+            initial_states=initial_states(ns.initial_state))
         if ns.domain_id is not None and not 0 <= ns.domain_id <= MAX_DOMAIN_ID:
             raise InputError(f'--domain-id must be in 0..{MAX_DOMAIN_ID}, got {ns.domain_id}')
         self.delays = uav_values(ns.inject_delay, '--inject-delay', float)

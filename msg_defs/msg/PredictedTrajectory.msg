@@ -22,6 +22,13 @@ float64 cost               # J_i(k) of eq. (10) at the returned plan
 uint32 iterations          # solver iterations of this tick
 uint32 fallback_count      # ticks so far (this one included) flown on a fallback plan
 
+# mpc.constraints: soft. The largest violation of the planned x(1..Np|k) of each state and safety
+# constraint: the slack the local problem used to stay solvable (0 = inside them all).
+float64 slack_speed        # m/s, beyond the speed band [V_min, V_max], eq. (14c)
+float64 slack_height       # m, beyond the height band [Xi_min, Xi_max], eq. (14d)
+float64 slack_inter_uav    # m, closer than d_c,saf to a neighbour's assumed position, eqs. (5), (14f)
+float64 slack_obstacle     # m, closer than d_o,saf to an obstacle, eq. (9)
+
 # Neighbour plans of tick k-1 that had not arrived by the deadline and were
 # replaced by extrapolating the last plan received (eq. 8 applied again).
 uint32[] late_neighbours

@@ -4,11 +4,13 @@ It imports nothing of uav_dmpc: plain rclpy, nav_msgs and geometry_msgs. For eve
 configuration file (UAV 0, the tracked one, included) it holds the latest acceleration on
 /uav{i}/cmd_accel (zero-order hold; UAV 0 takes none and flies at constant velocity),
 integrates it at 50 Hz over the wall time that passed, and publishes /uav{i}/odom at 50 Hz,
-stamped with the wall clock. The vehicles hold their initial states (as if on a launch rail)
-until the first command of any of them arrives: the swarm's tick 0.
+stamped with the wall clock. The vehicles fly from their initial states from the moment this
+process starts, as vehicles already in the air do (a hover is v = 0), and the swarm takes them
+wherever they are when its tick 0 comes.
 
     python external_vehicles.py CONFIG.yaml
 """
+import os
 import sys
 import time
 
@@ -35,20 +37,17 @@ class Vehicles:
             if i:
                 node.create_subscription(AccelStamped, f'uav{i}/cmd_accel', self.on_command(i), qos)
         self.last = time.time()
-        self.flying = False
         node.create_timer(1.0 / RATE_HZ, self.tick)
 
     def on_command(self, i):
         def take(msg):
             a = msg.accel.linear
             self.accel[i] = [a.x, a.y, a.z]
-            if not self.flying:
-                self.flying, self.last = True, time.time()
         return take
 
     def tick(self):
         now = time.time()
-        h, self.last = (now - self.last if self.flying else 0.0), now
+        h, self.last = now - self.last, now
         stamp = time.time_ns()
         for i, (px, py, pz, vx, vy, vz) in self.state.items():
             ax, ay, az = self.accel[i]
@@ -64,9 +63,24 @@ class Vehicles:
             self.pubs[i].publish(msg)
 
 
-def main(path):
+def load(path):
+    """The configuration file with its include: chain merged (mappings key by key), as uav_dmpc reads it."""
     with open(path) as f:
         config = yaml.safe_load(f)
+    include = config.pop('include', None)
+    if include is None:
+        return config
+    base = load(os.path.join(os.path.dirname(path), include))
+
+    def merge(a, b):
+        for k, v in b.items():
+            a[k] = merge(a[k], v) if isinstance(v, dict) and isinstance(a.get(k), dict) else v
+        return a
+    return merge(base, config)
+
+
+def main(path):
+    config = load(path)
     rclpy.init()
     node = rclpy.create_node('external_vehicles')
     Vehicles(node, config)

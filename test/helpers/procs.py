@@ -29,7 +29,9 @@ def read_line(proc, timeout, expect=None):
             pytest.fail(f'no line {expect or ""!r} from {proc.args[1:2]} within {timeout} s')
         chunk = os.read(fd, 65536)
         if not chunk:
-            pytest.fail(f'{proc.args[1:2]} exited ({proc.wait(timeout=10)}) before saying {expect or "a line"!r}')
+            code = proc.wait(timeout=10)
+            said = proc.stderr.read()[-2000:] if proc.stderr is not None else ''   # it has exited: no block
+            pytest.fail(f'{proc.args[1:2]} exited ({code}) before saying {expect or "a line"!r}: {said}')
         buf += chunk
 
 

@@ -82,13 +82,16 @@ class TrackingAgent:
 
     def plan(self, tick: int, leader_states: np.ndarray, assumed: Mapping[int, np.ndarray],
              late_neighbours: Iterable[int] = (), late_count: int = 0,
-             heard: Iterable[LeaderEstimate] = ()) -> Plan:
-        """Solve tick k from the leader's x_r(.|k) and the neighbours' x^_j(.|k) (a mapping j -> (Np+1, 6))."""
+             heard: Iterable[LeaderEstimate] = (), budget: float | None = None) -> Plan:
+        """Solve tick k from the leader's x_r(.|k) and the neighbours' x^_j(.|k) (a mapping j -> (Np+1, 6)).
+
+        ``budget``: the solve's wall-time budget in s (real time), or None (LocalMPC.solve).
+        """
         neighbours = np.array([assumed[j] for j in self.neighbour_ids]).reshape(
             len(self.neighbour_ids), self.problem.horizon + 1, 6)
         leader_states = self.reference(tick, leader_states, heard)
         guess = self._guess()
-        sol = self.mpc.solve(self.state, leader_states, neighbours, self.obstacles, self.weight, guess)
+        sol = self.mpc.solve(self.state, leader_states, neighbours, self.obstacles, self.weight, guess, budget)
         if sol.ok:
             inputs, status, cost = sol.inputs, OK, sol.cost
         else:
@@ -100,7 +103,7 @@ class TrackingAgent:
                     inputs=inputs, status=status, solver_status=sol.status, solve_time=sol.solve_time,
                     cost=cost, iterations=sol.iterations, fallback_count=self.fallback_count,
                     late_neighbours=tuple(late_neighbours), late_count=late_count,
-                    leader_estimate=self.leader_estimate)
+                    leader_estimate=self.leader_estimate, slack=sol.slack)
         self.previous = plan
         return plan
 

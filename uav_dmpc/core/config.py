@@ -9,7 +9,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NoReturn
@@ -26,6 +26,11 @@ from .scheme import scheme_problem
 BACKENDS = ('ipopt', 'sqp')
 PLANT_MODELS = ('ideal', 'lag')
 QP_SOLVERS = ('qrqp', 'qpoases', 'osqp', 'daqp', 'hpipm', 'proxqp')
+CONSTRAINT_MODES = ('soft', 'hard')
+# The state and safety constraints that mpc.constraints: soft turns into exact penalties, in the
+# order of Plan.slack: speed (14c) m/s, height (14d) m, inter-UAV distance (5)/(14f) m, obstacle
+# distance d_o,saf of (9) m. The input bounds (14e) stay hard: they are the actuator's.
+SLACK_KINDS = ('speed', 'height', 'inter_uav', 'obstacle')
 
 
 @dataclass(frozen=True)
@@ -68,6 +73,25 @@ class SolverOptions:
     rescue: str = ''             # a backend tried when the first fails ('' = none)
     tolerance: float = 1e-8
     max_iterations: int = 200
+    time_budget: float = 0.05    # s: a solve stops here with its best iterate (real time; see LocalMPC.solve)
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """mpc.constraints: (14c), (14d), (14f) and d >= d_o,saf as hard bounds, or softened with slacks.
+
+    soft: each constraint c(x) <= 0 becomes c(x) <= s with s >= 0 and l1 * s + l2 * s^2 added to
+    eq. (10), one s per predicted step and kind (SLACK_KINDS). An exact penalty: where the hard
+    problem is feasible and l1 exceeds the constraints' multipliers, the optimum is the hard one.
+    """
+
+    mode: str = 'soft'
+    l1_weight: float = 1.0e4     # per unit of slack (m or m/s): above every multiplier met (bench/soft_constraints.py)
+    l2_weight: float = 1.0e2     # per unit^2: conditioning only; zero at s = 0
+
+    @property
+    def soft(self) -> bool:
+        return self.mode == 'soft'
 
 
 @dataclass(frozen=True)
@@ -108,6 +132,7 @@ class SwarmConfig:
     safety: Safety
     communication: Communication
     solver: SolverOptions
+    constraints: Constraints
     leader_initial_state: np.ndarray = field(compare=False)
     uavs: tuple[Uav, ...]
     graph: Graph
@@ -137,9 +162,24 @@ class SwarmConfig:
         return budget_problems(len(self.uavs), self.horizon, self.ticks, degree, len(self.obstacles))
 
     def with_overrides(self, *, obstacle_weight: float | None = None, ticks: int | None = None,
-                       scheme: str | None = None) -> SwarmConfig:
+                       scheme: str | None = None, constraints: str | None = None,
+                       initial_states: Mapping[int, Sequence[float]] | None = None) -> SwarmConfig:
         """A copy with the run-time overrides of the command-line tools."""
         out = self
+        if constraints is not None:
+            if constraints not in CONSTRAINT_MODES:
+                raise ConfigError('--constraints', 'mpc.constraints',
+                                  f'must be one of {", ".join(CONSTRAINT_MODES)}, got {constraints!r}')
+            out = replace(out, constraints=replace(out.constraints, mode=constraints))
+        for uav_id, state in (initial_states or {}).items():
+            x = np.array(state, dtype=float)
+            if uav_id not in out.ids:
+                raise ConfigError('--initial-state', 'uavs',
+                                  f'no tracking UAV {uav_id} (the run has 1..{len(out.ids)})')
+            if x.shape != (6,) or not np.isfinite(x).all():
+                raise ConfigError('--initial-state', f'uavs[{uav_id - 1}].initial_state',
+                                  f'must be 6 finite numbers, got {list(state)}')
+            out = replace(out, uavs=tuple(replace(u, initial_state=x) if u.id == uav_id else u for u in out.uavs))
         if scheme is not None:
             problem = scheme_problem(scheme)
             if problem:
@@ -470,7 +510,7 @@ def _scheme(r: _Reader) -> str:
     return str(scheme)
 
 
-def _solver(r: _Reader) -> SolverOptions:
+def _solver(r: _Reader, dt: float) -> SolverOptions:
     backend = r.get('mpc.solver.backend', 'ipopt')
     if backend not in BACKENDS:
         r.fail('mpc.solver.backend', f'must be one of {", ".join(BACKENDS)}, got {backend!r}')
@@ -482,7 +522,17 @@ def _solver(r: _Reader) -> SolverOptions:
         r.fail('mpc.solver.qpsol', f'must be one of {", ".join(QP_SOLVERS)}, got {qpsol!r}')
     return SolverOptions(backend=backend, qpsol=qpsol, rescue=rescue,
                          tolerance=r.number('mpc.solver.tolerance', 1e-8, positive=True),
-                         max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1))
+                         max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1),
+                         time_budget=r.number('mpc.solver.time_budget', dt / 4, positive=True))
+
+
+def _constraints(r: _Reader) -> Constraints:
+    mode = r.get('mpc.constraints', 'soft')
+    if mode not in CONSTRAINT_MODES:
+        r.fail('mpc.constraints', f'must be one of {", ".join(CONSTRAINT_MODES)}, got {mode!r}')
+    default = Constraints()
+    return Constraints(mode=str(mode), l1_weight=r.number('mpc.slack.l1_weight', default.l1_weight, positive=True),
+                       l2_weight=r.number('mpc.slack.l2_weight', default.l2_weight, minimum=0.0))
 
 
 # Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
@@ -494,7 +544,9 @@ SCHEMA: dict[str, Any] = {
               'noise': {'position_std': None, 'velocity_std': None}},
     'dynamics': {'dt': None},
     'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None, 'scheme': None, 'relay_weight': None,
-            'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None}},
+            'constraints': None, 'slack': {'l1_weight': None, 'l2_weight': None},
+            'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None,
+                       'time_budget': None}},
     'limits': {'speed': None, 'height': None, 'input': None},
     'safety': {'inter_uav_distance': None, 'obstacle_distance': None, 'detection_range': None},
     'communication': {'transmit_power_dbm': None, 'noise_power_dbm': None, 'channel_gain_db': None,
@@ -565,18 +617,14 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
     catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
     odometry_max_age = r.number('run.odometry_max_age', 0.3, positive=True)
-    for u in uavs:
-        for name, lo, hi, value in (('height', *height, u.initial_state[2]),
-                                    ('speed', *speed, float(np.linalg.norm(u.initial_state[3:])))):
-            if not lo <= value <= hi:
-                r.fail(f'uavs[{u.id - 1}].initial_state',
-                       f'initial {name} {value:g} is outside limits.{name} {[lo, hi]}')
+    # The initial states are what the vehicles report at tick 0 (hovering below the speed band, too
+    # low, too close to an obstacle or to each other): the swarm engages from them (mpc.constraints: soft).
     cfg = SwarmConfig(
         source=str(source), dt=dt, horizon=horizon,
         obstacle_weight=r.number('mpc.obstacle_weight', minimum=0.0),
         terminal_weight=_terminal_weight(r),
         limits=Limits(*speed, *height, *inputs), safety=safety, communication=comm,
-        solver=_solver(r),
+        solver=_solver(r, dt), constraints=_constraints(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
         neighbour_timeout=neighbour_timeout, catch_up=catch_up, odometry_max_age=odometry_max_age,

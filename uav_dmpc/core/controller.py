@@ -4,9 +4,11 @@ Built once per agent; each tick's data (own state, the leader's predicted trajec
 the neighbours' assumed trajectories, the obstacles, lambda) are solver parameters,
 so a tick costs one solve and no symbolic work.
 
-Decision variables: the inputs u(0..Np-1|k) (the states are eliminated with eq. 14b)
-and, in the default 'epigraph' form, one slack s_lh >= H_ih(l|k) per obstacle and
-predicted step. eq. (9) has max{., 0} with a kink at d = d_det where, with a large
+Decision variables: the inputs u(0..Np-1|k) (the states are eliminated with eq. 14b);
+in the default 'epigraph' form, one slack s_lh >= H_ih(l|k) per obstacle and predicted
+step; and with mpc.constraints: soft (config.Constraints), one slack per predicted step and
+constraint kind (speed, height, inter-UAV, obstacle distance), so the problem has a solution
+from any state the vehicle is in. eq. (9) has max{., 0} with a kink at d = d_det where, with a large
 lambda, the optimum sits; minimising lambda * s subject to s >= 0 and s >= g(d) is the
 same problem (at the optimum s = max{g, 0}) with smooth functions only. The 'literal'
 form keeps the max{} in the cost; it exists to test that equivalence.
@@ -24,7 +26,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .config import Limits, Safety, SolverOptions, SwarmConfig
+from .config import SLACK_KINDS, Constraints, Limits, Safety, SolverOptions, SwarmConfig
 from .model import INPUT_DIM, STATE_DIM, prediction_matrices, system_matrices
 from .scheme import leader_weight
 
@@ -65,6 +67,7 @@ class LocalProblem:
     neighbour_offsets: np.ndarray   # p_jr, one row per neighbour
     n_obstacles: int
     solver: SolverOptions
+    constraints: Constraints = Constraints()
 
 
 def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | None = None) -> LocalProblem:
@@ -76,17 +79,58 @@ def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | N
         offset=cfg.uav(uav_id).offset,
         neighbour_ids=nbrs,
         neighbour_offsets=np.array([cfg.uav(j).offset for j in nbrs]).reshape(-1, 3),
-        n_obstacles=len(cfg.obstacles), solver=cfg.solver)
+        n_obstacles=len(cfg.obstacles), solver=cfg.solver, constraints=cfg.constraints)
+
+
+NO_SLACK = (0.0, 0.0, 0.0, 0.0)
+BUDGET_STATUS = 'time budget'   # how a solve stopped at mpc.solver.time_budget begins its status
 
 
 @dataclass(frozen=True)
 class Solution:
-    ok: bool                 # converged and feasible to FEASIBILITY_TOLERANCE
+    ok: bool                 # flyable: converged (or stopped at the time budget, soft) and within (14e)
     inputs: np.ndarray       # (Np, 3)
     cost: float              # J_i(k), eq. (10), at these inputs
     status: str              # the solver's return status (or why the plan was refused)
     iterations: int
     solve_time: float        # s, wall time of the solver call
+    slack: tuple[float, float, float, float] = NO_SLACK   # per SLACK_KINDS: the largest violation of x*(1..Np|k)
+
+
+class _Deadline(ca.Callback):
+    """The iteration callback that stops a solve at a wall-clock deadline (perf_counter s; inf = never).
+
+    SQP and IPOPT both return their current iterate when it asks them to stop; every SQP iterate
+    lies within the input bounds (14e), since each QP step keeps the variable bounds.
+    """
+
+    def __init__(self, name: str, n_x: int, n_g: int, n_p: int) -> None:
+        ca.Callback.__init__(self)
+        self._sizes = {'x': n_x, 'lam_x': n_x, 'g': n_g, 'lam_g': n_g, 'lam_p': n_p, 'f': 1}
+        self.deadline = float('inf')
+        self.hit = False
+        self.construct(name, {})
+
+    def get_n_in(self) -> int:
+        return int(ca.nlpsol_n_out())
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return str(ca.nlpsol_out(i))
+
+    def get_name_out(self, i: int) -> str:
+        return 'stop'
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self._sizes.get(str(ca.nlpsol_out(i)), 0), 1)
+
+    def eval(self, arg: Any) -> list[int]:
+        if time.perf_counter() < self.deadline:
+            return [0]
+        self.hit = True
+        return [1]
 
 
 def obstacle_margin(d: Any, safety: Safety, exp: Any = ca.exp) -> Any:
@@ -176,7 +220,18 @@ class LocalMPC:
         cost_literal = j_for + sym.weight * j_obs_literal   # eq. (10)
         self._cost = ca.Function('J', [sym.inputs, sym.parameters], [cost_literal])
 
-        g, lbg, ubg = self._physical_constraints(x, sym)
+        violations, kinds = self._violations(x, sym)
+        self._slack_kinds = np.array(kinds, dtype=int)
+        self._smooth_violation = ca.Function('c', [sym.inputs, sym.parameters], [ca.vertcat(*violations)])
+        # each violation in its own units (m/s, m), to report the slack a plan used, at any inputs
+        self._violation = ca.Function('c_exact', [sym.inputs, sym.parameters],
+                                      [ca.vertcat(*self._violations(x, sym, exact=True)[0])])
+        soft = problem.constraints.soft
+        if soft:
+            g, lbg, ubg, sigma, penalty = self._soft_constraints(violations, kinds)
+        else:
+            g, lbg, ubg = self._physical_constraints(x, sym)
+            sigma, penalty = ca.SX.sym('sigma', 0), ca.SX(0)
         self._n_phys = len(g)
         self._lbg_phys = np.array(lbg, dtype=float)
         self._ubg_phys = np.array(ubg, dtype=float)
@@ -184,9 +239,11 @@ class LocalMPC:
             w, cost, n_s = self._epigraph(j_for, h_literal, margins, sym, g, lbg, ubg)
         else:
             w, cost, n_s = ca.vec(sym.inputs), cost_literal, 0
-        self._n_s = n_s
+        self._n_s, self._n_sigma = n_s, sigma.numel()
         self._set_bounds(lbg, ubg)
-        self._nlp = {'x': w, 'p': sym.parameters, 'f': cost, 'g': ca.vertcat(*g)}
+        self._nlp = {'x': ca.vertcat(w, sigma), 'p': sym.parameters, 'f': cost + penalty, 'g': ca.vertcat(*g)}
+        n_w = INPUT_DIM * n + n_s + self._n_sigma
+        self._deadline = _Deadline(f'uav{problem.uav_id}_deadline', n_w, len(g), sym.parameters.numel())
         self._solver, self._rescue = self._build_solvers()
 
     def _symbols(self) -> _Symbols:
@@ -246,6 +303,59 @@ class LocalMPC:
                 ubg.append(ca.inf)
         return g, lbg, ubg
 
+    def _violations(self, x: list[ca.SX], sym: _Symbols, exact: bool = False) -> tuple[list[ca.SX], list[int]]:
+        """Each state and safety constraint at l = 1..Np as c(x) <= 0, in the units of its kind (m/s, m).
+
+        For the NLP squared norms keep them smooth: (|v|^2 - V_max^2) / (2 V_max) is the speed excess
+        to first order (its gradient does not blow up at v = 0 or d = 0). ``exact``: the norms
+        themselves (V_min - |v|, d_c,saf - d, ...), to report a plan's violations. The kind of each
+        is its index in SLACK_KINDS.
+        """
+        lim, saf = self.problem.limits, self.problem.safety
+        c: list[ca.SX] = []
+        kinds: list[int] = []
+
+        def add(kind: str, expr: ca.SX) -> None:
+            c.append(expr)
+            kinds.append(SLACK_KINDS.index(kind))
+
+        def below(bound: float, squared: ca.SX) -> ca.SX:    # bound - |.| > 0 where violated
+            return bound - ca.sqrt(squared) if exact else (bound ** 2 - squared) / (2 * bound)
+        for l in range(1, self._n + 1):
+            v, pos = x[l][3:6], x[l][0:3]
+            vv = ca.dot(v, v)
+            add('speed', -below(lim.speed_max, vv))                                 # eq. (14c)
+            if lim.speed_min > 0:
+                add('speed', below(lim.speed_min, vv))
+            add('height', pos[2] - lim.height_max)                                   # eq. (14d)
+            add('height', lim.height_min - pos[2])
+            if saf.inter_uav_distance > 0:
+                for m in sym.neighbours:                                            # eq. (14f)
+                    dp = pos - m[:, l - 1]
+                    add('inter_uav', below(saf.inter_uav_distance, ca.dot(dp, dp)))
+            if saf.obstacle_distance > 0:
+                for h in range(self._n_obs):                                        # d_o,saf of eq. (9)
+                    dp = pos[0:2] - sym.obstacles[:, h]
+                    add('obstacle', below(saf.obstacle_distance, ca.dot(dp, dp)))
+        return c, kinds
+
+    def _soft_constraints(self, violations: list[ca.SX], kinds: list[int]) -> tuple[
+            list[ca.SX], list[float], list[float], ca.SX, ca.SX]:
+        """c(x) <= sigma with sigma >= 0: one sigma per predicted step and kind, and its exact penalty."""
+        per_step = len(violations) // self._n
+        step_kinds = sorted(set(kinds[:per_step]))
+        sigma = ca.SX.sym('sigma', self._n * len(step_kinds))
+        g, lbg, ubg = [], [], []
+        for n, c in enumerate(violations):
+            l, kind = n // per_step, kinds[n]
+            g.append(c - sigma[l * len(step_kinds) + step_kinds.index(kind)])
+            lbg.append(-ca.inf)
+            ubg.append(0.0)
+        weights = self.problem.constraints
+        penalty = weights.l1_weight * ca.sum1(sigma) + weights.l2_weight * ca.sumsqr(sigma)
+        self._sigma_map = (per_step, step_kinds)
+        return g, lbg, ubg, sigma, penalty
+
     def _epigraph(self, j_for: ca.SX, h_literal: list[list[ca.SX]], margins: list[list[ca.SX]], sym: _Symbols,
                   g: list[ca.SX], lbg: list[float], ubg: list[float]) -> tuple[ca.SX, ca.SX, int]:
         """The smooth form of eq. (9): one slack s_lh >= max{g(d_lh), 0} per step and obstacle (appended to g)."""
@@ -262,7 +372,7 @@ class LocalMPC:
         return ca.vertcat(ca.vec(sym.inputs), s), j_for + sym.weight * j_obs, s.numel()
 
     def _set_bounds(self, lbg: list[float], ubg: list[float]) -> None:
-        lim, n, n_s = self.problem.limits, self._n, self._n_s
+        lim, n, n_s = self.problem.limits, self._n, self._n_s + self._n_sigma
         self._lbx = np.concatenate([np.full(INPUT_DIM * n, lim.input_min), np.zeros(n_s)])   # eq. (14e)
         self._ubx = np.concatenate([np.full(INPUT_DIM * n, lim.input_max), np.full(n_s, np.inf)])
         self._lbg = np.array(lbg, dtype=float)
@@ -276,11 +386,12 @@ class LocalMPC:
         solver_options, uav = self.problem.solver, self.problem.uav_id
         with _quiet_stdout():
             plugin, options = solver_plugin(solver_options)
-            solver = ca.nlpsol(f'uav{uav}', plugin, self._nlp, options)
+            solver = ca.nlpsol(f'uav{uav}', plugin, self._nlp, dict(options, iteration_callback=self._deadline))
             rescue = None
             if solver_options.rescue and solver_options.rescue != solver_options.backend:
                 plugin, options = solver_plugin(replace(solver_options, backend=solver_options.rescue))
-                rescue = ca.nlpsol(f'uav{uav}_rescue', plugin, self._nlp, options)
+                rescue = ca.nlpsol(f'uav{uav}_rescue', plugin, self._nlp,
+                                   dict(options, iteration_callback=self._deadline))
         return solver, rescue
 
     def parameters(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
@@ -306,35 +417,61 @@ class LocalMPC:
         return float(self._cost(np.asarray(inputs, dtype=float).T, p))
 
     def solve(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
-              weight: float, guess: np.ndarray) -> Solution:
-        """Solve (13)-(14) warm-started at the inputs ``guess`` (Np, 3)."""
+              weight: float, guess: np.ndarray, budget: float | None = None) -> Solution:
+        """Solve (13)-(14) warm-started at the inputs ``guess`` (Np, 3).
+
+        ``budget``: s of wall time for the solve and its rescue together (mpc.solver.time_budget in
+        real time; None, as in the simulator and at --rate max, leaves the result to the numbers alone).
+        At the budget the solver stops; with soft constraints its iterate is flown if it lies within
+        (14e) (status 'time budget: ...'), otherwise the solve failed and the agent falls back.
+        """
         n = self._n
         p = self.parameters(x0, leader, neighbours, obstacles, weight)
         guess = np.clip(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM),
                         self.problem.limits.input_min, self.problem.limits.input_max)
         start = time.perf_counter()
+        self._deadline.deadline = float('inf') if budget is None else start + budget
+        self._deadline.hit = False
         w0 = guess.ravel()      # row (l) major == ca.vec of the 3 x Np matrix
-        if self._n_s:
+        if self._n_s or self._n_sigma:
             w0 = np.concatenate([w0, self._slack_start(x0, guess, p)])
         ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
-        if not ok and self._rescue is not None:
+        if not ok and self._rescue is not None and not self._deadline.hit:
             first = status
             ok, inputs, status, more, cost = self._run(self._rescue, w0, p)
             iterations += more
             status = f'{first}; rescue {self.problem.solver.rescue}: {status}'
         elapsed = time.perf_counter() - start
+        if self._deadline.hit:
+            status = f'{BUDGET_STATUS}: stopped after {elapsed * 1e3:.1f} ms; {status}'
         if not ok:   # the optimal value of a failed solve means nothing: evaluate eq. (10) itself
             cost = float(self._cost(inputs.T, p)) if np.all(np.isfinite(inputs)) else float('nan')
+        slack = self.slack(inputs if ok else guess, p)
         return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
-                        solve_time=elapsed)
+                        solve_time=elapsed, slack=slack)
+
+    def slack(self, inputs: np.ndarray, p: np.ndarray) -> tuple[float, float, float, float]:
+        """The largest violation per SLACK_KINDS of the states that ``inputs`` predict (0 where none)."""
+        c = np.asarray(self._violation(np.asarray(inputs, dtype=float).T, p)).ravel()
+        out = np.zeros(len(SLACK_KINDS))
+        np.maximum.at(out, self._slack_kinds, np.maximum(c, 0.0))
+        return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
 
     def _slack_start(self, x0: np.ndarray, guess: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """max{g(d), 0} along the guess (numpy): the slacks of the epigraph form start on their bound."""
-        phi, gamma = self._xy_prediction
-        xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
-        obs = p[-1 - 2 * self._n_obs:-1].reshape(1, self._n_obs, 2)
-        d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
-        return np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel()
+        """The slacks on their bounds along the guess: max{g(d), 0} of the epigraph form, max{c, 0} of the soft one."""
+        parts = []
+        if self._n_s:
+            phi, gamma = self._xy_prediction
+            xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
+            obs = p[-1 - 2 * self._n_obs:-1].reshape(1, self._n_obs, 2)
+            d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
+            parts.append(np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel())
+        if self._n_sigma:
+            per_step, step_kinds = self._sigma_map
+            c = np.maximum(np.asarray(self._smooth_violation(guess.T, p)).ravel(), 0.0).reshape(self._n, per_step)
+            kinds = self._slack_kinds[:per_step]
+            parts.append(np.array([[c[l, kinds == kind].max() for kind in step_kinds] for l in range(self._n)]).ravel())
+        return np.concatenate(parts)
 
     def _call(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
                                                                             float]:
@@ -357,15 +494,20 @@ class LocalMPC:
             raise stop from None
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
-        ok = bool(stats.get('success', False)) and bool(np.all(np.isfinite(w)))
+        converged = bool(stats.get('success', False))
+        # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack)
+        ok = (converged or (self._deadline.hit and self._n_sigma > 0)) and bool(np.all(np.isfinite(w)))
         if ok:
-            g = g_all[:self._n_phys]                            # (14c), (14d), (14f) at the solution
+            g = g_all[:self._n_phys]          # (14c), (14d), (14f) (hard), or c(x) - sigma <= 0 (soft), at the solution
             lim = self.problem.limits
-            worst = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0),
-                        np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
-            if worst > FEASIBILITY_TOLERANCE:
-                ok, status = False, f'{status} (violates (14) by {worst:.3g})'
+            worst_g = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0))
+            worst_u = max(np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
+            if worst_u > FEASIBILITY_TOLERANCE or (converged and worst_g > FEASIBILITY_TOLERANCE):
+                ok, status = False, f'{status} (violates (14) by {max(worst_g, worst_u):.3g})'
             else:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
                 inputs = np.clip(inputs, self.problem.limits.input_min, self.problem.limits.input_max)
+        if self._n_sigma:     # the objective less the slacks' penalty
+            sigma, weights = w[-self._n_sigma:], self.problem.constraints
+            objective -= weights.l1_weight * float(sigma.sum()) + weights.l2_weight * float(sigma @ sigma)
         # at the optimum s = max{g, 0}, so the solver's objective is J_i(k) of eq. (10)
         return ok, inputs, status, int(stats.get('iter_count', 0)), objective

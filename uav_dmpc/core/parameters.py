@@ -39,6 +39,10 @@ SCHEMA = {
     'solver_rescue': ('str', 'backend tried when the first fails ("" = none)'),
     'solver_tolerance': ('float', 'solver tolerance'),
     'solver_max_iterations': ('int', 'solver iteration limit'),
+    'solver_time_budget': ('float', 's of wall time a solve may take in real time'),
+    'constraints': ('str', 'the state and safety constraints: soft | hard'),
+    'slack_l1_weight': ('float', 'exact-penalty weight of a slack (per m or m/s)'),
+    'slack_l2_weight': ('float', 'quadratic weight of a slack (per m^2 or (m/s)^2)'),
     'ticks': ('int', 'the run flies ticks 0..ticks'),
     'deadline': ('float', 'real time: a plan is late after this fraction of dt'),
     'neighbour_timeout': ('float', 'seconds of silence after which a UAV is lost and flown without'),
@@ -64,7 +68,9 @@ SCHEMA = {
 }
 EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
 # added after runs were recorded: a configuration (e.g. a bag's) without them means these values
-OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0}
+# (a run recorded before mpc.constraints existed flew the hard problem)
+OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0, 'constraints': 'hard', 'slack_l1_weight': 1.0e4,
+            'slack_l2_weight': 1.0e2, 'solver_time_budget': None}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -82,6 +88,8 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'scheme': cfg.scheme, 'relay_weight': float(cfg.relay_weight),
         'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
+        'solver_time_budget': float(sol.time_budget), 'constraints': cfg.constraints.mode,
+        'slack_l1_weight': float(cfg.constraints.l1_weight), 'slack_l2_weight': float(cfg.constraints.l2_weight),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
         'catch_up': int(cfg.catch_up), 'odometry_max_age': float(cfg.odometry_max_age),
         'plant_model': cfg.plant.model, 'plant_actuator_lag': float(cfg.plant.actuator_lag),
@@ -146,8 +154,12 @@ def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
                 'scheme': p.get('scheme', OPTIONAL['scheme']),
                 'relay_weight': p.get('relay_weight', OPTIONAL['relay_weight']),
                 'terminal_weight': [tw[i:i + 6] for i in range(0, 36, 6)] if len(tw) == 36 else tw,
+                'constraints': p.get('constraints', OPTIONAL['constraints']),
+                'slack': {'l1_weight': p.get('slack_l1_weight', OPTIONAL['slack_l1_weight']),
+                          'l2_weight': p.get('slack_l2_weight', OPTIONAL['slack_l2_weight'])},
                 'solver': {'backend': p['solver_backend'], 'qpsol': p['solver_qpsol'], 'rescue': p['solver_rescue'],
-                           'tolerance': p['solver_tolerance'], 'max_iterations': p['solver_max_iterations']}},
+                           'tolerance': p['solver_tolerance'], 'max_iterations': p['solver_max_iterations'],
+                           **({'time_budget': p['solver_time_budget']} if p.get('solver_time_budget') else {})}},
         'limits': {'speed': list(p['speed_limits']), 'height': list(p['height_limits']),
                    'input': list(p['input_limits'])},
         'safety': {'inter_uav_distance': p['inter_uav_distance'], 'obstacle_distance': p['obstacle_distance'],

@@ -27,6 +27,9 @@ class Plan:
     late_neighbours: tuple[int, ...] = ()
     late_count: int = 0
     leader_estimate: LeaderEstimate = field(default=LeaderEstimate(), compare=False)   # relay scheme (core.scheme)
+    # the largest violation of x(1..Np|k) per constraint kind (config.SLACK_KINDS: speed m/s, height m,
+    # inter-UAV m, obstacle m): the slack the soft problem used; 0 on a plan inside every constraint
+    slack: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     @property
     def state(self) -> np.ndarray:

@@ -30,7 +30,15 @@ class TrajectoryRow(NamedTuple):
     uy: float
     uz: float
     status: str
-    solve_time: float
+    slack_speed: float = 0.0       # Plan.slack (a record written before soft constraints has none: 0)
+    slack_height: float = 0.0
+    slack_inter_uav: float = 0.0
+    slack_obstacle: float = 0.0
+    solve_time: float = 0.0        # s, wall clock: the one column two runs of the same numbers differ in (last)
+
+    @property
+    def slack(self) -> tuple[float, float, float, float]:
+        return (self.slack_speed, self.slack_height, self.slack_inter_uav, self.slack_obstacle)
 
     @property
     def position(self) -> np.ndarray:
@@ -65,7 +73,7 @@ def trajectory_row(plan: Plan, dt: float, state: np.ndarray | None = None) -> Tr
     x = plan.state if state is None else state
     u = plan.applied_input if plan.status != REFERENCE else np.zeros(3)
     return TrajectoryRow(plan.tick, plan.tick * dt, plan.uav_id, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1], u[2],
-                         plan.status, plan.solve_time)
+                         plan.status, *plan.slack, plan.solve_time)
 
 
 def metrics_row(tick: int, dt: float, value: MetricsValue) -> MetricsRow:

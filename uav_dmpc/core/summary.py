@@ -4,18 +4,30 @@ from __future__ import annotations
 import numpy as np
 
 from .checks import check_rows
-from .config import SwarmConfig
+from .config import SLACK_KINDS, SwarmConfig
 from .records import RunRecord, TrajectoryRow
 
 HEADLINE_METRICS = ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety')
+SLACK_REPORTED = 1e-6   # m or m/s: a plan with a larger slack used it (below: the solver's round-off)
 
 
-def solve_time_stats(rows: list[TrajectoryRow]) -> tuple[float, float, float, int] | None:
-    """Median, p95 and max of the tracking UAVs' per-tick solve times (s), and their count."""
+SLACK_UNITS = {'speed': 'm/s', 'height': 'm', 'inter_uav': 'm', 'obstacle': 'm'}
+
+
+def solve_time_stats(rows: list[TrajectoryRow]) -> tuple[float, float, float, float, int] | None:
+    """Median, p95, p99 and max of the tracking UAVs' per-tick solve times (s), and their count."""
     t = np.array([r.solve_time for r in rows if r.uav != 0], dtype=float)
     if not t.size:
         return None
-    return float(np.median(t)), float(np.percentile(t, 95)), float(t.max()), int(t.size)
+    p95, p99 = np.percentile(t, [95, 99])
+    return float(np.median(t)), float(p95), float(p99), float(t.max()), int(t.size)
+
+
+def slack_stats(rows: list[TrajectoryRow]) -> tuple[int, dict[str, float]]:
+    """The UAV-ticks that planned with any slack, and the largest slack per constraint kind (Plan.slack)."""
+    slacks = np.array([r.slack for r in rows if r.uav != 0], dtype=float).reshape(-1, len(SLACK_KINDS))
+    used = int((slacks > SLACK_REPORTED).any(axis=1).sum())
+    return used, {k: float(v) for k, v in zip(SLACK_KINDS, slacks.max(axis=0, initial=0.0), strict=True)}
 
 
 def format_summary(cfg: SwarmConfig, record: RunRecord, title: str, wall_time: float | None = None) -> str:
@@ -35,10 +47,13 @@ def format_summary(cfg: SwarmConfig, record: RunRecord, title: str, wall_time: f
         last = metrics[-1]
         lines.append('  final metrics: ' + ', '.join(f'{k} {getattr(last, k):.4f}' for k in HEADLINE_METRICS))
         lines.append(f'  min safety E3 over the run: {min(m.safety for m in metrics):.4f}')
+    used, largest = slack_stats(traj)
+    lines.append(f'  slack ({cfg.constraints.mode} constraints): {used} UAV-ticks with slack; largest ' + ', '.join(
+        f'{k} {v:.3g} {SLACK_UNITS[k]}' for k, v in largest.items()))
     stats = solve_time_stats(traj)
     if stats:
         lines.append(f'  solve time per UAV-tick: median {stats[0] * 1e3:.3f} ms, p95 {stats[1] * 1e3:.3f} ms, '
-                     f'max {stats[2] * 1e3:.3f} ms ({stats[3]} solves)')
+                     f'p99 {stats[2] * 1e3:.3f} ms, max {stats[3] * 1e3:.3f} ms ({stats[4]} solves)')
     if wall_time is not None:
         lines.append(f'  wall time: {wall_time:.2f} s')
     return '\n'.join(lines)

@@ -22,9 +22,10 @@ from builtin_interfaces.msg import Time
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.agent import TrackingAgent
+from ..core.controller import BUDGET_STATUS
 from ..core.errors import ConfigError
 from ..core.neighbours import NeighbourBook
-from ..core.plan import Plan
+from ..core.plan import OK, Plan
 from . import interface
 from .conversions import command_to_msg, msg_to_plan, plan_to_msg
 from .liveness import Liveness
@@ -331,7 +332,12 @@ class AgentNode(SwarmNode):
             time.sleep(self.delay)
         leader_states, _, stamp = self.leader_plans.pop(k)
         heard = [self.book.leader_estimate(j, k) for j in self.agent.neighbour_ids]   # relay scheme only
-        plan = self.agent.plan(k, leader_states, assumed, late, self.late_count, heard)
+        # real time: every solve fits mpc.solver.time_budget; --rate max leaves the result to the numbers alone
+        budget = self.cfg.solver.time_budget if self.rate == 'realtime' else None
+        plan = self.agent.plan(k, leader_states, assumed, late, self.late_count, heard, budget)
+        if plan.solver_status.startswith(BUDGET_STATUS):
+            flown = 'its iterate' if plan.status == OK else 'the shifted previous plan'
+            self.get_logger().warning(f'tick {k}: {plan.solver_status}: flew {flown}', throttle_duration_sec=2.0)
         self.cmd_pub.publish(command_to_msg(plan.applied_input, stamp))   # before the plan: the world needs it
         msg = plan_to_msg(plan, self.cfg.dt, run_id=self.run_id)
         msg.header.stamp = stamp            # the tick's time, as the leader stamped it

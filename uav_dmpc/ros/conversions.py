@@ -16,7 +16,7 @@ from std_msgs.msg import Header, String
 
 from uav_dmpc_msgs.msg import PredictedTrajectory, SwarmMetrics
 
-from ..core.config import SwarmConfig
+from ..core.config import SLACK_KINDS, SwarmConfig
 from ..core.errors import MessageError
 from ..core.metrics import MetricsValue
 from ..core.parameters import config_from_text, config_text
@@ -98,6 +98,7 @@ def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> Pr
     msg.cost = float(plan.cost) if math.isfinite(plan.cost) else float('nan')
     msg.iterations = int(plan.iterations)
     msg.fallback_count = int(plan.fallback_count)
+    msg.slack_speed, msg.slack_height, msg.slack_inter_uav, msg.slack_obstacle = (float(x) for x in plan.slack)
     msg.late_neighbours = [int(j) for j in plan.late_neighbours]
     msg.late_count = int(plan.late_count)
     estimate = plan.leader_estimate
@@ -119,7 +120,8 @@ def msg_to_plan(msg: Any) -> Plan:
                 status=STATUS_NAMES.get(int(msg.status), 'unknown'), solver_status=str(msg.solver_status),
                 solve_time=float(msg.solve_time), cost=float(msg.cost), iterations=int(msg.iterations),
                 fallback_count=int(msg.fallback_count), late_neighbours=tuple(int(j) for j in msg.late_neighbours),
-                late_count=int(msg.late_count), leader_estimate=_leader_estimate(msg))
+                late_count=int(msg.late_count), leader_estimate=_leader_estimate(msg),
+                slack=tuple(float(getattr(msg, f'slack_{kind}', 0.0)) for kind in SLACK_KINDS))   # type: ignore[arg-type]
 
 
 def _leader_estimate(msg: Any) -> LeaderEstimate:

@@ -2,7 +2,7 @@
 
 A message on /uav{i}/predicted_trajectory is taken only if it is of this run (run_id: not a
 replayed bag, not a stale or foreign swarm), is UAV i's (uav_id), has the run's shape (N_p + 1
-states, N_p inputs) and dt, finite numbers, a known status, a tick within a window of the one
+states, N_p inputs) and dt, finite numbers, slacks >= 0, a known status, a tick within a window of the one
 the receiver expects, and is the first for its (UAV, tick). A dropped message never reaches
 the solver, the metrics or the record; the receiver counts it per sender and reason, logs it
 rate-limited, and reports the counts when it finishes.
@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..core.config import SwarmConfig
+from ..core.config import SLACK_KINDS, SwarmConfig
 from ..core.plan import STATUS_NAMES
 
 # A receiver takes ticks within this many of the one it expects: a slow agent's queue stays
@@ -54,6 +54,11 @@ def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int]
         return 'a state or input that is not finite'
     if int(msg.status) not in STATUS_NAMES:
         return f'unknown status {msg.status}'
+    slack = [float(getattr(msg, f'slack_{kind}', 0.0)) for kind in SLACK_KINDS]
+    if not all(math.isfinite(x) for x in slack):
+        return 'a slack that is not finite'
+    if min(slack) < 0:
+        return f'a negative slack {min(slack)} (slacks are >= 0)'
     if int(msg.leader_tick) > int(msg.tick):   # the relay scheme's leader estimate cannot come from the future
         return f'leader_tick {msg.leader_tick} after the plan\'s tick {msg.tick}'
     if int(msg.leader_tick) >= 0 and not all(math.isfinite(float(x)) for x in msg.leader_state):
@@ -89,7 +94,7 @@ class Drops:
 def _kind(reason: str) -> str:
     """The reason's category (its first word, or the field it is about) for the counts."""
     for kind in ('run_id', 'configuration', 'stamped', 'uav_id', 'positions', 'dt', 'finite', 'status', 'leader_tick',
-                 'tick', 'duplicate'):
+                 'slack', 'tick', 'duplicate'):
         if kind in reason:
             return {'positions': 'shape', 'finite': 'not-finite', 'configuration': 'config',
                     'stamped': 'stamp'}.get(kind, kind)

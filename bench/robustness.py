@@ -1,15 +1,19 @@
-"""How far the scheme holds when the vehicles are not its model: the table of docs/robustness.md.
+"""How far the scheme holds when the vehicles are not its model: the tables of docs/robustness.md.
 
 Scenario 1 (config/paper.yaml, 200 ticks = 40 s) flown in-process by the simulator under one
 plant imperfection at a time: gust std (0, 0.1, 0.3, 0.5 m/s^2, correlation 2 s), odometry
 noise (0, 0.05, 0.1 m on the position, the same in m/s on the velocity), actuator lag (0, 0.1,
-0.3 s). Each setting is flown with every seed (the plant's gusts and noise; a lag alone is
-deterministic), in parallel over the cores. The ideal plant, flown in the same run, is the
-baseline.
+0.3 s); and from the bad starts of issue 16 (hovering below the speed band, inside d_o,saf,
+outside the height band, over the speed band, two UAVs closer than d_c,saf). Each setting is
+flown with every seed (the plant's gusts and noise; a lag or a start alone is deterministic),
+with mpc.constraints hard (the paper's problem) and soft (the default), in parallel over the
+cores. The ideal plant, flown in the same run, is the baseline.
 
-For each setting it prints, as the worst over its seeds: the min obstacle distance and min
-inter-UAV distance of the true states, min E3, E1,2 at 40 s (and its ratio to the baseline),
-the fallback count and the largest constraint (14c)-(14f) violation with its constraint.
+For each setting and mode it prints, as the worst over its seeds (true states): the min
+obstacle and inter-UAV distances, min E3, E1,2 at the end and its ratio to the baseline, the
+fallback count, how far the speed and height bands were left, the ticks at which any UAV was
+outside each constraint (speed, height, d_c,saf, d_o,saf), the largest slack per kind, and
+the p99 and max solve time with the same-run baseline's median beside them.
 
     python bench/robustness.py [--seeds 0 1 2] [--ticks 200] [--jobs 2]
 """
@@ -21,11 +25,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
-from uav_dmpc.core.config import PlantModel, load_config  # noqa: E402
+from uav_dmpc.core.config import SLACK_KINDS, PlantModel, load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
 
 SWEEPS = (
@@ -38,21 +44,60 @@ SWEEPS = (
     ('lag 0.1 s', {'model': 'lag', 'actuator_lag': 0.1}),
     ('lag 0.3 s', {'model': 'lag', 'actuator_lag': 0.3}),
 )
+HOVER = 'hover'
+STARTS = (   # --initial-state overrides of test_engage.py's bad starts
+    ('start: all hovering', HOVER),
+    ('start: in d_o,saf', {3: [23.0, 10.5, 1.8, 0.0, 0.0, 0.0]}),
+    ('start: 0.4 m high', {5: [-2.0, 15.0, 2.9, 2.5, 0.0, 0.0]}),
+    ('start: 0.5 m low', {6: [-2.0, -15.0, 1.0, 2.5, 0.0, 0.0]}),
+    ('start: 5 m/s', {7: [-6.0, 20.0, 1.8, 5.0, 0.0, 0.0]}),
+    ('start: 0.8 m apart', {1: [6.0, 5.0, 1.8, 2.5, 0.0, 0.0], 3: [6.0, 5.8, 1.8, 2.5, 0.0, 0.0]}),
+)
+MODES = ('hard', 'soft')
+TOL = 1e-6
+
+
+def outside_ticks(cfg, rows):
+    """Per constraint (speed, height, d_c,saf, d_o,saf): the ticks at which a tracking UAV's true state was outside."""
+    lim, saf = cfg.limits, cfg.safety
+    by_tick = {}
+    for r in rows:
+        if r.uav:
+            by_tick.setdefault(r.tick, []).append(r)
+    counts = [0, 0, 0, 0]
+    for uavs in by_tick.values():
+        p = np.array([[r.px, r.py, r.pz] for r in uavs])
+        v = np.linalg.norm([[r.vx, r.vy, r.vz] for r in uavs], axis=1)
+        gaps = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(len(p)) * 1e9
+        obstacle = np.linalg.norm(p[:, None, :2] - cfg.obstacles[None], axis=2) if len(cfg.obstacles) else [np.inf]
+        for n, bad in enumerate((((v < lim.speed_min - TOL) | (v > lim.speed_max + TOL)).any(),
+                                 ((p[:, 2] < lim.height_min - TOL) | (p[:, 2] > lim.height_max + TOL)).any(),
+                                 gaps.min() < saf.inter_uav_distance - TOL,
+                                 np.min(obstacle) < saf.obstacle_distance - TOL)):
+            counts[n] += bool(bad)
+    return counts
 
 
 def fly(job):
-    """One run: (setting name, seed) -> its figures."""
-    name, changes, seed, ticks = job
-    cfg = load_config(REPO / 'config' / 'paper.yaml').with_overrides(ticks=ticks)
+    """One run: (setting name, plant changes, initial states, seed, ticks, mode) -> its figures."""
+    name, changes, starts, seed, ticks, mode = job
+    cfg = load_config(REPO / 'config' / 'paper.yaml')
+    if starts == HOVER:
+        starts = {i: [*cfg.uav(i).initial_state[:3], 0.0, 0.0, 0.0] for i in cfg.ids}
+    cfg = cfg.with_overrides(ticks=ticks, constraints=mode, initial_states=starts)
     cfg = dataclasses.replace(cfg, plant=PlantModel(**changes, seed=seed))
     start = time.perf_counter()
     result = Simulator(cfg).run()
-    report = check_rows(cfg, result.record.sorted_trajectories())
+    rows = result.record.sorted_trajectories()
+    report = check_rows(cfg, rows)
     metrics = [result.metrics[k] for k in sorted(result.metrics)]
-    return {'name': name, 'seed': seed, 'min_obstacle': report.min_obstacle, 'min_inter': report.min_inter_uav,
-            'min_e3': min(m.safety for m in metrics), 'e12': metrics[-1].position_matching,
-            'fallbacks': report.fallbacks, 'violation': max(report.worst.values()),
-            'violated': max(report.worst, key=lambda c: report.worst[c]) if max(report.worst.values()) > 1e-6 else '',
+    solves = np.array([r.solve_time for r in rows if r.uav])
+    return {'name': name, 'mode': mode, 'seed': seed, 'min_obstacle': report.min_obstacle,
+            'min_inter': report.min_inter_uav, 'min_e3': min(m.safety for m in metrics),
+            'e12': metrics[-1].position_matching, 'fallbacks': report.fallbacks,
+            'speed': report.worst['speed (14c)'], 'height': report.worst['height (14d)'],
+            'outside': outside_ticks(cfg, rows), 'slack': np.max([r.slack for r in rows if r.uav], axis=0),
+            'median': float(np.median(solves)), 'p99': float(np.percentile(solves, 99)), 'max': float(solves.max()),
             'wall': time.perf_counter() - start}
 
 
@@ -62,31 +107,45 @@ def main():
     ap.add_argument('--ticks', type=int, default=200)
     ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
     ns = ap.parse_args()
-    jobs = [(name, changes, seed, ns.ticks) for name, changes in SWEEPS
-            for seed in (ns.seeds if changes.keys() - {'model', 'actuator_lag'} else ns.seeds[:1])]
+    settings = [(name, changes, None) for name, changes in SWEEPS] + [(name, {}, s) for name, s in STARTS]
+    jobs = [(name, changes, starts, seed, ns.ticks, mode) for name, changes, starts in settings
+            for seed in (ns.seeds if changes.keys() - {'model', 'actuator_lag'} else ns.seeds[:1]) for mode in MODES]
     start = time.perf_counter()
     progress = Progress()
     runs = []
     with ProcessPoolExecutor(ns.jobs) as pool:
         for n, r in enumerate(pool.map(fly, jobs)):
             runs.append(r)
-            progress.update(f'{n + 1}/{len(jobs)} runs flown ({r["name"]})')
+            progress.update(f'{n + 1}/{len(jobs)} runs flown ({r["name"]}, {r["mode"]})')
     progress.end()
     cfg = load_config(REPO / 'config' / 'paper.yaml')
-    base = next(r for r in runs if r['name'] == SWEEPS[0][0])
+    base = {m: next(r for r in runs if r['name'] == SWEEPS[0][0] and r['mode'] == m) for m in MODES}
     print(f'scenario 1, {ns.ticks} ticks, seeds {ns.seeds}; d_o,saf {cfg.safety.obstacle_distance} m, '
           f'd_c,saf {cfg.safety.inter_uav_distance} m, E3 = 1 needs obstacle >= '
-          f'{0.5 * (cfg.safety.obstacle_distance + cfg.safety.detection_range):g} m (eq. 21)')
-    print(f'{"plant":18} {"runs":>4} {"min obst m":>10} {"min inter m":>11} {"min E3":>7} {"E1,2 40 s":>9} '
-          f'{"/ ideal":>7} {"fallbacks":>9} {"(14c-f) viol.":>13}  worst constraint')
-    for name, _ in SWEEPS:
-        mine = [r for r in runs if r['name'] == name]
-        e12 = min(r['e12'] for r in mine)
-        print(f'{name:18} {len(mine):>4} {min(r["min_obstacle"] for r in mine):>10.3f} '
-              f'{min(r["min_inter"] for r in mine):>11.3f} {min(r["min_e3"] for r in mine):>7.4f} {e12:>9.4f} '
-              f'{e12 / base["e12"]:>7.3f} {max(r["fallbacks"] for r in mine):>9d} '
-              f'{max(r["violation"] for r in mine):>13.2e}  '
-              f'{max(mine, key=lambda r: r["violation"])["violated"] or "-"}')
+          f'{0.5 * (cfg.safety.obstacle_distance + cfg.safety.detection_range):g} m (eq. 21); bands '
+          f'speed [{cfg.limits.speed_min:g}, {cfg.limits.speed_max:g}] m/s, height [{cfg.limits.height_min:g}, '
+          f'{cfg.limits.height_max:g}] m')
+    print('columns: min distances (m), min E3, E1,2 at the end and / the ideal plant of the same mode, fallbacks, '
+          'how far the speed (m/s) and height (m) bands were left, ticks outside speed/height/d_c,saf/d_o,saf, '
+          'the largest slack per kind ' + '/'.join(SLACK_KINDS) + ', solve p99 and max (ms)')
+    print(f'{"setting":20} {"mode":4} {"runs":>4} {"obst":>6} {"inter":>6} {"E3":>6} {"E1,2":>6} {"/ideal":>6} '
+          f'{"fallb":>5} {"speed+":>7} {"height+":>8} {"ticks outside":>15} {"largest slack":>23} '
+          f'{"p99":>6} {"max":>7}')
+    for name, _, _ in settings:
+        for mode in MODES:
+            mine = [r for r in runs if r['name'] == name and r['mode'] == mode]
+            e12 = min(r['e12'] for r in mine)
+            outside = np.max([r['outside'] for r in mine], axis=0)
+            slack = np.max([r['slack'] for r in mine], axis=0)
+            print(f'{name:20} {mode:4} {len(mine):>4} {min(r["min_obstacle"] for r in mine):>6.3f} '
+                  f'{min(r["min_inter"] for r in mine):>6.3f} {min(r["min_e3"] for r in mine):>6.3f} {e12:>6.3f} '
+                  f'{e12 / base[mode]["e12"]:>6.3f} {max(r["fallbacks"] for r in mine):>5d} '
+                  f'{max(r["speed"] for r in mine):>7.3f} {max(r["height"] for r in mine):>8.3f} '
+                  f'{"/".join(str(int(x)) for x in outside):>15} {"/".join(f"{x:.2g}" for x in slack):>23} '
+                  f'{max(r["p99"] for r in mine) * 1e3:>6.2f} {max(r["max"] for r in mine) * 1e3:>7.1f}')
+    ratio = base['soft']['median'] / base['hard']['median']
+    print(f'baseline solve median (ideal plant, same run): hard {base["hard"]["median"] * 1e3:.3f} ms, '
+          f'soft {base["soft"]["median"] * 1e3:.3f} ms (soft / hard {ratio:.2f})')
     print(f'{len(runs)} runs in {time.perf_counter() - start:.1f} s over {ns.jobs} processes '
           f'({sum(r["wall"] for r in runs) / len(runs):.2f} s a run)')
 

@@ -1,12 +1,16 @@
 """Issue 12: the live view over the Foxglove WebSocket protocol, and the interactive report in a real browser."""
 import asyncio
+import base64
 import io
 import json
+import os
+import shutil
 import socket
 import struct
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +21,10 @@ from helpers.runs import bringup
 from uav_dmpc.storage.bag import deserialize
 from uav_dmpc.storage.records import read_csv
 
-# foxglove-sdk's server speaks foxglove.sdk.v1 (as the Foxglove app does; foxglove_bridge the older .websocket.v1)
+# the live view speaks foxglove.sdk.v1 (the Foxglove app's, foxglove-sdk's) and foxglove.websocket.v1
+# (Lichtblick's, Foxglove Studio's, @foxglove/ws-protocol's, foxglove_bridge's): ros/ws_front.py
 SUBPROTOCOL = 'foxglove.sdk.v1'
+SUBPROTOCOLS = ('foxglove.sdk.v1', 'foxglove.websocket.v1')
 
 
 TYPES = {'/swarm/metrics': 'uav_dmpc_msgs/msg/SwarmMetrics', '/uav3/predicted_trajectory':
@@ -121,6 +127,117 @@ def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, do
     assert len(replayed) >= 20 and 'Traceback' not in err
     for m in replayed:
         assert m.position_matching == pytest.approx(rows[int(m.tick)]['position_matching'], abs=1e-12)
+
+
+CLIENT = Path(__file__).resolve().parent / 'helpers' / 'foxglove_client.js'
+
+
+@pytest.fixture(scope='session')
+def ws_protocol(repo):
+    """node, and @foxglove/ws-protocol 0.8.0 with ws 8 installed from npm into build/node once."""
+    node, npm = shutil.which('node'), shutil.which('npm')
+    if not (node and npm):
+        pytest.skip('no node and npm on this machine (Debian: apt-get install nodejs npm; CI has both)')
+    prefix = repo / 'build' / 'node'
+    if not (prefix / 'node_modules' / '@foxglove' / 'ws-protocol').is_dir():
+        out = subprocess.run([npm, 'install', '--no-audit', '--no-fund', '--prefix', str(prefix),
+                              '@foxglove/ws-protocol@0.8.0', 'ws@8'], capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, f'npm install failed: {out.stderr[-2000:]}'
+    return node, prefix / 'node_modules'
+
+
+def viewer(ws_protocol, port, subprotocol, count=20, timeout=60, vanish=False):
+    """A viewer of /swarm/metrics on the client library (helpers/foxglove_client.js), as a process."""
+    node, modules = ws_protocol
+    return [node, str(CLIENT), f'ws://127.0.0.1:{port}', subprotocol, '/swarm/metrics', str(count), str(timeout),
+            *(['vanish'] if vanish else [])], dict(os.environ, NODE_PATH=str(modules))
+
+
+def wait_for_port(port, timeout, proc):
+    end = time.monotonic() + timeout
+    while True:
+        with socket.socket() as s:
+            if s.connect_ex(('127.0.0.1', port)) == 0:
+                return
+        assert time.monotonic() < end and proc.poll() is None, f'nothing served port {port}'
+        time.sleep(0.1)
+
+
+def viewed(proc):
+    """The JSON line a viewer printed, with its /swarm/metrics payloads decoded."""
+    out, err = proc.communicate(timeout=120)
+    seen = json.loads(out.strip().splitlines()[-1])
+    seen['metrics'] = [deserialize(base64.b64decode(m), TYPES['/swarm/metrics']) for m in seen['messages']]
+    return seen
+
+
+def test_both_subprotocols_serve_the_live_run_and_its_replay_and_a_vanished_viewer_changes_nothing(
+        repo, tmp_path, domain_factory, ws_protocol):
+    # @foxglove/ws-protocol, the library of Lichtblick and Foxglove Studio, offers foxglove.websocket.v1;
+    # the Foxglove app (and the SDK's server) speak foxglove.sdk.v1: one port answers each in its own
+    port = free_port()
+    run = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '60', '--foxglove', str(port), wait=False)
+    wait_for_port(port, 60, run)
+    clients = {p: subprocess.Popen(viewer(ws_protocol, port, p)[0], env=viewer(ws_protocol, port, p)[1],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for p in SUBPROTOCOLS}
+    args, env = viewer(ws_protocol, port, 'foxglove.websocket.v1', vanish=True)
+    vanishing = start_helper(args, 'GOT3', env, timeout=60, stderr=subprocess.PIPE, text=True)
+    reap(vanishing)                                   # SIGKILL mid-stream: no close frame, a reset socket
+    seen = {p: viewed(c) for p, c in clients.items()}
+    stdout, stderr = run.communicate(timeout=120)
+    assert run.returncode == 0, stderr
+    rows = {r['tick']: r for r in read_csv(tmp_path / 'run' / 'metrics.csv')}
+    assert len(rows) == 61                            # the run flew every tick
+    for p, got in seen.items():
+        assert got['protocol'] == p
+        channels = {c['topic']: c for c in got['channels']}
+        c = channels['/swarm/metrics']
+        assert (c['schemaName'], c['encoding'], c['schemaEncoding']) == ('uav_dmpc_msgs/msg/SwarmMetrics', 'cdr',
+                                                                         'ros2msg'), c
+        assert channels['/uav3/predicted_trajectory']['schemaName'] == 'uav_dmpc_msgs/msg/PredictedTrajectory'
+        assert len(got['metrics']) >= 20, (p, len(got['metrics']))
+        for m in got['metrics']:
+            for field in ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety'):
+                assert getattr(m, field) == pytest.approx(rows[int(m.tick)][field], abs=1e-12), (p, m.tick, field)
+    # the recorded run, the same two ways
+    port = free_port()
+    replay = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.replay', str(tmp_path / 'run-bag'), '--rate', '2',
+                               '--foxglove', str(port), '--wait-for-subscribers', '0'], cwd=repo,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for_port(port, 60, replay)
+        clients = {p: subprocess.Popen(viewer(ws_protocol, port, p, timeout=30)[0], env=viewer(ws_protocol, port, p)[1],
+                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                   for p in SUBPROTOCOLS}
+        seen = {p: viewed(c) for p, c in clients.items()}
+    finally:
+        _, err = replay.communicate(timeout=60)
+    assert replay.returncode == 0, err
+    for p, got in seen.items():
+        assert got['protocol'] == p and len(got['metrics']) >= 20, (p, len(got['metrics']))
+        assert all(m.position_matching == pytest.approx(rows[int(m.tick)]['position_matching'], abs=1e-12)
+                   for m in got['metrics'])
+
+
+def test_a_client_offering_no_foxglove_subprotocol_is_refused_as_the_sdk_does():
+    pytest.importorskip('foxglove')
+    import websockets
+
+    from uav_dmpc.ros.foxglove import FoxgloveRelay
+    relay = FoxgloveRelay('127.0.0.1', 0, 'test')
+    try:
+        async def offer(protocols):
+            try:
+                async with websockets.connect(f'ws://127.0.0.1:{relay.port}', subprotocols=protocols) as ws:
+                    return ws.subprotocol
+            except websockets.InvalidStatus as exc:
+                return exc.response.status_code
+        # each client answered in the first name it offered that the live view speaks
+        assert asyncio.run(offer(['foxglove.websocket.v1', 'foxglove.sdk.v1'])) == 'foxglove.websocket.v1'
+        assert asyncio.run(offer(['x', 'foxglove.sdk.v1'])) == 'foxglove.sdk.v1'
+        assert asyncio.run(offer(['foxglove.websocket.v2'])) == 400 and asyncio.run(offer(None)) == 400
+    finally:
+        relay.close()
 
 
 def test_the_shipped_foxglove_layout_is_the_generated_one(repo):

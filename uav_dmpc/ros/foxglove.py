@@ -20,21 +20,32 @@ DEFAULT_HOST = '127.0.0.1'   # localhost unless asked: the protocol has no authe
 
 
 class FoxgloveRelay:
-    """A Foxglove WebSocket server and one channel per topic, created on the topic's first message."""
+    """A Foxglove WebSocket server and one channel per topic, created on the topic's first message.
+
+    The SDK's server listens on a private loopback port; clients connect to ``port`` on ``host``,
+    where a ``ProtocolFront`` speaks both subprotocol names (ros.ws_front).
+    """
 
     def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, name: str = 'uav_dmpc') -> None:
         import foxglove
+
+        from .ws_front import ProtocolFront
         self._foxglove = foxglove
         try:
-            self.server = foxglove.start_server(name=name, host=host, port=port)
+            self.server = foxglove.start_server(name=name, host='127.0.0.1', port=0)
         except Exception as exc:   # noqa: BLE001 - the SDK raises its own error types for a bind failure
-            raise InputError(f'cannot serve Foxglove on {host}:{port} ({exc})') from None
+            raise InputError(f'cannot start the Foxglove server on a loopback port ({exc})') from None
+        try:
+            self.front = ProtocolFront(host, port, int(self.server.port))
+        except InputError:
+            self.server.stop()
+            raise
         self.channels: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
 
     @property
     def port(self) -> int:
-        return int(self.server.port)
+        return self.front.port
 
     def channel(self, topic: str, msgtype: str) -> Any:
         """The channel of ``topic`` (type ``pkg/msg/Name``), advertised with its ros2msg schema."""
@@ -51,6 +62,7 @@ class FoxgloveRelay:
         self.counts[topic] += 1
 
     def close(self) -> None:
+        self.front.close()
         for channel in self.channels.values():
             channel.close()
         self.server.stop()

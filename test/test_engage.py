@@ -84,3 +84,24 @@ def test_the_hard_problem_has_no_answer_from_such_a_start(cfg):
     run = cfg.with_overrides(initial_states=states, ticks=10, constraints='hard')
     rows = Simulator(run).run().record.sorted_trajectories()
     assert all(r.status == 'fallback' for r in rows if r.uav)
+
+
+def test_a_solve_stopped_at_its_time_budget_flies_nothing_worse_than_the_shifted_plan(cfg):
+    from uav_dmpc.core.agent import TrackingAgent
+    from uav_dmpc.core.leader import Leader
+    from uav_dmpc.core.model import zero_input_prediction
+    leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon).plan(0).states
+    hover = cfg.with_overrides(initial_states={3: [2.0, 10.0, 1.8, 0.0, 0.0, 0.0]})
+
+    def first_plan(budget):
+        agent = TrackingAgent(hover, 3)
+        assumed = {j: zero_input_prediction(hover.uav(j).initial_state, cfg.horizon, cfg.dt)
+                   for j in agent.neighbour_ids}
+        return agent.plan(0, leader, assumed, budget=budget)
+    free, ample, none = first_plan(None), first_plan(10.0), first_plan(1e-9)
+    # a budget it does not reach changes nothing
+    assert ample.status == free.status == 'ok' and np.array_equal(ample.inputs, free.inputs)
+    # stopped before its first step: its iterate is where it started, no better than the shifted plan
+    # (zero inputs at tick 0), so that is flown, and the plan says why
+    assert none.solver_status.startswith('time budget: stopped after') and 'no better' in none.solver_status
+    assert none.status == 'fallback' and not none.inputs.any()

@@ -450,6 +450,14 @@ class LocalMPC:
         return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
                         solve_time=elapsed, slack=slack)
 
+    def _merit(self, inputs: np.ndarray, p: np.ndarray) -> float:
+        """The soft problem's objective at ``inputs`` with each slack on its bound: J_i(k) of eq. (10) + penalty."""
+        inputs = np.clip(np.asarray(inputs, dtype=float), self.problem.limits.input_min, self.problem.limits.input_max)
+        sigma = self._sigma(inputs, p)
+        weights = self.problem.constraints
+        return float(self._cost(inputs.T, p)) + weights.l1_weight * float(sigma.sum()) + \
+            weights.l2_weight * float((sigma ** 2).sum())
+
     def slack(self, inputs: np.ndarray, p: np.ndarray) -> tuple[float, float, float, float]:
         """The largest violation per SLACK_KINDS of the states that ``inputs`` predict (0 where none)."""
         c = np.asarray(self._violation(np.asarray(inputs, dtype=float).T, p)).ravel()
@@ -467,11 +475,15 @@ class LocalMPC:
             d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
             parts.append(np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel())
         if self._n_sigma:
-            per_step, step_kinds = self._sigma_map
-            c = np.maximum(np.asarray(self._smooth_violation(guess.T, p)).ravel(), 0.0).reshape(self._n, per_step)
-            kinds = self._slack_kinds[:per_step]
-            parts.append(np.array([[c[l, kinds == kind].max() for kind in step_kinds] for l in range(self._n)]).ravel())
+            parts.append(self._sigma(guess, p).ravel())
         return np.concatenate(parts)
+
+    def _sigma(self, inputs: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """The soft problem's slacks on their bounds at ``inputs``: max{c, 0} per predicted step and kind."""
+        per_step, step_kinds = self._sigma_map
+        c = np.maximum(np.asarray(self._smooth_violation(inputs.T, p)).ravel(), 0.0).reshape(self._n, per_step)
+        kinds = self._slack_kinds[:per_step]
+        return np.array([[c[l, kinds == kind].max() for kind in step_kinds] for l in range(self._n)])
 
     def _call(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
                                                                             float]:
@@ -495,8 +507,12 @@ class LocalMPC:
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
         converged = bool(stats.get('success', False))
-        # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack)
-        ok = (converged or (self._deadline.hit and self._n_sigma > 0)) and bool(np.all(np.isfinite(w)))
+        # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack) if it
+        # is better than the shifted previous plan it started from, in the soft problem's own objective
+        stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.all(np.isfinite(w)))
+        if stopped and not self._merit(inputs, p) < self._merit(w0[:INPUT_DIM * n].reshape(n, INPUT_DIM), p):
+            stopped, status = False, f'{status} (its iterate is no better than the shifted previous plan)'
+        ok = (converged or stopped) and bool(np.all(np.isfinite(w)))
         if ok:
             g = g_all[:self._n_phys]          # (14c), (14d), (14f) (hard), or c(x) - sigma <= 0 (soft), at the solution
             lim = self.problem.limits

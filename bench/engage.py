@@ -5,7 +5,8 @@ fly config/scenarios/engage.yaml from before the swarm starts: the tracking UAVs
 speed band), UAV 3 2.06 m from an obstacle, UAV 5 above the height band, UAV 0 at 3 m/s.
 `bringup --vehicles external` then takes them wherever they are at tick 0. Flown quiet, and with a
 busy process (`python -c 'while True: pass'`) on one of the two cores; with mpc.constraints soft
-(the default) and hard (the paper's problem), the same runs in one bench run.
+(the default) and hard (the paper's problem), the same runs in one bench run; and soft with all
+ten agents in one process (--agents-per-process 10: 5 processes instead of 14 on the two cores).
 
 Per run: the exit code, the UAVs lost, the solve time p99 / max against mpc.solver.time_budget,
 the solves stopped at the budget, the fallbacks (all, and after tick 10), and from tick 10 on
@@ -33,7 +34,7 @@ CONFIG = REPO / 'config' / 'scenarios' / 'engage.yaml'
 HELPER = REPO / 'test' / 'helpers' / 'external_vehicles.py'
 
 
-def fly(out, domain, ticks, mode, busy):
+def fly(out, domain, ticks, mode, busy, group):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                FASTRTPS_DEFAULT_PROFILES_FILE=str(REPO / 'config' / 'fastdds.xml'))
     hog = subprocess.Popen([sys.executable, '-c', 'while True: pass']) if busy else None
@@ -44,7 +45,8 @@ def fly(out, domain, ticks, mode, busy):
             raise SystemExit('the vehicles did not start')
         run = subprocess.run([sys.executable, '-m', 'uav_dmpc.bringup', str(CONFIG), '--vehicles', 'external',
                               '--ticks', str(ticks), '--constraints', mode, '--domain-id', str(domain),
-                              '--out', str(out), '--no-progress', '--no-report', '--record', str(out) + '-bag'],
+                              '--out', str(out), '--no-progress', '--no-report', '--record', str(out) + '-bag',
+                              '--agents-per-process', str(group)],
                              cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
     finally:
         vehicles.terminate()
@@ -78,18 +80,19 @@ def main():
     print(f'{CONFIG.relative_to(REPO)}, {ns.ticks} ticks in real time (dt {cfg.dt} s), external vehicles; '
           f'time budget {cfg.solver.time_budget * 1e3:.0f} ms; from tick 10 on: band excursions, min distances '
           f'(d_c,saf {cfg.safety.inter_uav_distance}, d_o,saf {cfg.safety.obstacle_distance} m)')
-    print(f'{"mode":4} {"busy core":9} {"exit":>4} {"lost":>4} {"p99 ms":>7} {"max ms":>7} {"budget hits":>11} '
-          f'{"fallbacks":>9} {"after 10":>8} {"speed+":>7} {"height+":>7} {"inter m":>7} {"obst m":>7}')
+    print(f'{"mode":4} {"agents/proc":>11} {"busy core":9} {"exit":>4} {"lost":>4} {"p99 ms":>7} {"max ms":>7} '
+          f'{"budget hits":>11} {"fallbacks":>9} {"after 10":>8} {"speed+":>7} {"height+":>7} {"inter m":>7} '
+          f'{"obst m":>7}')
+    runs = ((False, 'soft', 1), (False, 'hard', 1), (True, 'soft', 1), (True, 'hard', 1), (False, 'soft', 10),
+            (True, 'soft', 10))
     with tempfile.TemporaryDirectory() as tmp:
-        for busy in (False, True):
-            for mode in ('soft', 'hard'):
-                start = time.perf_counter()
-                r = fly(Path(tmp) / f'{mode}-{busy}', ns.domain_id, ns.ticks, mode, busy)
-                print(f'{mode:4} {"yes" if busy else "no":9} {r["code"]:>4} {r["lost"]:>4} {r["p99"] * 1e3:>7.1f} '
-                      f'{r["max"] * 1e3:>7.1f} {r["budget_hits"]:>11} {r["fallbacks"]:>9} {r["late_fallbacks"]:>8} '
-                      f'{r["speed"]:>7.3f} {r["height"]:>7.3f} {r["inter"]:>7.3f} {r["obstacle"]:>7.3f}   '
-                      f'({time.perf_counter() - start:.0f} s)', flush=True)
-
+        for busy, mode, group in runs:
+            start = time.perf_counter()
+            r = fly(Path(tmp) / f'{mode}-{busy}-{group}', ns.domain_id, ns.ticks, mode, busy, group)
+            print(f'{mode:4} {group:>11} {"yes" if busy else "no":9} {r["code"]:>4} {r["lost"]:>4} '
+                  f'{r["p99"] * 1e3:>7.1f} {r["max"] * 1e3:>7.1f} {r["budget_hits"]:>11} {r["fallbacks"]:>9} '
+                  f'{r["late_fallbacks"]:>8} {r["speed"]:>7.3f} {r["height"]:>7.3f} {r["inter"]:>7.3f} '
+                  f'{r["obstacle"]:>7.3f}   ({time.perf_counter() - start:.0f} s)', flush=True)
 
 if __name__ == '__main__':
     main()

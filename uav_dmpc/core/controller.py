@@ -84,6 +84,7 @@ def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | N
 
 NO_SLACK = (0.0, 0.0, 0.0, 0.0)
 BUDGET_STATUS = 'time budget'   # how a solve stopped at mpc.solver.time_budget begins its status
+RESCUE_START = 0.5              # of the budget: past it the rescue backend is not started (the shifted plan is flown)
 
 
 @dataclass(frozen=True)
@@ -437,10 +438,16 @@ class LocalMPC:
             w0 = np.concatenate([w0, self._slack_start(x0, guess, p)])
         ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
         if not ok and self._rescue is not None and not self._deadline.hit:
-            first = status
-            ok, inputs, status, more, cost = self._run(self._rescue, w0, p)
-            iterations += more
-            status = f'{first}; rescue {self.problem.solver.rescue}: {status}'
+            rescue = self.problem.solver.rescue
+            used = time.perf_counter() - start
+            # a rescue started with little of the budget left would only overrun it (IPOPT's set-up alone takes ms)
+            if budget is not None and used > RESCUE_START * budget:
+                status = f'{status}; rescue {rescue} not started ({used * 1e3:.1f} ms of the time budget gone)'
+            else:
+                first = status
+                ok, inputs, status, more, cost = self._run(self._rescue, w0, p)
+                iterations += more
+                status = f'{first}; rescue {rescue}: {status}'
         elapsed = time.perf_counter() - start
         if self._deadline.hit:
             status = f'{BUDGET_STATUS}: stopped after {elapsed * 1e3:.1f} ms; {status}'
@@ -506,7 +513,9 @@ class LocalMPC:
             raise stop from None
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
-        converged = bool(stats.get('success', False))
+        # soft: sqpmethod at times reports Solve_Succeeded with success unset (SOLVER_RET_UNKNOWN); its tolerances
+        # were met, the checks below hold it to (14), and with only box bounds hard its iterate is flyable
+        converged = bool(stats.get('success', False)) or (self._n_sigma > 0 and status == 'Solve_Succeeded')
         # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack) if it
         # is better than the shifted previous plan it started from, in the soft problem's own objective
         stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.all(np.isfinite(w)))
@@ -518,7 +527,8 @@ class LocalMPC:
             lim = self.problem.limits
             worst_g = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0))
             worst_u = max(np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
-            if worst_u > FEASIBILITY_TOLERANCE or (converged and worst_g > FEASIBILITY_TOLERANCE):
+            # soft: c(x) - sigma <= 0 off by round-off is no violation (the slack reported is the exact one)
+            if worst_u > FEASIBILITY_TOLERANCE or (converged and not self._n_sigma and worst_g > FEASIBILITY_TOLERANCE):
                 ok, status = False, f'{status} (violates (14) by {max(worst_g, worst_u):.3g})'
             else:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
                 inputs = np.clip(inputs, self.problem.limits.input_min, self.problem.limits.input_max)

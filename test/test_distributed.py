@@ -588,3 +588,28 @@ def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(re
     row3 = {int(r['tick']): r for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['uav'] == 3}
     gaps = [abs(plan3[k].positions[0].x - float(row3[k]['px'])) for k in range(41)]
     assert 0 < max(gaps) < 0.3        # odometry noise 0.05 m std
+
+
+def test_a_run_folder_re_flies_from_its_config_yaml(repo, tmp_path, sim60, domain_factory):
+    # issue 18, item 7: config.yaml is an input configuration (every key explicit, generated lists
+    # written out, run-time overrides included): sim on it flies the same run to 0 m, from a sim
+    # folder and from a bringup folder (here of a generated 25-UAV V flown with --initial-state)
+    from helpers.runs import STATE_COLUMNS
+    again = tmp_path / 'again-sim'
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(sim60 / 'config.yaml'), '--out', str(again), '--quiet'],
+                   cwd=repo, check=True, capture_output=True, timeout=600)
+    assert_same_run(sim60, again)
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '12',
+                              '--agents-per-process', '25', '--initial-state', '4=0,-8,2.9,0,0,0',
+                              config='config/scenarios/v25.yaml')
+    assert code == 0, stderr
+    text = (tmp_path / 'run' / 'config.yaml').read_text()
+    assert 'formation:' not in text and 'generate:' not in text and 'ticks: 12' in text
+    again = tmp_path / 'again-bringup'
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(tmp_path / 'run' / 'config.yaml'), '--out', str(again),
+                    '--quiet'], cwd=repo, check=True, capture_output=True, timeout=600)
+    rows = read_csv(again / 'trajectories.csv')
+    flown = read_csv(tmp_path / 'run' / 'trajectories.csv')
+    assert len(rows) == len(flown) == 13 * 26
+    assert max(abs(a[c] - b[c]) for a, b in zip(rows, flown, strict=True) for c in STATE_COLUMNS) == 0.0
+    assert next(r for r in rows if r['tick'] == 0 and r['uav'] == 4)['pz'] == 2.9   # the override, kept

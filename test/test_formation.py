@@ -26,7 +26,7 @@ def test_the_generated_v_of_ten_is_the_papers_table_1_and_graph(tmp_path, repo):
 
 def test_a_generated_run_is_written_out_explicitly_and_reads_back_the_same(tmp_path, repo):
     cfg = load_config(repo / 'config' / 'scenarios' / 'v25.yaml')
-    text = config_text(cfg)              # what a run folder's config.yaml holds
+    text = config_text(cfg)              # what /swarm/config carries (the flat parameters)
     assert 'formation' not in text and 'generate' not in text
     back = config_from_text(text, 'back')
     assert back.graph == cfg.graph and len(back.uavs) == 25

@@ -127,8 +127,8 @@ def _chunks(values: Iterable[Any], n: int, name: str, source: str) -> list[list[
     return [values[i:i + n] for i in range(0, len(values), n)]
 
 
-def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
-    """A SwarmConfig from flat parameters (a mapping; unset ones absent), validated."""
+def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
+    """The configuration file's nested mapping (as a YAML input has it) of flat parameters, not yet validated."""
     missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE and k not in OPTIONAL]
     if missing:
         raise ConfigError(source, missing[0], 'parameter is not set')
@@ -172,7 +172,32 @@ def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
                      'edges': _chunks(p.get('edges', []), 2, 'edges', source)},
         'obstacles': _chunks(p.get('obstacles', []), 2, 'obstacles', source),
     }
-    return build_config(data, {}, source)
+    return data
+
+
+def from_parameters(params: Mapping[str, Any], source: str) -> SwarmConfig:
+    """A SwarmConfig from flat parameters (a mapping; unset ones absent), validated."""
+    return build_config(input_mapping(params, source), {}, source)
+
+
+def input_text(cfg: SwarmConfig) -> str:
+    """The run's configuration as an input file: every key explicit, generated lists written out.
+
+    What a run folder's config.yaml holds, so ``python -m uav_dmpc.sim runs/<time>/config.yaml``
+    flies the run again.
+    """
+    data = input_mapping(to_parameters(cfg), cfg.source)
+    header = (f'# The configuration this run flew (from {cfg.source}), every key explicit and generated lists\n'
+              '# written out: python -m uav_dmpc.sim config.yaml flies it again.\n')
+    return header + yaml.safe_dump(_plain_tree(data), sort_keys=False, default_flow_style=None, width=120)
+
+
+def _plain_tree(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _plain_tree(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain_tree(v) for v in value]
+    return _plain(value)
 
 
 def config_text(cfg: SwarmConfig) -> str:

@@ -10,10 +10,12 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
-from ..core.config import SwarmConfig
+import yaml
+
+from ..core.config import SwarmConfig, load_config
 from ..core.errors import InputError
 from ..core.metrics import MetricsValue
-from ..core.parameters import config_from_text, config_text
+from ..core.parameters import config_from_text, input_text
 from ..core.plan import Plan
 from ..core.records import MetricsRow, RunRecord, TrajectoryRow
 from .records import METRICS_CSV, TRAJECTORIES_CSV, read_record, write_record
@@ -76,9 +78,21 @@ def write_run(run: Run, out_dir: str | Path) -> Path:
 
 
 def write_config(cfg: SwarmConfig, out_dir: str | Path) -> Path:
+    """OUT/config.yaml: the run's configuration as an input file (core.parameters.input_text), re-flyable."""
     path = Path(out_dir) / CONFIG_YAML
-    path.write_text(config_text(cfg))
+    path.write_text(input_text(cfg))
     return path
+
+
+def read_config(path: Path) -> SwarmConfig:
+    """A run folder's config.yaml: an input configuration, or the flat parameters older folders hold."""
+    text = path.read_text()
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        data = None
+    flat = isinstance(data, dict) and 'dt' in data      # an input file has dynamics.dt, never a top-level dt
+    return config_from_text(text, str(path)) if flat else load_config(path)
 
 
 def load_folder(path: str | Path, label: str | None = None) -> Run:
@@ -86,5 +100,5 @@ def load_folder(path: str | Path, label: str | None = None) -> Run:
     for name in (TRAJECTORIES_CSV, METRICS_CSV, CONFIG_YAML):
         if not (path / name).is_file():
             raise InputError(f'{path}: no {name} (a run folder written by sim, bringup --out or export)')
-    cfg = config_from_text((path / CONFIG_YAML).read_text(), str(path / CONFIG_YAML))
+    cfg = read_config(path / CONFIG_YAML)
     return Run(label or path.name, cfg, read_record(path, cfg.dt))

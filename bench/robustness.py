@@ -30,7 +30,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 from uav_dmpc.cli import Progress  # noqa: E402
-from uav_dmpc.core.checks import check_rows  # noqa: E402
+from uav_dmpc.core.checks import check_rows, ticks_outside  # noqa: E402
 from uav_dmpc.core.config import SLACK_KINDS, PlantModel, load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
 
@@ -57,27 +57,6 @@ MODES = ('hard', 'soft')
 TOL = 1e-6
 
 
-def outside_ticks(cfg, rows):
-    """Per constraint (speed, height, d_c,saf, d_o,saf): the ticks at which a tracking UAV's true state was outside."""
-    lim, saf = cfg.limits, cfg.safety
-    by_tick = {}
-    for r in rows:
-        if r.uav:
-            by_tick.setdefault(r.tick, []).append(r)
-    counts = [0, 0, 0, 0]
-    for uavs in by_tick.values():
-        p = np.array([[r.px, r.py, r.pz] for r in uavs])
-        v = np.linalg.norm([[r.vx, r.vy, r.vz] for r in uavs], axis=1)
-        gaps = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(len(p)) * 1e9
-        obstacle = np.linalg.norm(p[:, None, :2] - cfg.obstacles[None], axis=2) if len(cfg.obstacles) else [np.inf]
-        for n, bad in enumerate((((v < lim.speed_min - TOL) | (v > lim.speed_max + TOL)).any(),
-                                 ((p[:, 2] < lim.height_min - TOL) | (p[:, 2] > lim.height_max + TOL)).any(),
-                                 gaps.min() < saf.inter_uav_distance - TOL,
-                                 np.min(obstacle) < saf.obstacle_distance - TOL)):
-            counts[n] += bool(bad)
-    return counts
-
-
 def fly(job):
     """One run: (setting name, plant changes, initial states, seed, ticks, mode) -> its figures."""
     name, changes, starts, seed, ticks, mode = job
@@ -96,7 +75,8 @@ def fly(job):
             'min_inter': report.min_inter_uav, 'min_e3': min(m.safety for m in metrics),
             'e12': metrics[-1].position_matching, 'fallbacks': report.fallbacks,
             'speed': report.worst['speed (14c)'], 'height': report.worst['height (14d)'],
-            'outside': outside_ticks(cfg, rows), 'slack': np.max([r.slack for r in rows if r.uav], axis=0),
+            'outside': [len(t) for t in ticks_outside(cfg, rows, TOL).values()],
+            'slack': np.max([r.slack for r in rows if r.uav], axis=0),
             'median': float(np.median(solves)), 'p99': float(np.percentile(solves, 99)), 'max': float(solves.max()),
             'wall': time.perf_counter() - start}
 

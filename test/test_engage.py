@@ -1,10 +1,10 @@
 """Issue 16: always an answer. Soft constraints keep the paper's optimum and engage from any state."""
-import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
+from uav_dmpc.core.checks import ticks_outside
 from uav_dmpc.core.config import load_config
 from uav_dmpc.core.simulator import Simulator
 
@@ -18,22 +18,7 @@ def cfg(repo):
 
 def outside(cfg, rows):
     """The ticks at which some tracking UAV's true state is outside (14c), (14d), d_c,saf or d_o,saf."""
-    lim, saf = cfg.limits, cfg.safety
-    by_tick = {}
-    for r in rows:
-        if r.uav:
-            by_tick.setdefault(r.tick, []).append(r)
-    bad = set()
-    for k, uavs in by_tick.items():
-        p = np.array([[r.px, r.py, r.pz] for r in uavs])
-        speed = np.array([math.hypot(r.vx, r.vy, r.vz) for r in uavs])
-        gaps = np.linalg.norm(p[:, None] - p[None], axis=2) + np.eye(len(p)) * 1e9
-        obstacle = np.linalg.norm(p[:, None, :2] - cfg.obstacles[None], axis=2)
-        if (speed < lim.speed_min - TOL).any() or (speed > lim.speed_max + TOL).any() or \
-                (p[:, 2] < lim.height_min - TOL).any() or (p[:, 2] > lim.height_max + TOL).any() or \
-                gaps.min() < saf.inter_uav_distance - TOL or obstacle.min() < saf.obstacle_distance - TOL:
-            bad.add(k)
-    return bad
+    return set().union(*ticks_outside(cfg, rows, TOL).values())
 
 
 def test_the_paper_configuration_flies_the_hard_problems_trajectories(cfg):

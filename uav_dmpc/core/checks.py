@@ -73,3 +73,30 @@ def check_rows(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> ConstraintRep
             if i and len(cfg.obstacles):
                 min_obs = min(min_obs, float(np.min(np.linalg.norm(cfg.obstacles - pos[i][:2], axis=1))))
     return ConstraintReport(worst, min_all, min_nb, min_obs, fallbacks)
+
+
+SAFE_SET = ('speed', 'height', 'inter_uav', 'obstacle')   # the bands (14c), (14d) and the distances d_c,saf, d_o,saf
+
+
+def ticks_outside(cfg: SwarmConfig, rows: Iterable[TrajectoryRow], tolerance: float = 1e-6) -> dict[str, set[int]]:
+    """Per constraint of SAFE_SET: the ticks at which a tracking UAV's state was outside it (any pair, any obstacle)."""
+    lim, saf = cfg.limits, cfg.safety
+    by_tick: dict[int, list[TrajectoryRow]] = defaultdict(list)
+    for r in rows:
+        if r.uav:
+            by_tick[r.tick].append(r)
+    out: dict[str, set[int]] = {k: set() for k in SAFE_SET}
+    for tick, uavs in by_tick.items():
+        p = np.array([[r.px, r.py, r.pz] for r in uavs])
+        v = np.linalg.norm([[r.vx, r.vy, r.vz] for r in uavs], axis=1)
+        gaps = np.linalg.norm(p[:, None] - p[None], axis=2)
+        np.fill_diagonal(gaps, np.inf)
+        obstacle = np.linalg.norm(p[:, None, :2] - cfg.obstacles[None], axis=2) if len(cfg.obstacles) else np.inf
+        for kind, bad in (('speed', ((v < lim.speed_min - tolerance) | (v > lim.speed_max + tolerance)).any()),
+                          ('height', ((p[:, 2] < lim.height_min - tolerance) |
+                                      (p[:, 2] > lim.height_max + tolerance)).any()),
+                          ('inter_uav', np.min(gaps) < saf.inter_uav_distance - tolerance),
+                          ('obstacle', np.min(obstacle) < saf.obstacle_distance - tolerance)):
+            if bad:
+                out[kind].add(tick)
+    return out

@@ -522,9 +522,10 @@ def test_twenty_stops_at_random_moments_are_twenty_clean_stops(repo, tmp_path, d
         tracebacks = [p.name for p in (out / 'logs').glob('*.log') if 'Traceback' in p.read_text()]
         assert not tracebacks and 'Traceback' not in stderr, (n, tracebacks, stderr)
         bag = tmp_path / f'run{n}-bag'
-        if bag.exists():
+        if bag.exists():                           # a bag that was begun is closed and opens, with what it holds
             with Reader(bag) as reader:
-                assert reader.message_count >= 0
+                counted = sum(1 for _ in reader.messages())
+                assert counted == reader.message_count
 
 
 def test_external_vehicles_in_flight_are_engaged_from_where_they_are(repo, tmp_path, domain_factory):

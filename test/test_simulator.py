@@ -115,3 +115,19 @@ def test_tune_finds_the_smallest_safe_lambda(repo):
     found = float(line.split(':')[1].split()[0])
     assert 40 < found <= 60
     assert 'trade-off' in proc.stdout
+
+
+def test_the_reproductions_verdict_on_the_scenarios_follows_the_data(repo):
+    # issue 18, item 9: the sentence is computed; flip the data and it changes
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.core.simulator import Simulator
+    from uav_dmpc.reproduction import scenario_verdict
+    from uav_dmpc.storage.runs import Run
+    cfg = load_config(repo / 'config' / 'paper.yaml').with_overrides(ticks=5)
+    runs = [Run(f'scenario {n}', cfg, Simulator(cfg).run().record) for n in (1, 2)]
+    assert scenario_verdict(runs) == 'the same in all 2: E3 = 1 throughout, no fallback.'
+    record = runs[1].record
+    record.metrics[3] = record.metrics[3]._replace(safety=0.5)
+    record.trajectories[20] = record.trajectories[20]._replace(status='fallback')
+    assert scenario_verdict(runs) == ('E3 = 1 with no fallback in 1 of 2; not in scenario 2 (min E3 0.5000, '
+                                      '1 fallbacks).')

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .core.config import load_config
+from .core.config import SwarmConfig, load_config
 from .core.errors import RunFailed
 from .core.records import METRICS_COLUMNS
 from .core.simulator import Simulator, TickCallback
@@ -182,14 +182,15 @@ def introduction(st: Study) -> list[str]:
 def section_5_1(st: Study, out: Path) -> list[str]:
     s_free, s_obst = stats(st.free), stats(st.obst)
     free_end, obst_end, free_0 = s_free['final'], s_obst['final'], s_free['first']
+    lim = st.obst.cfg.limits
     av = avoidance(st.obst)
     lines = ['## 5.1 Formation without and with obstacles', '',
              '| claim of the paper | measured here |', '| --- | --- |',
-             '| without obstacles E1,1, E1,2 and E2 approach 1 | at 40 s: '
+             f'| without obstacles E1,1, E1,2 and E2 approach 1 | at {end_time(st.free):g} s: '
              f'E1,1 {f4(free_end["velocity_consistency"])}, '
              f'E1,2 {f4(free_end["position_matching"])}, E2 {f4(free_end["communication_equilibrium"])} |',
              f'| without obstacles E3 stays 1 | min E3 {f4(s_free["min"]["safety"])} |',
-             '| speeds stay within [V_min, V_max] = [1, 4] m/s | without obstacles '
+             f'| speeds stay within [V_min, V_max] = [{lim.speed_min:g}, {lim.speed_max:g}] m/s | without obstacles '
              f'{s_free["speed"][0]:.3f}..{s_free["speed"][1]:.3f}, '
              f'with {s_obst["speed"][0]:.3f}..{s_obst["speed"][1]:.3f} m/s |',
              '| UAV 3 and UAV 5 take about 0.6 s and 1.2 s to avoid the first obstacle; UAV 2 and UAV 4 about 1.2 s '
@@ -198,10 +199,11 @@ def section_5_1(st: Study, out: Path) -> list[str]:
                  for h in range(len(st.obst.cfg.obstacles))) + ' |',
              f'| with obstacles the metrics fluctuate, then approach 1 after the second obstacle | minima E1,1 '
              f'{f4(s_obst["min"]["velocity_consistency"])}, E1,2 {f4(s_obst["min"]["position_matching"])}, E2 '
-             f'{f4(s_obst["min"]["communication_equilibrium"])}; at 40 s E1,1 {f4(obst_end["velocity_consistency"])}, '
+             f'{f4(s_obst["min"]["communication_equilibrium"])}; at {end_time(st.obst):g} s E1,1 '
+             f'{f4(obst_end["velocity_consistency"])}, '
              f'E1,2 {f4(obst_end["position_matching"])}, E2 {f4(obst_end["communication_equilibrium"])} |',
              f'| with obstacles E3 stays 1 | min E3 {f4(s_obst["min"]["safety"])}, min obstacle distance '
-             f'{s_obst["min"]["min_obstacle_distance"]:.3f} m (E3 = 1 needs >= 3.25 m) |',
+             f'{s_obst["min"]["min_obstacle_distance"]:.3f} m (E3 = 1 needs >= {e3_distance(st.obst.cfg):g} m) |',
              f'| the comparison metrics (23), (24) equal 1 at t = 0, the paper\'s do not | t = 0: eq. (23) '
              f'{f4(free_0["velocity_alignment_baseline"])}, eq. (24) {f4(free_0["position_matching_baseline"])}; '
              f'E1,1 {f4(free_0["velocity_consistency"])}, E1,2 {f4(free_0["position_matching"])} |',
@@ -219,15 +221,40 @@ def section_5_1(st: Study, out: Path) -> list[str]:
     return lines
 
 
+def end_time(run: Run) -> float:
+    """s: the time of a run's last tick (what 'at the end' means in the tables)."""
+    return run.record.sorted_metrics()[-1].t
+
+
+def e3_distance(cfg: SwarmConfig) -> float:
+    """m: the obstacle distance at which E3 of eq. (21) falls below 1, (d_o,saf + d_det) / 2."""
+    return 0.5 * (cfg.safety.obstacle_distance + cfg.safety.detection_range)
+
+
+def scenario_verdict(runs: Sequence[Run]) -> str:
+    """What the scenarios of Section 5.2 show, from their data: which kept E3 = 1 with no fallback, which did not."""
+    failing = []
+    for run in runs:
+        s = stats(run)
+        why = [f'min E3 {f4(s["min"]["safety"])}'] if s['min']['safety'] < 1.0 else []
+        why += [f'{s["fallbacks"]} fallbacks'] if s['fallbacks'] else []
+        if why:
+            failing.append(f'{run.label} ({", ".join(why)})')
+    if not failing:
+        return f'the same in all {len(runs)}: E3 = 1 throughout, no fallback.'
+    kept = len(runs) - len(failing)
+    return f'E3 = 1 with no fallback in {kept} of {len(runs)}; not in ' + '; '.join(failing) + '.'
+
+
 def section_5_2(st: Study, out: Path) -> list[str]:
     lines = ['## 5.2 Scenarios of Table 3', '', '| scenario | obstacles | min obstacle distance (m) | min E3 | '
-              'fallbacks | E1,2 at 40 s |', '| --- | --- | --- | --- | --- | --- |']
+              f'fallbacks | E1,2 at {end_time(st.obst):g} s |', '| --- | --- | --- | --- | --- | --- |']
     for run in st.scenarios:
         s = stats(run)
         lines.append(f'| {run.label} | {run.cfg.obstacles.tolist()} | {s["min"]["min_obstacle_distance"]:.3f} | '
                      f'{f4(s["min"]["safety"])} | {s["fallbacks"]} | {f4(s["final"]["position_matching"])} |')
-    lines += ['', 'The paper: the UAVs avoid the obstacles in all four scenarios and E3 stays 1. Measured: the same '
-              'in all four.', '']
+    lines += ['', f'The paper: the UAVs avoid the obstacles in all four scenarios and E3 stays 1. '
+              f'Measured: {scenario_verdict(st.scenarios)}', '']
     lines += [fig(out, f'fig9_2d_{run.label.replace(" ", "")}.png', plot_trajectories_2d, run) for run in st.scenarios]
     lines += ['', fig(out, 'fig10_metrics_scenarios.png', plot_metrics, st.scenarios), '']
     return lines

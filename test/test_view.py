@@ -219,6 +219,24 @@ def test_both_subprotocols_serve_the_live_run_and_its_replay_and_a_vanished_view
                    for m in got['metrics'])
 
 
+def test_a_rate_max_run_with_viewers_attached_equals_the_simulator(repo, tmp_path, domain_factory, ws_protocol):
+    # a viewer on each subprotocol for the whole run (UAV 3's 50 ms a solve stretches 60 ticks to >= 3 s):
+    # what the run computes is what it computes without them
+    from helpers.runs import assert_same_run, simulate
+    simulate(repo, tmp_path / 'sim', 60)
+    port = free_port()
+    run = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60', '--inject-delay',
+                  '3:0.05', '--foxglove', str(port), wait=False)
+    wait_for_port(port, 60, run)
+    clients = [subprocess.Popen(viewer(ws_protocol, port, p, count=10 ** 6)[0], env=viewer(ws_protocol, port, p)[1],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for p in SUBPROTOCOLS]
+    stdout, stderr = run.communicate(timeout=300)
+    assert run.returncode == 0, stderr
+    seen = [viewed(c) for c in clients]           # the run's end closes their connections
+    assert all(got['metrics'] for got in seen), [len(got['metrics']) for got in seen]
+    assert_same_run(tmp_path / 'sim', tmp_path / 'run')
+
+
 def test_a_client_offering_no_foxglove_subprotocol_is_refused_as_the_sdk_does():
     pytest.importorskip('foxglove')
     import websockets

@@ -137,3 +137,27 @@ def test_export_answers_an_out_that_is_a_file_with_one_line(repo, recorded, tmp_
     proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.export', str(recorded / 'bag'), '--out', str(target)],
                           cwd=repo, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count('\n') == 1 and 'is not a directory' in proc.stderr
+
+
+@pytest.mark.parametrize('tool', ['export', 'plot', 'report', 'evaluate'])
+def test_the_offline_tools_run_without_loading_rclpy(repo, recorded, tmp_path, tool):
+    # issue 18, item 6: reading bags and folders needs no ROS runtime (importlib and lazy imports count:
+    # what is checked is sys.modules when the tool has finished)
+    out = tmp_path / 'out'
+    args = {'export': [str(recorded / 'bag'), '--out', str(out)],
+            'plot': [str(recorded / 'run'), str(recorded / 'bag'), '--out', str(out)],
+            'report': [str(recorded / 'run'), str(recorded / 'bag'), '--out', str(tmp_path / 'r.html')],
+            'evaluate': [str(recorded / 'bag'), '--config', 'paper.yaml', '--out', str(out)]}[tool]
+    code = textwrap.dedent(f'''
+        import runpy, sys
+        sys.argv = ['uav_dmpc.{tool}', *{args!r}]
+        try:
+            runpy.run_module('uav_dmpc.{tool}', run_name='__main__')
+        except SystemExit as exc:
+            assert not exc.code, exc.code
+        loaded = sorted(m for m in sys.modules if m == 'rclpy' or m.startswith('rclpy.'))
+        print('rclpy modules:', loaded)
+    ''')
+    done = subprocess.run([sys.executable, '-c', code], cwd=repo, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1] == 'rclpy modules: []', done.stdout

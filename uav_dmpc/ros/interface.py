@@ -29,13 +29,15 @@ import importlib
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos as BagQos
 
 from ..core.errors import InputError
 from ..storage.bag import offered_qos
+
+if TYPE_CHECKING:   # rclpy is loaded by the nodes that ask for a profile, never by the offline tools
+    from rclpy.qos import QoSProfile
 
 
 @dataclass(frozen=True)
@@ -56,6 +58,7 @@ class TopicQos:
 
 @functools.lru_cache(maxsize=None)
 def _profile(depth: int, latched: bool) -> QoSProfile:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 

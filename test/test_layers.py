@@ -91,6 +91,81 @@ def test_core_and_storage_import_no_rclpy():
     assert checked > 15
 
 
+ROS_TOOLS = {'bringup', 'supervisor', 'replay', 'topic'}   # the tools that are ROS nodes or talk to a live graph
+
+
+def rclpy_uses(path: Path):
+    """Lines where ``path`` imports rclpy: import statements, importlib.import_module('rclpy...'), __import__."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names = [node.module or '']
+        elif isinstance(node, ast.Call) and node.args and isinstance(node.args[0], ast.Constant) and \
+                isinstance(node.args[0].value, str) and (
+                    (isinstance(node.func, ast.Attribute) and node.func.attr == 'import_module') or
+                    (isinstance(node.func, ast.Name) and node.func.id in ('__import__', 'import_module'))):
+            names = [node.args[0].value]
+        if any(n == 'rclpy' or n.startswith('rclpy.') for n in names):
+            yield node.lineno
+
+
+def test_no_module_outside_ros_and_the_ros_tools_imports_rclpy():
+    # issue 18: the offline tools (sim, plot, report, export, evaluate, ...) and the libraries under them
+    # never load the ROS runtime, however they would import it
+    for module, path in ALL:
+        parts = module.split('.')
+        if parts[1] == 'ros' or parts[1] in ROS_TOOLS:
+            continue
+        lines = list(rclpy_uses(path))
+        assert not lines, f'{path}:{lines[0]} imports rclpy outside ros/ and the ROS tools {sorted(ROS_TOOLS)}'
+
+
+def test_the_rclpy_check_sees_every_way_to_import_it(tmp_path):
+    probe = tmp_path / 'probe.py'
+    for line in ('import rclpy', 'from rclpy.qos import QoSProfile', 'import rclpy.node as n',
+                 "importlib.import_module('rclpy.qos')", "__import__('rclpy')"):
+        probe.write_text(f'import importlib\n\n\ndef f():\n    {line}\n')
+        assert list(rclpy_uses(probe)) == [5], line
+    probe.write_text('"""no rclpy needed"""\nimport rosbags\n')
+    assert not list(rclpy_uses(probe))
+
+
+def test_no_import_cycle():
+    # within a layer as across: a module's imports (lazy ones too) never lead back to it
+    known = {m for m, _ in ALL}
+    graph = {}
+    for module, path in ALL:
+        targets = set()
+        typing_only = set()      # imports under `if TYPE_CHECKING:` are never executed
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.If) and getattr(node.test, 'id', getattr(node.test, 'attr', '')) == 'TYPE_CHECKING':
+                typing_only |= set(range(node.lineno, max(n.end_lineno or n.lineno for n in node.body) + 1))
+        for name, line in imported(module, path):
+            if line in typing_only:
+                continue
+            while name not in known and '.' in name:     # 'uav_dmpc.core.config.load_config' -> the module
+                name = name.rsplit('.', 1)[0]
+            if name in known and name != module:
+                targets.add(name)
+        graph[module] = targets
+    state = {}
+
+    def visit(m, stack):
+        state[m] = 'open'
+        for t in sorted(graph[m]):
+            if state.get(t) == 'open':
+                cycle = stack[stack.index(t):] + [t]
+                pytest.fail('import cycle: ' + ' -> '.join(cycle))
+            if t not in state:
+                visit(t, stack + [t])
+        state[m] = 'done'
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+
+
 def test_readme_layout_names_every_module():
     import re
     readme = (PACKAGE.parent / 'README.md').read_text()

@@ -423,8 +423,10 @@ class LocalMPC:
 
         ``budget``: s of wall time for the solve and its rescue together (mpc.solver.time_budget in
         real time; None, as in the simulator and at --rate max, leaves the result to the numbers alone).
-        At the budget the solver stops; with soft constraints its iterate is flown if it lies within
-        (14e) (status 'time budget: ...'), otherwise the solve failed and the agent falls back.
+        At the budget the solver stops (status 'time budget: ...'); with soft constraints its iterate
+        is flown if it lies within (14e) and beats the shifted previous plan in the soft objective,
+        otherwise the solve failed and the agent flies the shifted plan. The rescue backend is not
+        started once RESCUE_START of the budget is gone.
         """
         n = self._n
         p = self.parameters(x0, leader, neighbours, obstacles, weight)

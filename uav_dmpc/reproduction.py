@@ -41,6 +41,11 @@ def simulate(path: Path, label: str, weight: float | None = None, progress: Prog
     return Run(label, cfg, result.record)
 
 
+# m: a UAV this close to d_det is on it, not within. With a large lambda the optimum sits on the
+# kink of eq. (9) at d = d_det, where the last digits (1e-9 m) would decide a tick either way.
+ON_THE_BOUNDARY = 1e-6
+
+
 def avoidance(run: Run) -> dict[tuple[int, int], float]:
     """{(uav, obstacle index): seconds spent within d_det of the obstacle} (eq. 9 active)."""
     cfg = run.cfg
@@ -49,7 +54,7 @@ def avoidance(run: Run) -> dict[tuple[int, int], float]:
         if r.uav == 0:
             continue
         for h, (ox, oy) in enumerate(cfg.obstacles):
-            if np.hypot(r.px - ox, r.py - oy) < cfg.safety.detection_range:
+            if np.hypot(r.px - ox, r.py - oy) < cfg.safety.detection_range - ON_THE_BOUNDARY:
                 out[(r.uav, h)] = out.get((r.uav, h), 0.0) + cfg.dt
     return out
 

@@ -515,9 +515,12 @@ class LocalMPC:
             raise stop from None
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
-        # soft: sqpmethod at times reports Solve_Succeeded with success unset (SOLVER_RET_UNKNOWN); its tolerances
-        # were met, the checks below hold it to (14), and with only box bounds hard its iterate is flyable
-        converged = bool(stats.get('success', False)) or (self._n_sigma > 0 and status == 'Solve_Succeeded')
+        # soft, under a time budget: sqpmethod at times reports Solve_Succeeded with success unset
+        # (SOLVER_RET_UNKNOWN); its tolerances were met and with only box bounds hard its iterate is flyable,
+        # where a rescue would cost the budget. Without a budget (simulator, --rate max) the rescue decides,
+        # as it does for the hard problem, so those runs keep the hard problem's optimum.
+        converged = bool(stats.get('success', False)) or (
+            self._n_sigma > 0 and status == 'Solve_Succeeded' and self._deadline.deadline < float('inf'))
         # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack) if it
         # is better than the shifted previous plan it started from, in the soft problem's own objective
         stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.all(np.isfinite(w)))

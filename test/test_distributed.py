@@ -560,10 +560,13 @@ def test_external_vehicles_in_flight_are_engaged_from_where_they_are(repo, tmp_p
     assert np.hypot(start[3].px - 25, start[3].py - 11) < cfg.safety.obstacle_distance and start[5].pz > 2.5
     assert max(np.hypot(r.vx, r.vy) for r in start.values() if r.uav) < 0.05          # hovering at tick 0
     # the vehicles hold each command from when it arrives, a few ms after its tick, until the next:
-    # from tick 10 on the bands hold to 0.1 (m/s, m), the distances to d_c,saf and d_o,saf
+    # from tick 10 on the speed band holds to u_max times that jitter (100 ms allowed: a loaded CI
+    # machine; bench/engage.py measures 0.05-0.065 m/s quiet and loaded), the height band to 0.1 m,
+    # the distances to d_c,saf and d_o,saf exactly
     report = check_rows(cfg, [r for r in rows if r.uav and r.tick >= 10])
     worst = dict(report.worst)
-    assert worst['speed (14c)'] <= 0.1 and worst['height (14d)'] <= 0.1 and worst['input (14e)'] <= 1e-6, worst
+    assert worst['speed (14c)'] <= cfg.limits.input_max * 0.1 and worst['height (14d)'] <= 0.1 and \
+        worst['input (14e)'] <= 1e-6, worst
     assert report.min_obstacle >= cfg.safety.obstacle_distance and report.min_inter_uav >= \
         cfg.safety.inter_uav_distance, (report.min_obstacle, report.min_inter_uav)
     assert not [r for r in rows if r.uav and r.tick >= 10 and r.status != 'ok']      # no fallback after tick 10

@@ -28,6 +28,7 @@ mpc:
     backend: sqp          # ipopt | sqp: SQP + qpOASES is ~9x faster than IPOPT at the same optimum (bench/solver_backends.py)
     qpsol: qpoases        # the QP solver of sqp: qpoases | qrqp | osqp | daqp | hpipm | proxqp
     rescue: ipopt         # solved again with IPOPT when SQP fails, before the shifted-plan fallback
+    budget_rescue: sqp_lbfgs  # real time only: tried before IPOPT, its convex Hessian recovers SQP's failures in ~1/5 of the time
     tolerance: 1.0e-8
     max_iterations: 200
 

@@ -90,3 +90,25 @@ def test_a_solve_stopped_at_its_time_budget_flies_nothing_worse_than_the_shifted
     # (zero inputs at tick 0), so that is flown, and the plan says why
     assert none.solver_status.startswith('time budget: stopped after') and 'no better' in none.solver_status
     assert none.status == 'fallback' and not none.inputs.any()
+
+
+def test_under_a_time_budget_a_failed_sqp_solve_is_rescued_by_the_quasi_newton_sqp_first(repo):
+    # engage.yaml, UAV 3 at tick 0 (hovering inside d_o,saf): the exact-Hessian SQP fails on the
+    # indefinite soft speed floor. In the simulator (no budget) IPOPT rescues it; in real time the
+    # L-BFGS SQP does, in a fraction of IPOPT's time (mpc.solver.budget_rescue)
+    engage = load_config(repo / 'config' / 'scenarios' / 'engage.yaml')
+    assert engage.solver.budget_rescue == 'sqp_lbfgs'
+
+    def tick0(budget):
+        sim = Simulator(engage)
+        log = sim.record_solves()
+        sim.run(ticks=0)
+        args = next(a for i, a, _ in log if i == 3)
+        return sim.agents[3].mpc.solve(*args[:6], budget)
+    free, timed = tick0(None), tick0(10.0)
+    assert free.ok and '; rescue ipopt: Solve_Succeeded' in free.status and 'budget rescue' not in free.status
+    assert timed.ok and '; budget rescue sqp_lbfgs: Solve_Succeeded' in timed.status and 'ipopt' not in timed.status
+    lim = engage.limits
+    assert lim.input_min <= timed.inputs.min() and timed.inputs.max() <= lim.input_max
+    # the same answer: the same slack, eq. (10) within 0.1 % (the two stop at different tolerances)
+    assert np.allclose(timed.slack, free.slack, atol=1e-4) and abs(timed.cost - free.cost) <= 1e-3 * free.cost

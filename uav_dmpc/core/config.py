@@ -23,7 +23,7 @@ from .errors import ConfigError
 from .graph import Graph
 from .scheme import scheme_problem
 
-BACKENDS = ('ipopt', 'sqp')
+BACKENDS = ('ipopt', 'sqp', 'sqp_lbfgs')   # sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)
 PLANT_MODELS = ('ideal', 'lag')
 QP_SOLVERS = ('qrqp', 'qpoases', 'osqp', 'daqp', 'hpipm', 'proxqp')
 CONSTRAINT_MODES = ('soft', 'hard')
@@ -71,6 +71,7 @@ class SolverOptions:
     backend: str = 'ipopt'
     qpsol: str = 'qpoases'       # the QP solver of the 'sqp' backend
     rescue: str = ''             # a backend tried when the first fails ('' = none)
+    budget_rescue: str = ''      # under a time budget, a backend tried before ``rescue`` ('' = none)
     tolerance: float = 1e-8
     max_iterations: int = 200
     time_budget: float = 0.05    # s: a solve stops here with its best iterate (real time; see LocalMPC.solve)
@@ -517,10 +518,13 @@ def _solver(r: _Reader, dt: float) -> SolverOptions:
     rescue = r.get('mpc.solver.rescue', '') or ''
     if rescue and rescue not in BACKENDS:
         r.fail('mpc.solver.rescue', f'must be one of {", ".join(BACKENDS)} or empty, got {rescue!r}')
+    budget_rescue = r.get('mpc.solver.budget_rescue', '') or ''
+    if budget_rescue and budget_rescue not in BACKENDS:
+        r.fail('mpc.solver.budget_rescue', f'must be one of {", ".join(BACKENDS)} or empty, got {budget_rescue!r}')
     qpsol = r.get('mpc.solver.qpsol', 'qpoases')
     if qpsol not in QP_SOLVERS:
         r.fail('mpc.solver.qpsol', f'must be one of {", ".join(QP_SOLVERS)}, got {qpsol!r}')
-    return SolverOptions(backend=backend, qpsol=qpsol, rescue=rescue,
+    return SolverOptions(backend=backend, qpsol=qpsol, rescue=rescue, budget_rescue=budget_rescue,
                          tolerance=r.number('mpc.solver.tolerance', 1e-8, positive=True),
                          max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1),
                          time_budget=r.number('mpc.solver.time_budget', dt / 4, positive=True))
@@ -545,8 +549,8 @@ SCHEMA: dict[str, Any] = {
     'dynamics': {'dt': None},
     'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None, 'scheme': None, 'relay_weight': None,
             'constraints': None, 'slack': {'l1_weight': None, 'l2_weight': None},
-            'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'tolerance': None, 'max_iterations': None,
-                       'time_budget': None}},
+            'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'budget_rescue': None, 'tolerance': None,
+                       'max_iterations': None, 'time_budget': None}},
     'limits': {'speed': None, 'height': None, 'input': None},
     'safety': {'inter_uav_distance': None, 'obstacle_distance': None, 'detection_range': None},
     'communication': {'transmit_power_dbm': None, 'noise_power_dbm': None, 'channel_gain_db': None,

@@ -172,10 +172,13 @@ def solver_plugin(options: SolverOptions) -> tuple[str, dict[str, Any]]:
         qp_opts.update({'print_iter': False, 'print_header': False, 'print_info': False})
     elif options.qpsol == 'qpoases':
         qp_opts.update({'printLevel': 'none', 'sparse': False})
+    # sqp_lbfgs: a positive definite quasi-Newton Hessian where the exact one is indefinite (the soft speed
+    # floor of a hovering UAV), so its QPs never need the convexification that at times fails
+    hessian = {'hessian_approximation': 'limited-memory'} if options.backend == 'sqp_lbfgs' else {
+        'hessian_approximation': 'exact', 'convexify_strategy': 'eigen-clip'}
     return 'sqpmethod', {
         'error_on_fail': False, 'print_time': False, 'print_header': False, 'print_iteration': False,
-        'print_status': False, 'qpsol': options.qpsol, 'qpsol_options': qp_opts,
-        'hessian_approximation': 'exact', 'convexify_strategy': 'eigen-clip',
+        'print_status': False, 'qpsol': options.qpsol, 'qpsol_options': qp_opts, **hessian,
         'max_iter': options.max_iterations, 'tol_pr': options.tolerance, 'tol_du': options.tolerance}
 
 
@@ -245,7 +248,7 @@ class LocalMPC:
         self._nlp = {'x': ca.vertcat(w, sigma), 'p': sym.parameters, 'f': cost + penalty, 'g': ca.vertcat(*g)}
         n_w = INPUT_DIM * n + n_s + self._n_sigma
         self._deadline = _Deadline(f'uav{problem.uav_id}_deadline', n_w, len(g), sym.parameters.numel())
-        self._solver, self._rescue = self._build_solvers()
+        self._solver, self._rescue, self._budget_rescue = self._build_solvers()
 
     def _symbols(self) -> _Symbols:
         n, prob = self._n, self.problem
@@ -382,18 +385,20 @@ class LocalMPC:
         self._bounds = {k: ca.DM(v) for k, v in
                         (('lbx', self._lbx), ('ubx', self._ubx), ('lbg', self._lbg), ('ubg', self._ubg))}
 
-    def _build_solvers(self) -> tuple[ca.Function, ca.Function | None]:
-        """The solver of the configured backend, and the rescue backend's solver tried when it fails."""
+    def _build_solvers(self) -> tuple[ca.Function, ca.Function | None, ca.Function | None]:
+        """The solver of the configured backend, the rescue backend's tried when it fails, and the budget rescue's."""
         solver_options, uav = self.problem.solver, self.problem.uav_id
+
+        def build(name: str, backend: str) -> ca.Function | None:
+            if not backend or (name and backend == solver_options.backend):    # a rescue by the failed solver: none
+                return None
+            plugin, options = solver_plugin(replace(solver_options, backend=backend))
+            return ca.nlpsol(f'uav{uav}{name}', plugin, self._nlp, dict(options, iteration_callback=self._deadline))
         with _quiet_stdout():
-            plugin, options = solver_plugin(solver_options)
-            solver = ca.nlpsol(f'uav{uav}', plugin, self._nlp, dict(options, iteration_callback=self._deadline))
-            rescue = None
-            if solver_options.rescue and solver_options.rescue != solver_options.backend:
-                plugin, options = solver_plugin(replace(solver_options, backend=solver_options.rescue))
-                rescue = ca.nlpsol(f'uav{uav}_rescue', plugin, self._nlp,
-                                   dict(options, iteration_callback=self._deadline))
-        return solver, rescue
+            solver = build('', solver_options.backend)
+            assert solver is not None
+            return (solver, build('_rescue', solver_options.rescue),
+                    build('_budget_rescue', solver_options.budget_rescue))
 
     def parameters(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
                    weight: float) -> np.ndarray:
@@ -425,8 +430,9 @@ class LocalMPC:
         real time; None, as in the simulator and at --rate max, leaves the result to the numbers alone).
         At the budget the solver stops (status 'time budget: ...'); with soft constraints its iterate
         is flown if it lies within (14e) and beats the shifted previous plan in the soft objective,
-        otherwise the solve failed and the agent flies the shifted plan. The rescue backend is not
-        started once RESCUE_START of the budget is gone.
+        otherwise the solve failed and the agent flies the shifted plan. Under a budget a failed solve
+        is first tried again by the budget rescue backend (mpc.solver.budget_rescue, cheap); the rescue
+        backend is not started once RESCUE_START of the budget is gone.
         """
         n = self._n
         p = self.parameters(x0, leader, neighbours, obstacles, weight)
@@ -439,6 +445,11 @@ class LocalMPC:
         if self._n_s or self._n_sigma:
             w0 = np.concatenate([w0, self._slack_start(x0, guess, p)])
         ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
+        if not ok and budget is not None and self._budget_rescue is not None and not self._deadline.hit:
+            first = status
+            ok, inputs, status, more, cost = self._run(self._budget_rescue, w0, p)
+            iterations += more
+            status = f'{first}; budget rescue {self.problem.solver.budget_rescue}: {status}'
         if not ok and self._rescue is not None and not self._deadline.hit:
             rescue = self.problem.solver.rescue
             used = time.perf_counter() - start

@@ -34,9 +34,10 @@ SCHEMA = {
     'bandwidth_hz': ('float', 'B_ij, eq. (20)'),
     'scheme': ('str', 'the DMPC scheme: paper | relay (core.scheme)'),
     'relay_weight': ('float', 'b~ of the relayed leader term in eq. (7), relay scheme only'),
-    'solver_backend': ('str', 'ipopt | sqp'),
+    'solver_backend': ('str', 'ipopt | sqp | sqp_lbfgs'),
     'solver_qpsol': ('str', 'QP solver of sqp'),
     'solver_rescue': ('str', 'backend tried when the first fails ("" = none)'),
+    'solver_budget_rescue': ('str', 'under a time budget, backend tried before solver_rescue ("" = none)'),
     'solver_tolerance': ('float', 'solver tolerance'),
     'solver_max_iterations': ('int', 'solver iteration limit'),
     'solver_time_budget': ('float', 's of wall time a solve may take in real time'),
@@ -70,7 +71,8 @@ EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
 # added after runs were recorded: a configuration (e.g. a bag's) without them means these values
 # (a run recorded before mpc.constraints existed flew the hard problem)
 OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0, 'constraints': 'hard', 'slack_l1_weight': 1.0e4,
-            'slack_l2_weight': 1.0e2, 'solver_time_budget': None}
+            'slack_l2_weight': 1.0e2, 'solver_time_budget': None,
+            'solver_budget_rescue': ''}   # a run recorded before it existed had no budget rescue
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -87,6 +89,7 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'channel_gain_db': com.channel_gain_db, 'bandwidth_hz': com.bandwidth_hz,
         'scheme': cfg.scheme, 'relay_weight': float(cfg.relay_weight),
         'solver_backend': sol.backend, 'solver_qpsol': sol.qpsol, 'solver_rescue': sol.rescue,
+        'solver_budget_rescue': sol.budget_rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
         'solver_time_budget': float(sol.time_budget), 'constraints': cfg.constraints.mode,
         'slack_l1_weight': float(cfg.constraints.l1_weight), 'slack_l2_weight': float(cfg.constraints.l2_weight),
@@ -158,6 +161,7 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
                 'slack': {'l1_weight': p.get('slack_l1_weight', OPTIONAL['slack_l1_weight']),
                           'l2_weight': p.get('slack_l2_weight', OPTIONAL['slack_l2_weight'])},
                 'solver': {'backend': p['solver_backend'], 'qpsol': p['solver_qpsol'], 'rescue': p['solver_rescue'],
+                           'budget_rescue': p.get('solver_budget_rescue', OPTIONAL['solver_budget_rescue']),
                            'tolerance': p['solver_tolerance'], 'max_iterations': p['solver_max_iterations'],
                            **({'time_budget': p['solver_time_budget']} if p.get('solver_time_budget') else {})}},
         'limits': {'speed': list(p['speed_limits']), 'height': list(p['height_limits']),

@@ -561,20 +561,43 @@ def test_external_vehicles_in_flight_are_engaged_from_where_they_are(repo, tmp_p
     start = {r.uav: r for r in rows if r.tick == 0}
     assert np.hypot(start[3].px - 25, start[3].py - 11) < cfg.safety.obstacle_distance and start[5].pz > 2.5
     assert max(np.hypot(r.vx, r.vy) for r in start.values() if r.uav) < 0.05          # hovering at tick 0
-    # the vehicles hold each command from when it arrives, a few ms after its tick, until the next:
-    # from tick 10 on the speed band holds to u_max times that jitter (100 ms allowed: a loaded CI
-    # machine; bench/engage.py measures 0.05-0.065 m/s quiet and loaded), the height band to 0.1 m,
-    # the distances to d_c,saf and d_o,saf exactly
+    # from tick 10 on the plans keep every band and distance; the vehicles hold each command from
+    # when it arrives until the next, so a vehicle's speed leaves the band by at most what the plan
+    # itself used plus |u(k) - u(k-1)| times the command's delay (measured from the bag: the
+    # recorder's receipt of cmd_accel after the tick's stamp). The machine sets the delay, the
+    # controller the rest: this holds on a loaded CI machine and fails if a plan leaves the band
+    from uav_dmpc.storage.bag import deserialize, read_bag
     report = check_rows(cfg, [r for r in rows if r.uav and r.tick >= 10])
     worst = dict(report.worst)
-    assert worst['speed (14c)'] <= cfg.limits.input_max * 0.1 and worst['height (14d)'] <= 0.1 and \
-        worst['input (14e)'] <= 1e-6, worst
+    assert worst['height (14d)'] <= 0.1 and worst['input (14e)'] <= 1e-6, worst
+    cell = {(r.tick, r.uav): r for r in rows}
+    ticks, delay = {}, {}                # the tick of each stamp (a plan and its command share it)
+    for topic, kind, received, raw in read_bag(tmp_path / 'run-bag', {'/uav1/predicted_trajectory'} |
+                                               {f'/uav{u}/cmd_accel' for u in range(1, 11)}):
+        m = deserialize(raw, kind)
+        stamp = m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+        if topic.endswith('predicted_trajectory'):
+            ticks[stamp] = m.tick
+        else:
+            delay[stamp, int(topic[4:].split('/')[0])] = (received - stamp) * 1e-9
+    delay = {(ticks[stamp], u): d for (stamp, u), d in delay.items()}
+
+    def band(v):
+        return max(0.0, cfg.limits.speed_min - v, v - cfg.limits.speed_max)
+    for k in range(9, 120):
+        for u in range(1, 11):
+            jump = np.linalg.norm([cell[k, u].ux - cell[k - 1, u].ux, cell[k, u].uy - cell[k - 1, u].uy,
+                                   cell[k, u].uz - cell[k - 1, u].uz])
+            # + 50 ms: the vehicles take a command at their next 50 Hz integration step (20 ms, later
+            # when that timer is late on a loaded machine), their receipt after the recorder's, and
+            # the odometry flown to the tick
+            allowed = cell[k, u].slack_speed + jump * (delay[k, u] + 0.05) + 1e-3
+            assert band(np.linalg.norm(cell[k + 1, u].velocity)) <= allowed, (k + 1, u, allowed)
     assert report.min_obstacle >= cfg.safety.obstacle_distance and report.min_inter_uav >= \
         cfg.safety.inter_uav_distance, (report.min_obstacle, report.min_inter_uav)
     # after tick 10 a solve falls back only when the machine took its time budget from it (a solve
     # preempted on a loaded CI machine), never for want of a solution, and on at most 2 % of the ticks
     from uav_dmpc.core.controller import BUDGET_STATUS
-    from uav_dmpc.storage.bag import deserialize, read_bag
     fallbacks = [deserialize(raw, kind) for topic, kind, _, raw in read_bag(
         tmp_path / 'run-bag', {f'/uav{u}/predicted_trajectory' for u in range(1, 11)})]
     fallbacks = [m.solver_status for m in fallbacks if m.tick >= 10 and m.status != 0]
@@ -588,10 +611,15 @@ def test_external_vehicles_in_flight_are_engaged_from_where_they_are(repo, tmp_p
     assert topics == {'/uav3/odom', '/uav3/cmd_accel'}
 
 
-def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(repo, tmp_path, domain_factory):
-    simulate(repo, tmp_path / 'sim', 40, config='config/scenarios/gusty.yaml')
+@pytest.mark.parametrize('scenario', ['gusty', 'windy'])
+def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(repo, tmp_path, domain_factory,
+                                                                              scenario):
+    # windy: gusty's vehicles, agents with mpc.model lag, the disturbance estimate and the Kalman
+    # filter (issue 17): the core's estimator flies the same in the agent nodes as in the simulator
+    config = f'config/scenarios/{scenario}.yaml'
+    simulate(repo, tmp_path / 'sim', 40, config=config)
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '40',
-                              config='config/scenarios/gusty.yaml')
+                              config=config)
     assert code == 0, stderr
     assert_same_run(tmp_path / 'sim', tmp_path / 'run')
     # and the plant was not ideal: the record holds true states, not the noisy odometry the agents planned from
@@ -601,6 +629,8 @@ def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(re
     row3 = {int(r['tick']): r for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['uav'] == 3}
     gaps = [abs(plan3[k].positions[0].x - float(row3[k]['px'])) for k in range(41)]
     assert 0 < max(gaps) < 0.3        # odometry noise 0.05 m std
+    d_hat = max(abs(plan3[k].disturbance_estimate.y) for k in range(41))
+    assert (d_hat > 0.02) == (scenario == 'windy') and float(row3[40]['d_hat_y']) == plan3[40].disturbance_estimate.y
 
 
 def test_a_run_folder_re_flies_from_its_config_yaml(repo, tmp_path, sim60, domain_factory):

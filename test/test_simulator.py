@@ -55,8 +55,9 @@ def test_summary_reports_constraints_distances_and_solve_times(paper_run):
 
 def test_csv_columns(paper_run):
     out = paper_run[4]
-    assert (out / 'trajectories.csv').read_text().splitlines()[0] == \
-        'tick,t,uav,px,py,pz,vx,vy,vz,ux,uy,uz,status,slack_speed,slack_height,slack_inter_uav,slack_obstacle,solve_time'
+    assert (out / 'trajectories.csv').read_text().splitlines()[0] == (
+        'tick,t,uav,px,py,pz,vx,vy,vz,ux,uy,uz,status,slack_speed,slack_height,slack_inter_uav,slack_obstacle,'
+        'd_hat_x,d_hat_y,d_hat_z,solve_time')
     assert (out / 'metrics.csv').read_text().splitlines()[0] == (
         'tick,t,velocity_consistency,position_matching,communication_equilibrium,safety,'
         'velocity_alignment_baseline,position_matching_baseline,min_inter_uav_distance,min_obstacle_distance')

@@ -19,6 +19,7 @@ import numpy as np
 from .core.checks import CONSTRAINTS, tick_margins
 from .core.config import SLACK_KINDS
 from .core.parameters import config_text
+from .core.records import TrajectoryRow
 from .core.summary import SLACK_UNITS, format_summary
 from .storage.bag import is_bag
 from .storage.runs import Run
@@ -273,6 +274,31 @@ def slack_figure(runs: Sequence[Run]) -> Any:
     return fig
 
 
+def disturbance_figure(runs: Sequence[Run]) -> Any | None:
+    """Each UAV's disturbance estimate d^ (estimation.disturbance) against time, per axis; None if no run has one."""
+    flown = [run for run in runs if run.cfg.estimation.disturbance]
+    if not flown:
+        return None
+    go = _go()
+    from plotly.subplots import make_subplots
+    fig = make_subplots(rows=1, cols=3, shared_yaxes=True, subplot_titles=[f'd^_{a} (m/s^2)' for a in 'xyz'])
+    for n, run in enumerate(flown):
+        by_uav: dict[int, list[TrajectoryRow]] = {}
+        for r in run.trajectories():
+            if r.uav:
+                by_uav.setdefault(r.uav, []).append(r)
+        for m, (uav, rows) in enumerate(sorted(by_uav.items())):
+            rows.sort(key=lambda r: r.t)
+            for axis in range(3):
+                fig.add_trace(go.Scatter(x=[r.t for r in rows], y=[r.disturbance[axis] for r in rows], mode='lines',
+                                         name=f'{run.label} UAV {uav}', legendgroup=f'{run.label} {uav}',
+                                         showlegend=axis == 0, line=dict(_style(n), width=1),
+                                         opacity=0.4 + 0.6 * (m == 0)), row=1, col=axis + 1)
+    fig.update_layout(height=380, title='The disturbance each UAV estimates and predicts with (estimation.disturbance)')
+    fig.update_xaxes(title_text='t (s)')
+    return fig
+
+
 def with_plans(run: Run, bag: str | Path | None) -> Run:
     """The run with the plans (predicted horizons, late neighbours) of ``bag``, if it has none and that is a bag."""
     if run.plans or bag is None or not is_bag(bag):
@@ -319,6 +345,9 @@ def render(runs: Sequence[Run], title: str) -> str:
     from plotly.offline import get_plotlyjs
     figures = [(f'trajectories-{n}', trajectory_figure(r, three_d=False)) for n, r in enumerate(runs)]
     figures += [('metrics', metrics_figure(runs)), ('margins', margins_figure(runs)), ('slack', slack_figure(runs))]
+    disturbance = disturbance_figure(runs)
+    if disturbance is not None:
+        figures.append(('disturbance', disturbance))
     figures += [(f'trajectories-3d-{n}', trajectory_figure(r, three_d=True)) for n, r in enumerate(runs)]
 
     places = [f'<div id="{name}" style="height:{fig.layout.height}px">drawing ...</div>' for name, fig in figures]

@@ -38,3 +38,7 @@ uint32 late_count          # such replacements so far, this tick included
 # tracked UAV this UAV holds, passed on hop by hop to the UAVs that do not hear it (b_i = 0).
 int64 leader_tick          # the tick of leader_state; -1 = none (always, under the paper's scheme)
 float64[6] leader_state    # x_r(leader_tick) = [p (m), v (m/s)]
+
+# estimation.disturbance (uav_dmpc/core/estimation.py): the unknown acceleration acting on the
+# vehicle (wind), as this UAV estimates it; x(1..Np|k) is predicted with it (0 = none).
+geometry_msgs/Vector3 disturbance_estimate   # m/s^2

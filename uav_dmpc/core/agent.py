@@ -11,7 +11,8 @@ import numpy as np
 
 from .config import SwarmConfig
 from .controller import LocalMPC, local_problem
-from .model import INPUT_DIM, rollout, shifted_inputs, zero_input_prediction
+from .estimation import StateEstimator
+from .model import INPUT_DIM, Dynamics, shifted_inputs, zero_input_prediction
 from .plan import FALLBACK, OK, Plan
 from .scheme import LeaderEstimate
 
@@ -31,6 +32,10 @@ class TrackingAgent:
         self.relay = cfg.scheme == 'relay'
         self.linked = cfg.graph.b(uav_id) > 0.0    # hears the leader itself (b_i = 1)
         self.leader_estimate = LeaderEstimate()   # relay scheme: the freshest leader state heard
+        self.dynamics = Dynamics(cfg.dt, cfg.model.lag)
+        # mpc.model lag: what the actuators deliver, the commands flown through the lag (at rest at first)
+        self.acceleration = np.zeros(INPUT_DIM)
+        self.estimator = StateEstimator(cfg.estimation, self.dynamics) if cfg.estimation.active else None
 
     @property
     def neighbour_ids(self) -> tuple[int, ...]:
@@ -91,25 +96,50 @@ class TrackingAgent:
             len(self.neighbour_ids), self.problem.horizon + 1, 6)
         leader_states = self.reference(tick, leader_states, heard)
         guess = self._guess()
-        sol = self.mpc.solve(self.state, leader_states, neighbours, self.obstacles, self.weight, guess, budget)
+        acceleration, disturbance = self.acceleration, self.disturbance
+        sol = self.mpc.solve(self.state, leader_states, neighbours, self.obstacles, self.weight, guess, budget,
+                             acceleration, disturbance)
         if sol.ok:
             inputs, status, cost = sol.inputs, OK, sol.cost
         else:
             # Never fly a failed solve: the shifted previous plan (eq. 8) keeps u within (14e).
             inputs, status = guess, FALLBACK
             self.fallback_count += 1
-            cost = self.mpc.cost(self.state, inputs, leader_states, neighbours, self.obstacles, self.weight)
-        plan = Plan(uav_id=self.uav_id, tick=tick, states=rollout(self.state, inputs, self.problem.dt),
+            cost = self.mpc.cost(self.state, inputs, leader_states, neighbours, self.obstacles, self.weight,
+                                 acceleration, disturbance)
+        plan = Plan(uav_id=self.uav_id, tick=tick, states=self._rollout(inputs),
                     inputs=inputs, status=status, solver_status=sol.status, solve_time=sol.solve_time,
                     cost=cost, iterations=sol.iterations, fallback_count=self.fallback_count,
                     late_neighbours=tuple(late_neighbours), late_count=late_count,
-                    leader_estimate=self.leader_estimate, slack=sol.slack)
+                    leader_estimate=self.leader_estimate, slack=sol.slack,
+                    disturbance=(0.0, 0.0, 0.0) if disturbance is None else
+                    (float(disturbance[0]), float(disturbance[1]), float(disturbance[2])))
         self.previous = plan
         return plan
 
+    @property
+    def disturbance(self) -> np.ndarray | None:
+        """d^ the prediction flies with (estimation.disturbance), None without."""
+        if self.estimator is None or not self.cfg.estimation.disturbance:
+            return None
+        return self.estimator.disturbance
+
+    def _rollout(self, inputs: np.ndarray) -> np.ndarray:
+        """x(0..Np|k) under ``inputs`` with the prediction model (eq. 14b, or core.model.Dynamics)."""
+        return self.dynamics.rollout(self.state, inputs, self.acceleration, self.disturbance)
+
     def observe(self, state: np.ndarray) -> None:
-        """x_i(k) from the vehicle's odometry, in place of the prediction x*(1|k-1) that advance() left."""
-        self.state = np.array(state, dtype=float)
+        """x_i(k) from the vehicle's odometry, in place of the prediction x*(1|k-1) that advance() left.
+
+        With estimation.filter kalman the agent plans from the filtered state; the disturbance
+        estimate (estimation.disturbance) is corrected with every odometry either way.
+        """
+        z = np.array(state, dtype=float)
+        if self.estimator is not None:
+            self.estimator.update(z)
+            if self.cfg.estimation.filter == 'kalman':
+                z = self.estimator.state
+        self.state = z
 
     def resume(self, plan: Plan) -> None:
         """Go on from ``plan``, this UAV's last published one (a respawned agent): at x*(1|k), warm."""
@@ -128,7 +158,7 @@ class TrackingAgent:
         solution would come too late to fly, and its vehicle flew its last plan meanwhile.
         """
         inputs = self._guess()
-        plan = Plan(uav_id=self.uav_id, tick=tick, states=rollout(self.state, inputs, self.problem.dt),
+        plan = Plan(uav_id=self.uav_id, tick=tick, states=self._rollout(inputs),
                     inputs=inputs, status=FALLBACK, solver_status='skipped: behind the clock',
                     fallback_count=self.fallback_count, leader_estimate=self.leader_estimate)
         self.previous = plan
@@ -138,3 +168,9 @@ class TrackingAgent:
         """Apply u*(0|k): x_i(k+1) = A x_i(k) + B u*(0|k) (eq. 6) = x*(1|k)."""
         assert self.previous is not None, 'advance() before plan()'
         self.state = self.previous.states[1].copy()
+        command = self.previous.applied_input
+        if self.estimator is not None:
+            self.estimator.predict(command, self.acceleration)
+            if self.cfg.estimation.filter == 'kalman' and self.estimator.started:
+                self.state = self.estimator.state     # = x*(1|k), its model's own prediction
+        self.acceleration = self.dynamics.acceleration_after(self.acceleration, command)

@@ -25,6 +25,8 @@ from .scheme import scheme_problem
 
 BACKENDS = ('ipopt', 'sqp', 'sqp_lbfgs')   # sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)
 PLANT_MODELS = ('ideal', 'lag')
+PREDICTION_MODELS = ('double_integrator', 'lag')   # mpc.model: what the local MPCs predict with (core.model.Dynamics)
+FILTERS = ('none', 'kalman')                       # estimation.filter (core.estimation)
 QP_SOLVERS = ('qrqp', 'qpoases', 'osqp', 'daqp', 'hpipm', 'proxqp')
 CONSTRAINT_MODES = ('soft', 'hard')
 # The state and safety constraints that mpc.constraints: soft turns into exact penalties, in the
@@ -116,6 +118,36 @@ class PlantModel:
 
 
 @dataclass(frozen=True)
+class PredictionModel:
+    """mpc.model: the vehicle the local MPCs plan with (core.model.Dynamics)."""
+
+    kind: str = 'double_integrator'   # eq. (1) | lag: eq. (1) behind a first-order actuator lag
+    actuator_lag: float = 0.0         # s, the lag's time constant (mpc.actuator_lag)
+
+    @property
+    def lag(self) -> float:
+        return self.actuator_lag if self.kind == 'lag' else 0.0
+
+
+@dataclass(frozen=True)
+class Estimation:
+    """estimation: what each agent makes of its odometry (core.estimation); off, it plans from it raw."""
+
+    filter: str = 'none'              # none: plan from the odometry | kalman: from its Kalman estimate
+    disturbance: bool = False         # estimate the unknown acceleration d (wind) and predict with it
+    position_std: float = 0.0         # m, the odometry noise the filter assumes (default plant.noise)
+    velocity_std: float = 0.0         # m/s
+    disturbance_walk: float = 0.1     # m/s^2 per tick: how fast d may change (a random walk)
+    # m/s per tick: the model's own error on v; small, for d (when estimated) takes the rest and 0.002
+    # keeps 0.1 m noise to E1,2 0.91 x ideal (0.02: 0.85; bench/vehicle_models.py)
+    velocity_walk: float = 0.002
+
+    @property
+    def active(self) -> bool:
+        return self.filter != 'none' or self.disturbance
+
+
+@dataclass(frozen=True)
 class Uav:
     id: int
     initial_state: np.ndarray = field(compare=False)   # x_i(0) = [p, v]
@@ -146,6 +178,8 @@ class SwarmConfig:
     plant: PlantModel = PlantModel()
     scheme: str = 'paper'           # mpc.scheme (core.scheme): paper | relay
     relay_weight: float = 1.0       # mpc.relay_weight: b~ of the relayed leader term in eq. (7), relay only
+    model: PredictionModel = PredictionModel()
+    estimation: Estimation = Estimation()
 
     @property
     def ids(self) -> tuple[int, ...]:
@@ -503,6 +537,31 @@ def _plant(r: _Reader) -> PlantModel:
                       seed=r.number('plant.seed', 0, integer=True, minimum=0))
 
 
+def _model(r: _Reader) -> PredictionModel:
+    kind = r.get('mpc.model', 'double_integrator')
+    if kind not in PREDICTION_MODELS:
+        r.fail('mpc.model', f'must be one of {", ".join(PREDICTION_MODELS)}, got {kind!r}')
+    lag = r.number('mpc.actuator_lag', 0.0, minimum=0.0)
+    if kind == 'lag' and lag <= 0:
+        r.fail('mpc.actuator_lag', f'must be > 0 s with mpc.model lag, got {lag}')
+    return PredictionModel(kind=str(kind), actuator_lag=float(lag))
+
+
+def _estimation(r: _Reader, plant: PlantModel) -> Estimation:
+    kind = r.get('estimation.filter', 'none')
+    if kind not in FILTERS:
+        r.fail('estimation.filter', f'must be one of {", ".join(FILTERS)}, got {kind!r}')
+    disturbance = r.get('estimation.disturbance', False)
+    if not isinstance(disturbance, bool):
+        r.fail('estimation.disturbance', f'must be true or false, got {disturbance!r}')
+    default = Estimation()
+    return Estimation(filter=str(kind), disturbance=disturbance,
+                      position_std=r.number('estimation.position_std', plant.position_std, minimum=0.0),
+                      velocity_std=r.number('estimation.velocity_std', plant.velocity_std, minimum=0.0),
+                      disturbance_walk=r.number('estimation.disturbance_walk', default.disturbance_walk, positive=True),
+                      velocity_walk=r.number('estimation.velocity_walk', default.velocity_walk, positive=True))
+
+
 def _scheme(r: _Reader) -> str:
     scheme = r.get('mpc.scheme', 'paper')
     problem = scheme_problem(scheme)
@@ -548,7 +607,7 @@ SCHEMA: dict[str, Any] = {
               'noise': {'position_std': None, 'velocity_std': None}},
     'dynamics': {'dt': None},
     'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None, 'scheme': None, 'relay_weight': None,
-            'constraints': None, 'slack': {'l1_weight': None, 'l2_weight': None},
+            'constraints': None, 'slack': {'l1_weight': None, 'l2_weight': None}, 'model': None, 'actuator_lag': None,
             'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'budget_rescue': None, 'tolerance': None,
                        'max_iterations': None, 'time_budget': None}},
     'limits': {'speed': None, 'height': None, 'input': None},
@@ -560,6 +619,8 @@ SCHEMA: dict[str, Any] = {
     'topology': {'leader_links': None, 'edges': None, 'generate': None, 'k': None},
     'formation': {'shape': None, 'count': None, 'spacing': None, 'initial_height': None, 'initial_velocity': None},
     'obstacles': None,
+    'estimation': {'filter': None, 'disturbance': None, 'position_std': None, 'velocity_std': None,
+                   'disturbance_walk': None, 'velocity_walk': None},
 }
 
 
@@ -621,6 +682,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
     catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
     odometry_max_age = r.number('run.odometry_max_age', 0.3, positive=True)
+    plant = _plant(r)
     # The initial states are what the vehicles report at tick 0 (hovering below the speed band, too
     # low, too close to an obstacle or to each other): the swarm engages from them (mpc.constraints: soft).
     cfg = SwarmConfig(
@@ -632,7 +694,8 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
         neighbour_timeout=neighbour_timeout, catch_up=catch_up, odometry_max_age=odometry_max_age,
-        plant=_plant(r), scheme=_scheme(r), relay_weight=r.number('mpc.relay_weight', 1.0, positive=True))
+        plant=plant, scheme=_scheme(r), relay_weight=r.number('mpc.relay_weight', 1.0, positive=True),
+        model=_model(r), estimation=_estimation(r, plant))
     _check_budget(r, cfg)
     return cfg
 

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from .config import SLACK_KINDS, Constraints, Limits, Safety, SolverOptions, SwarmConfig
-from .model import INPUT_DIM, STATE_DIM, prediction_matrices, system_matrices
+from .model import INPUT_DIM, STATE_DIM, Dynamics, prediction_matrices, system_matrices
 from .scheme import leader_weight
 
 FORMS = ('epigraph', 'literal')
@@ -68,6 +68,8 @@ class LocalProblem:
     n_obstacles: int
     solver: SolverOptions
     constraints: Constraints = Constraints()
+    lag: float = 0.0             # s: mpc.model lag predicts behind this actuator lag (core.model.Dynamics)
+    disturbance: bool = False    # predict with the disturbance estimate d^ (estimation.disturbance)
 
 
 def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | None = None) -> LocalProblem:
@@ -79,7 +81,8 @@ def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | N
         offset=cfg.uav(uav_id).offset,
         neighbour_ids=nbrs,
         neighbour_offsets=np.array([cfg.uav(j).offset for j in nbrs]).reshape(-1, 3),
-        n_obstacles=len(cfg.obstacles), solver=cfg.solver, constraints=cfg.constraints)
+        n_obstacles=len(cfg.obstacles), solver=cfg.solver, constraints=cfg.constraints, lag=cfg.model.lag,
+        disturbance=cfg.estimation.disturbance)
 
 
 NO_SLACK = (0.0, 0.0, 0.0, 0.0)
@@ -192,11 +195,12 @@ class _Symbols:
     obstacles: ca.SX          # 2 x No
     weight: ca.SX             # lambda
     inputs: ca.SX             # u(0..Np-1|k), 3 x Np
+    extra: ca.SX              # the vehicle's: the actuators' acceleration a(k) (lag model), d^ (estimation)
 
     @property
     def parameters(self) -> ca.SX:
         return ca.vertcat(self.x0, ca.vec(self.ref), *[ca.vec(m) for m in self.neighbours], ca.vec(self.obstacles),
-                          self.weight)
+                          self.weight, self.extra)
 
 
 class LocalMPC:
@@ -209,6 +213,8 @@ class LocalMPC:
         self.form = form
         n, n_nb, n_obs = problem.horizon, len(problem.neighbour_ids), problem.n_obstacles
         self._n, self._n_nb, self._n_obs = n, n_nb, n_obs
+        self.dynamics = Dynamics(problem.dt, problem.lag)
+        self._n_extra = INPUT_DIM * ((problem.lag > 0) + problem.disturbance)
         phi, gamma = prediction_matrices(float(problem.dt), n)
         rows = [l * STATE_DIM + c for l in range(1, n + 1) for c in (0, 1)]
         self._xy_prediction = (phi[rows], gamma[rows])
@@ -255,14 +261,23 @@ class LocalMPC:
         return _Symbols(x0=ca.SX.sym('x0', STATE_DIM), ref=ca.SX.sym('r', STATE_DIM, n + 1),
                         neighbours=[ca.SX.sym(f'p{j}', 3, n) for j in prob.neighbour_ids],
                         obstacles=ca.SX.sym('obs', 2, self._n_obs), weight=ca.SX.sym('lam'),
-                        inputs=ca.SX.sym('u', INPUT_DIM, n))
+                        inputs=ca.SX.sym('u', INPUT_DIM, n), extra=ca.SX.sym('extra', self._n_extra))
 
     def _predicted_states(self, sym: _Symbols) -> list[ca.SX]:
-        """x(0..Np|k) as expressions of x_i(k) and the inputs."""
-        a, b = system_matrices(self.problem.dt)
+        """x(0..Np|k) as expressions of x_i(k) and the inputs (and of a(k), d^ where the model has them)."""
         x = [sym.x0]                                        # eq. (14a)
-        for l in range(self._n):
-            x.append(ca.mtimes(a, x[l]) + ca.mtimes(b, sym.inputs[:, l]))   # eq. (14b)
+        if not self._n_extra:
+            a, b = system_matrices(self.problem.dt)
+            for l in range(self._n):
+                x.append(ca.mtimes(a, x[l]) + ca.mtimes(b, sym.inputs[:, l]))   # eq. (14b)
+            return x
+        lag = self.problem.lag > 0
+        acc = sym.extra[0:3] if lag else ca.SX.zeros(3)
+        d = sym.extra[3 * lag:3 * lag + 3] if self.problem.disturbance else ca.SX.zeros(3)
+        p, v = sym.x0[0:3], sym.x0[3:6]
+        for l in range(self._n):                            # eq. (14b) with the vehicle's model (core.model)
+            p, v, acc = self.dynamics.step(p, v, acc, sym.inputs[:, l], d)
+            x.append(ca.vertcat(p, v))
         return x
 
     def _formation_cost(self, x: list[ca.SX], sym: _Symbols) -> ca.SX:
@@ -401,7 +416,8 @@ class LocalMPC:
                     build('_budget_rescue', solver_options.budget_rescue))
 
     def parameters(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
-                   weight: float) -> np.ndarray:
+                   weight: float, acceleration: np.ndarray | None = None,
+                   disturbance: np.ndarray | None = None) -> np.ndarray:
         """The parameter vector of one solve (column-major, as ca.vec).
 
         r(l) = b_i (x_r(l) + x_ir) + sum_j (x_ir + x^_j(l) - x_jr), so that z_i(l) = (b_i + N_i) x_i(l) - r(l)
@@ -413,19 +429,27 @@ class LocalMPC:
         x_ir = np.concatenate([prob.offset, np.zeros(3)])
         ref = prob.leader_link * (leader + x_ir) + self._n_nb * x_ir + nb.sum(axis=0) - self._offsets_sum
         obstacles = np.asarray(obstacles, dtype=float).reshape(self._n_obs, 2)
+        extra = []
+        if prob.lag > 0:       # the actuators' acceleration a(k) (0: not known yet)
+            extra.append(np.zeros(INPUT_DIM) if acceleration is None else np.asarray(acceleration, dtype=float))
+        if prob.disturbance:   # d^ (0: no estimate yet)
+            extra.append(np.zeros(INPUT_DIM) if disturbance is None else np.asarray(disturbance, dtype=float))
         return np.concatenate([np.asarray(x0, dtype=float).ravel(), ref.ravel(), nb[:, 1:, :3].ravel(),
-                               obstacles.ravel(), [float(weight)]])
+                               obstacles.ravel(), [float(weight)], *extra])
 
     def cost(self, x0: np.ndarray, inputs: np.ndarray, leader: np.ndarray, neighbours: np.ndarray,
-             obstacles: np.ndarray, weight: float) -> float:
+             obstacles: np.ndarray, weight: float, acceleration: np.ndarray | None = None,
+             disturbance: np.ndarray | None = None) -> float:
         """J_i(k) of eq. (10) (literal form) at the given inputs."""
-        p = self.parameters(x0, leader, neighbours, obstacles, weight)
+        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance)
         return float(self._cost(np.asarray(inputs, dtype=float).T, p))
 
     def solve(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
-              weight: float, guess: np.ndarray, budget: float | None = None) -> Solution:
+              weight: float, guess: np.ndarray, budget: float | None = None, acceleration: np.ndarray | None = None,
+              disturbance: np.ndarray | None = None) -> Solution:
         """Solve (13)-(14) warm-started at the inputs ``guess`` (Np, 3).
 
+        ``acceleration``, ``disturbance``: a(k) of mpc.model lag and d^ of estimation.disturbance.
         ``budget``: s of wall time for the solve and its rescue together (mpc.solver.time_budget in
         real time; None, as in the simulator and at --rate max, leaves the result to the numbers alone).
         At the budget the solver stops (status 'time budget: ...'); with soft constraints its iterate
@@ -435,7 +459,7 @@ class LocalMPC:
         backend is not started once RESCUE_START of the budget is gone.
         """
         n = self._n
-        p = self.parameters(x0, leader, neighbours, obstacles, weight)
+        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance)
         guess = np.clip(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM),
                         self.problem.limits.input_min, self.problem.limits.input_max)
         start = time.perf_counter()
@@ -489,9 +513,17 @@ class LocalMPC:
         """The slacks on their bounds along the guess: max{g(d), 0} of the epigraph form, max{c, 0} of the soft one."""
         parts = []
         if self._n_s:
-            phi, gamma = self._xy_prediction
-            xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
-            obs = p[-1 - 2 * self._n_obs:-1].reshape(1, self._n_obs, 2)
+            if self._n_extra:
+                lag = self.problem.lag > 0
+                extra = p[len(p) - self._n_extra:]
+                states = self.dynamics.rollout(x0, guess, extra[:3] if lag else None,
+                                               extra[3 * lag:3 * lag + 3] if self.problem.disturbance else None)
+                xy = states[1:, :2].reshape(-1, 1, 2)
+            else:
+                phi, gamma = self._xy_prediction
+                xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
+            end = len(p) - 1 - self._n_extra
+            obs = p[end - 2 * self._n_obs:end].reshape(1, self._n_obs, 2)
             d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
             parts.append(np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel())
         if self._n_sigma:

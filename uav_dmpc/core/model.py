@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import functools
+import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -73,3 +75,58 @@ def shifted_inputs(inputs: ArrayLike) -> np.ndarray:
     """The previous plan's inputs shifted by one tick, a zero input appended (warm start, fallback)."""
     inputs = np.asarray(inputs, dtype=float)
     return np.vstack([inputs[1:], np.zeros((1, INPUT_DIM))])
+
+
+class Dynamics:
+    """The prediction model of a local MPC (mpc.model): eq. (1), or eq. (1) behind an actuator lag.
+
+    double_integrator (lag = 0): x(k+1) = A x(k) + B (u(k) + d), eqs. (1)/(6).
+    lag > 0: the acceleration a follows the command with da/dt = (u - a) / lag, integrated exactly
+    over dT with u held (the plant's own lag, core.plant): with alpha = e^(-dT/lag)
+        p' = p + dT v + c1 a + c2 u + dT^2/2 d,   v' = v + c3 a + c4 u + dT d,   a' = alpha a + (1 - alpha) u,
+    c3 = lag (1 - alpha), c4 = dT - c3, c1 = lag (dT - c3), c2 = dT^2/2 - c1. The plans stay (p, v):
+    a is the vehicle's, carried by the agent. ``d``: a constant acceleration over the horizon (the
+    disturbance estimate, core.estimation; zero without one). ``step`` is plain arithmetic, so it
+    builds CasADi expressions as well as it computes numbers.
+    """
+
+    def __init__(self, dt: float, lag: float = 0.0) -> None:
+        self.dt, self.lag = float(dt), float(lag)
+        if self.lag > 0:
+            alpha = math.exp(-self.dt / self.lag)
+            c3 = self.lag * (1.0 - alpha)
+            c1 = self.lag * (self.dt - c3)
+            self.alpha, self.c1, self.c2, self.c3, self.c4 = alpha, c1, 0.5 * self.dt ** 2 - c1, c3, self.dt - c3
+
+    def step(self, p: Any, v: Any, a: Any, u: Any, d: Any) -> tuple[Any, Any, Any]:
+        """(p, v, a) one dT on under the command u and the disturbance d (a is u without a lag)."""
+        dt = self.dt
+        if self.lag <= 0:
+            w = u + d
+            return p + dt * v + 0.5 * dt * dt * w, v + dt * w, u
+        return (p + dt * v + self.c1 * a + self.c2 * u + 0.5 * dt * dt * d, v + self.c3 * a + self.c4 * u + dt * d,
+                self.alpha * a + (1.0 - self.alpha) * u)
+
+    def rollout(self, x0: ArrayLike, inputs: ArrayLike, acceleration: ArrayLike | None = None,
+                disturbance: ArrayLike | None = None) -> np.ndarray:
+        """x(0..N) (p, v) under the inputs u(0..N-1) from x0 and the actuators' acceleration; (N+1, 6).
+
+        Without a lag and a disturbance it is ``rollout`` itself, bit for bit.
+        """
+        if self.lag <= 0 and disturbance is None:
+            return rollout(x0, inputs, self.dt)
+        inputs = np.asarray(inputs, dtype=float).reshape(-1, INPUT_DIM)
+        x0 = np.asarray(x0, dtype=float).reshape(STATE_DIM)
+        p, v = x0[:3].copy(), x0[3:].copy()
+        a = np.zeros(INPUT_DIM) if acceleration is None else np.asarray(acceleration, dtype=float)
+        d = np.zeros(INPUT_DIM) if disturbance is None else np.asarray(disturbance, dtype=float)
+        out = [x0.copy()]
+        for u in inputs:
+            p, v, a = self.step(p, v, a, u, d)
+            out.append(np.concatenate([p, v]))
+        return np.array(out)
+
+    def acceleration_after(self, acceleration: ArrayLike, command: ArrayLike) -> np.ndarray:
+        """What the actuators deliver one dT after ``acceleration`` under ``command`` (the command itself, lag 0)."""
+        u = np.asarray(command, dtype=float)
+        return u.copy() if self.lag <= 0 else self.alpha * np.asarray(acceleration, dtype=float) + (1 - self.alpha) * u

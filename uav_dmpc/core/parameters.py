@@ -16,7 +16,7 @@ import yaml
 from .config import SwarmConfig, build_config
 from .errors import ConfigError
 
-# name -> (kind, description); kind is one of float, int, str, float[], int[]
+# name -> (kind, description); kind is one of float, int, str, bool, float[], int[]
 SCHEMA = {
     'dt': ('float', 'sampling period Delta T (s)'),
     'horizon': ('int', 'prediction horizon N_p'),
@@ -42,6 +42,14 @@ SCHEMA = {
     'solver_max_iterations': ('int', 'solver iteration limit'),
     'solver_time_budget': ('float', 's of wall time a solve may take in real time'),
     'constraints': ('str', 'the state and safety constraints: soft | hard'),
+    'mpc_model': ('str', 'the prediction model: double_integrator | lag'),
+    'mpc_actuator_lag': ('float', 's, the actuator lag the prediction model assumes'),
+    'estimation_filter': ('str', 'the state estimate planned from: none (the odometry) | kalman'),
+    'estimation_disturbance': ('bool', 'estimate the unknown acceleration (wind) and predict with it'),
+    'estimation_position_std': ('float', 'm, odometry noise the filter assumes'),
+    'estimation_velocity_std': ('float', 'm/s, odometry noise the filter assumes'),
+    'estimation_disturbance_walk': ('float', 'm/s^2 per tick, random walk of the disturbance estimate'),
+    'estimation_velocity_walk': ('float', 'm/s per tick, the prediction model error on v'),
     'slack_l1_weight': ('float', 'exact-penalty weight of a slack (per m or m/s)'),
     'slack_l2_weight': ('float', 'quadratic weight of a slack (per m^2 or (m/s)^2)'),
     'ticks': ('int', 'the run flies ticks 0..ticks'),
@@ -72,7 +80,10 @@ EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
 # (a run recorded before mpc.constraints existed flew the hard problem)
 OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0, 'constraints': 'hard', 'slack_l1_weight': 1.0e4,
             'slack_l2_weight': 1.0e2, 'solver_time_budget': None,
-            'solver_budget_rescue': ''}   # a run recorded before it existed had no budget rescue
+            'solver_budget_rescue': '',   # a run recorded before it existed had no budget rescue
+            'mpc_model': 'double_integrator', 'mpc_actuator_lag': 0.0, 'estimation_filter': 'none',
+            'estimation_disturbance': False, 'estimation_position_std': 0.0, 'estimation_velocity_std': 0.0,
+            'estimation_disturbance_walk': 0.1, 'estimation_velocity_walk': 0.002}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -92,6 +103,12 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'solver_budget_rescue': sol.budget_rescue,
         'solver_tolerance': sol.tolerance, 'solver_max_iterations': int(sol.max_iterations),
         'solver_time_budget': float(sol.time_budget), 'constraints': cfg.constraints.mode,
+        'mpc_model': cfg.model.kind, 'mpc_actuator_lag': float(cfg.model.actuator_lag),
+        'estimation_filter': cfg.estimation.filter, 'estimation_disturbance': bool(cfg.estimation.disturbance),
+        'estimation_position_std': float(cfg.estimation.position_std),
+        'estimation_velocity_std': float(cfg.estimation.velocity_std),
+        'estimation_disturbance_walk': float(cfg.estimation.disturbance_walk),
+        'estimation_velocity_walk': float(cfg.estimation.velocity_walk),
         'slack_l1_weight': float(cfg.constraints.l1_weight), 'slack_l2_weight': float(cfg.constraints.l2_weight),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
         'catch_up': int(cfg.catch_up), 'odometry_max_age': float(cfg.odometry_max_age),
@@ -158,6 +175,8 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
                 'relay_weight': p.get('relay_weight', OPTIONAL['relay_weight']),
                 'terminal_weight': [tw[i:i + 6] for i in range(0, 36, 6)] if len(tw) == 36 else tw,
                 'constraints': p.get('constraints', OPTIONAL['constraints']),
+                'model': p.get('mpc_model', OPTIONAL['mpc_model']),
+                'actuator_lag': p.get('mpc_actuator_lag', OPTIONAL['mpc_actuator_lag']),
                 'slack': {'l1_weight': p.get('slack_l1_weight', OPTIONAL['slack_l1_weight']),
                           'l2_weight': p.get('slack_l2_weight', OPTIONAL['slack_l2_weight'])},
                 'solver': {'backend': p['solver_backend'], 'qpsol': p['solver_qpsol'], 'rescue': p['solver_rescue'],
@@ -175,6 +194,9 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
         'topology': {'leader_links': list(p['leader_links']),
                      'edges': _chunks(p.get('edges', []), 2, 'edges', source)},
         'obstacles': _chunks(p.get('obstacles', []), 2, 'obstacles', source),
+        'estimation': {k: p.get(f'estimation_{k}', OPTIONAL[f'estimation_{k}'])
+                       for k in ('filter', 'disturbance', 'position_std', 'velocity_std', 'disturbance_walk',
+                                 'velocity_walk')},
     }
     return data
 

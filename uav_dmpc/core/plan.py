@@ -30,6 +30,8 @@ class Plan:
     # the largest violation of x(1..Np|k) per constraint kind (config.SLACK_KINDS: speed m/s, height m,
     # inter-UAV m, obstacle m): the slack the soft problem used; 0 on a plan inside every constraint
     slack: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    # d^ (m/s^2) the prediction flew with (estimation.disturbance, core.estimation); 0 without one
+    disturbance: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @property
     def state(self) -> np.ndarray:

@@ -34,11 +34,18 @@ class TrajectoryRow(NamedTuple):
     slack_height: float = 0.0
     slack_inter_uav: float = 0.0
     slack_obstacle: float = 0.0
+    d_hat_x: float = 0.0           # Plan.disturbance, m/s^2 (estimation.disturbance; 0 without, or in an older record)
+    d_hat_y: float = 0.0
+    d_hat_z: float = 0.0
     solve_time: float = 0.0        # s, wall clock: the one column two runs of the same numbers differ in (last)
 
     @property
     def slack(self) -> tuple[float, float, float, float]:
         return (self.slack_speed, self.slack_height, self.slack_inter_uav, self.slack_obstacle)
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        return np.array([self.d_hat_x, self.d_hat_y, self.d_hat_z])
 
     @property
     def position(self) -> np.ndarray:
@@ -73,7 +80,7 @@ def trajectory_row(plan: Plan, dt: float, state: np.ndarray | None = None) -> Tr
     x = plan.state if state is None else state
     u = plan.applied_input if plan.status != REFERENCE else np.zeros(3)
     return TrajectoryRow(plan.tick, plan.tick * dt, plan.uav_id, x[0], x[1], x[2], x[3], x[4], x[5], u[0], u[1], u[2],
-                         plan.status, *plan.slack, plan.solve_time)
+                         plan.status, *plan.slack, *plan.disturbance, plan.solve_time)
 
 
 def metrics_row(tick: int, dt: float, value: MetricsValue) -> MetricsRow:

@@ -99,6 +99,8 @@ def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> Pr
     msg.iterations = int(plan.iterations)
     msg.fallback_count = int(plan.fallback_count)
     msg.slack_speed, msg.slack_height, msg.slack_inter_uav, msg.slack_obstacle = (float(x) for x in plan.slack)
+    msg.disturbance_estimate = Vector3(x=float(plan.disturbance[0]), y=float(plan.disturbance[1]),
+                                       z=float(plan.disturbance[2]))
     msg.late_neighbours = [int(j) for j in plan.late_neighbours]
     msg.late_count = int(plan.late_count)
     estimate = plan.leader_estimate
@@ -121,7 +123,14 @@ def msg_to_plan(msg: Any) -> Plan:
                 solve_time=float(msg.solve_time), cost=float(msg.cost), iterations=int(msg.iterations),
                 fallback_count=int(msg.fallback_count), late_neighbours=tuple(int(j) for j in msg.late_neighbours),
                 late_count=int(msg.late_count), leader_estimate=_leader_estimate(msg),
-                slack=tuple(float(getattr(msg, f'slack_{kind}', 0.0)) for kind in SLACK_KINDS))   # type: ignore[arg-type]
+                slack=tuple(float(getattr(msg, f'slack_{kind}', 0.0)) for kind in SLACK_KINDS),   # type: ignore[arg-type]
+                disturbance=_disturbance(msg))
+
+
+def _disturbance(msg: Any) -> tuple[float, float, float]:
+    """d^ of a plan (0 in a bag recorded before it existed)."""
+    d = getattr(msg, 'disturbance_estimate', None)
+    return (0.0, 0.0, 0.0) if d is None else (float(d.x), float(d.y), float(d.z))
 
 
 def _leader_estimate(msg: Any) -> LeaderEstimate:

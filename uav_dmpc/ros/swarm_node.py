@@ -38,6 +38,7 @@ from .validation import TICK_WINDOW, Drops, plan_problem, run_problem
 RATES = ('realtime', 'max')
 VEHICLES = ('world', 'external')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
+                'bool': Parameter.Type.BOOL,
                 'float[]': Parameter.Type.DOUBLE_ARRAY, 'int[]': Parameter.Type.INTEGER_ARRAY}
 
 

@@ -59,6 +59,9 @@ def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int]
         return 'a slack that is not finite'
     if min(slack) < 0:
         return f'a negative slack {min(slack)} (slacks are >= 0)'
+    d = getattr(msg, 'disturbance_estimate', None)
+    if d is not None and not all(math.isfinite(float(x)) for x in (d.x, d.y, d.z)):
+        return 'a disturbance estimate that is not finite'
     if int(msg.leader_tick) > int(msg.tick):   # the relay scheme's leader estimate cannot come from the future
         return f'leader_tick {msg.leader_tick} after the plan\'s tick {msg.tick}'
     if int(msg.leader_tick) >= 0 and not all(math.isfinite(float(x)) for x in msg.leader_state):

@@ -99,3 +99,46 @@ def test_the_options_travel_as_ros_parameters(repo):
     assert run.model.kind == 'lag' and run.estimation.disturbance and run.estimation.filter == 'kalman'
     back = from_parameters(to_parameters(run), 'params')
     assert back.model == run.model and back.estimation == run.estimation and back.plant == run.plant
+
+
+def test_odometry_between_ticks_is_flown_to_the_tick_behind_the_lag(cfg):
+    # an external vehicle's report 70 ms before the tick (core.odometry) is moved to the tick with
+    # the agent's own model: behind the actuators' lag, from the acceleration they deliver now
+    run = replace(cfg.with_overrides(ticks=3), plant=PlantModel(model='lag', actuator_lag=0.3),
+                  model=PredictionModel('lag', 0.3))
+    sim = Simulator(run)
+    sim.run()
+    agent = sim.agents[4]
+    assert np.abs(agent.acceleration).max() > 0.1            # the actuators are busy
+    vehicle = Vehicle(run.plant, 4, agent.state, 0.07)
+    vehicle.acceleration = agent.acceleration.copy()
+    vehicle.step(agent.previous.applied_input)
+    assert np.abs(agent.fly(agent.state, 0.07) - vehicle.state).max() < 1e-12
+    from uav_dmpc.core.odometry import OdometryBuffer
+    buffer = OdometryBuffer(max_age=0.3)
+    buffer.add(10 ** 9, agent.state)
+    x, age = buffer.estimate(10 ** 9 + 70_000_000, agent.previous.applied_input, agent.fly)
+    assert age == pytest.approx(0.07) and np.array_equal(x, agent.fly(agent.state, 0.07))
+
+
+def test_the_disturbance_estimate_is_in_the_record_the_summary_and_the_report(repo, tmp_path):
+    import subprocess
+    import sys
+
+    from uav_dmpc.reporting import disturbance_figure
+    from uav_dmpc.storage.runs import load_folder
+    runs = {}
+    for name in ('windy', 'gusty'):
+        out = tmp_path / name
+        config = repo / 'config' / 'scenarios' / f'{name}.yaml'
+        proc = subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(config), '--ticks', '20', '--out', str(out)],
+                              capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        assert ('disturbance estimate: largest |d^|' in proc.stdout) == (name == 'windy')
+        runs[name] = load_folder(out)
+    rows = [r for r in runs['windy'].trajectories() if r.uav == 3]
+    assert max(abs(r.d_hat_y) for r in rows) > 0.02 and not any(r.d_hat_y for r in runs['gusty'].trajectories())
+    assert disturbance_figure([runs['gusty']]) is None
+    fig = disturbance_figure([runs['windy'], runs['gusty']])
+    trace = next(t for t in fig.data if t.name == 'windy UAV 3' and t.xaxis == 'x2')   # the y axis panel
+    assert list(trace.y) == [r.d_hat_y for r in sorted(rows, key=lambda r: r.t)]

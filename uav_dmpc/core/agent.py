@@ -124,6 +124,18 @@ class TrackingAgent:
             return None
         return self.estimator.disturbance
 
+    def fly(self, x: np.ndarray, seconds: float) -> np.ndarray:
+        """``x`` flown ``seconds`` on (or back) under the command flying now, with the prediction model.
+
+        What an odometry report between ticks is moved to the tick with (core.odometry): eq. (1)
+        under u*(0|k-1), or behind the actuators' lag and with d^ where the agent has them.
+        """
+        command = self.previous.applied_input if self.previous is not None else np.zeros(INPUT_DIM)
+        d = self.disturbance
+        p, v, _ = Dynamics(seconds, self.dynamics.lag).step(
+            x[:3], x[3:], self.acceleration, command, np.zeros(INPUT_DIM) if d is None else d)
+        return np.concatenate([p, v])
+
     def _rollout(self, inputs: np.ndarray) -> np.ndarray:
         """x(0..Np|k) under ``inputs`` with the prediction model (eq. 14b, or core.model.Dynamics)."""
         return self.dynamics.rollout(self.state, inputs, self.acceleration, self.disturbance)

@@ -10,6 +10,7 @@ never on a state it does not have.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -42,11 +43,13 @@ class OdometryBuffer:
                 return x
         return None
 
-    def estimate(self, t_ns: int, command: ArrayLike) -> tuple[np.ndarray, float] | None:
+    def estimate(self, t_ns: int, command: ArrayLike,
+                 fly: Callable[[np.ndarray, float], np.ndarray] | None = None) -> tuple[np.ndarray, float] | None:
         """X at ``t_ns`` and the age (s) of the report it comes from; None if every report is stale.
 
         The report nearest ``t_ns`` is flown to it with eq. (1) under ``command`` (a report a
-        little after the tick is flown back); none within ``max_age`` means no estimate.
+        little after the tick is flown back), or with ``fly(x, seconds)``, the agent's own
+        prediction model (TrackingAgent.fly); none within ``max_age`` means no estimate.
         """
         if not self._reports:
             return None
@@ -56,4 +59,6 @@ class OdometryBuffer:
             return None
         if abs(gap) <= EXACT_NS:
             return x.copy(), 0.0
+        if fly is not None:
+            return fly(x, gap * 1e-9), gap * 1e-9
         return step(x, np.asarray(command, dtype=float), gap * 1e-9), gap * 1e-9

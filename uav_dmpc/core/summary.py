@@ -50,6 +50,13 @@ def format_summary(cfg: SwarmConfig, record: RunRecord, title: str, wall_time: f
     used, largest = slack_stats(traj)
     lines.append(f'  slack ({cfg.constraints.mode} constraints): {used} UAV-ticks with slack; largest ' + ', '.join(
         f'{k} {v:.3g} {SLACK_UNITS[k]}' for k, v in largest.items()))
+    if cfg.estimation.disturbance and traj:
+        tracking = [r for r in traj if r.uav]
+        worst = max(tracking, key=lambda r: float(np.linalg.norm(r.disturbance)))
+        final = [r for r in tracking if r.tick == max(x.tick for x in tracking)]
+        mean = np.mean([r.disturbance for r in final], axis=0)
+        lines.append(f'  disturbance estimate: largest |d^| {np.linalg.norm(worst.disturbance):.3f} m/s^2 (UAV '
+                     f'{worst.uav}, tick {worst.tick}); mean at the end [{", ".join(f"{x:.3f}" for x in mean)}] m/s^2')
     stats = solve_time_stats(traj)
     if stats:
         lines.append(f'  solve time per UAV-tick: median {stats[0] * 1e3:.3f} ms, p95 {stats[1] * 1e3:.3f} ms, '

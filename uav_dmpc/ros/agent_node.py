@@ -146,7 +146,9 @@ class AgentNode(SwarmNode):
             return exact, 'odometry'
         if self.vehicles == 'world' and not give_up:
             return None
-        guess = self.odometry.estimate(t, self.agent.previous.applied_input if self.agent.previous else [0, 0, 0])
+        plain = not self.cfg.model.lag and not self.cfg.estimation.disturbance    # eq. (1): the paper's model
+        guess = self.odometry.estimate(t, self.agent.previous.applied_input if self.agent.previous else [0, 0, 0],
+                                       None if plain else self.agent.fly)
         if guess is not None:
             return guess[0], 'estimated'
         return self.agent.state, 'stale'

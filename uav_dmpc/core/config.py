@@ -521,13 +521,19 @@ def _obstacles(r: _Reader) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 2)
 
 
-def _plant(r: _Reader) -> PlantModel:
-    model = r.get('plant.model', 'ideal')
-    if model not in PLANT_MODELS:
-        r.fail('plant.model', f'must be one of {", ".join(PLANT_MODELS)}, got {model!r}')
-    lag = r.number('plant.actuator_lag', 0.0, minimum=0.0)
+def _lagged_model(r: _Reader, section: str, models: tuple[str, ...]) -> tuple[str, float]:
+    """SECTION.model (one of ``models``) and SECTION.actuator_lag (s, > 0 with the model lag)."""
+    model = r.get(f'{section}.model', models[0])
+    if model not in models:
+        r.fail(f'{section}.model', f'must be one of {", ".join(models)}, got {model!r}')
+    lag = r.number(f'{section}.actuator_lag', 0.0, minimum=0.0)
     if model == 'lag' and lag <= 0:
-        r.fail('plant.actuator_lag', f'must be > 0 s with plant.model lag, got {lag}')
+        r.fail(f'{section}.actuator_lag', f'must be > 0 s with {section}.model lag, got {lag}')
+    return str(model), float(lag)
+
+
+def _plant(r: _Reader) -> PlantModel:
+    model, lag = _lagged_model(r, 'plant', PLANT_MODELS)
     mean = r.vector('plant.disturbance.mean', 3, r.get('plant.disturbance.mean', [0.0, 0.0, 0.0]))
     return PlantModel(model=model, actuator_lag=lag, disturbance_mean=(float(mean[0]), float(mean[1]), float(mean[2])),
                       disturbance_std=r.number('plant.disturbance.std', 0.0, minimum=0.0),
@@ -538,13 +544,8 @@ def _plant(r: _Reader) -> PlantModel:
 
 
 def _model(r: _Reader) -> PredictionModel:
-    kind = r.get('mpc.model', 'double_integrator')
-    if kind not in PREDICTION_MODELS:
-        r.fail('mpc.model', f'must be one of {", ".join(PREDICTION_MODELS)}, got {kind!r}')
-    lag = r.number('mpc.actuator_lag', 0.0, minimum=0.0)
-    if kind == 'lag' and lag <= 0:
-        r.fail('mpc.actuator_lag', f'must be > 0 s with mpc.model lag, got {lag}')
-    return PredictionModel(kind=str(kind), actuator_lag=float(lag))
+    kind, lag = _lagged_model(r, 'mpc', PREDICTION_MODELS)
+    return PredictionModel(kind=kind, actuator_lag=lag)
 
 
 def _estimation(r: _Reader, plant: PlantModel) -> Estimation:

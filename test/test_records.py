@@ -11,8 +11,9 @@ from uav_dmpc.storage.records import read_record, write_record
 
 def test_columns_are_the_metrics_fields():
     assert METRICS_COLUMNS == ('tick', 't') + MetricsValue.FIELDS
-    assert TRAJECTORY_COLUMNS[:3] == ('tick', 't', 'uav') and TRAJECTORY_COLUMNS[-6:] == (
-        'status', 'slack_speed', 'slack_height', 'slack_inter_uav', 'slack_obstacle', 'solve_time')
+    assert TRAJECTORY_COLUMNS[:3] == ('tick', 't', 'uav') and TRAJECTORY_COLUMNS[-9:] == (
+        'status', 'slack_speed', 'slack_height', 'slack_inter_uav', 'slack_obstacle', 'd_hat_x', 'd_hat_y', 'd_hat_z',
+        'solve_time')
 
 
 def test_a_record_reads_back_bit_for_bit(tmp_path):

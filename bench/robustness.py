@@ -57,6 +57,20 @@ MODES = ('hard', 'soft')
 TOL = 1e-6
 
 
+def solve_figures(solves):
+    """The median, p99 and max of a run's solve times (s), as every sweep of these benches prints them."""
+    return {'median': float(np.median(solves)), 'p99': float(np.percentile(solves, 99)), 'max': float(solves.max())}
+
+
+def sweep_args():
+    """--seeds, --ticks, --jobs: the command line of the simulator sweeps (this bench, vehicle_models.py)."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
+    ap.add_argument('--ticks', type=int, default=200)
+    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
+    return ap.parse_args()
+
+
 def fly(job):
     """One run: (setting name, plant changes, initial states, seed, ticks, mode) -> its figures."""
     name, changes, starts, seed, ticks, mode = job
@@ -77,16 +91,11 @@ def fly(job):
             'speed': report.worst['speed (14c)'], 'height': report.worst['height (14d)'],
             'outside': [len(t) for t in ticks_outside(cfg, rows, TOL).values()],
             'slack': np.max([r.slack for r in rows if r.uav], axis=0),
-            'median': float(np.median(solves)), 'p99': float(np.percentile(solves, 99)), 'max': float(solves.max()),
-            'wall': time.perf_counter() - start}
+            **solve_figures(solves), 'wall': time.perf_counter() - start}
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
-    ap.add_argument('--ticks', type=int, default=200)
-    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
-    ns = ap.parse_args()
+    ns = sweep_args()
     settings = [(name, changes, None) for name, changes in SWEEPS] + [(name, {}, s) for name, s in STARTS]
     jobs = [(name, changes, starts, seed, ns.ticks, mode) for name, changes, starts in settings
             for seed in (ns.seeds if changes.keys() - {'model', 'actuator_lag'} else ns.seeds[:1]) for mode in MODES]

@@ -16,9 +16,7 @@ p99 / max (ms) with the same-run baseline's median below.
 
     python bench/vehicle_models.py [--seeds 0 1 2] [--ticks 200] [--jobs 2]
 """
-import argparse
 import dataclasses
-import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -28,6 +26,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
+from robustness import solve_figures, sweep_args  # noqa: E402  (bench/, the script's own folder)
+
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import Estimation, PlantModel, PredictionModel, load_config  # noqa: E402
@@ -77,16 +77,11 @@ def fly(job):
             'fallbacks': report.fallbacks, 'speed': report.worst['speed (14c)'], 'height': report.worst['height (14d)'],
             'slack': max(max(p.slack) for p in plans),
             'd_hat': max(float(np.linalg.norm(p.disturbance)) for p in plans),
-            'median': float(np.median(solves)), 'p99': float(np.percentile(solves, 99)), 'max': float(solves.max()),
-            'wall': time.perf_counter() - start}
+            **solve_figures(solves), 'wall': time.perf_counter() - start}
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument('--seeds', type=int, nargs='+', default=[0, 1, 2])
-    ap.add_argument('--ticks', type=int, default=200)
-    ap.add_argument('--jobs', type=int, default=os.cpu_count() or 1)
-    ns = ap.parse_args()
+    ns = sweep_args()
     jobs = [(name, changes, option, model, estimation, seed, ns.ticks) for name, changes, options in SETTINGS
             for option, model, estimation in options
             for seed in (ns.seeds if changes.keys() & set(STOCHASTIC) else ns.seeds[:1])]

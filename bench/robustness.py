@@ -71,6 +71,18 @@ def sweep_args():
     return ap.parse_args()
 
 
+def fly_all(fly, jobs, workers, label):
+    """``fly`` over ``jobs`` on ``workers`` processes, in order, with a progress line naming each run (``label``)."""
+    progress = Progress()
+    runs = []
+    with ProcessPoolExecutor(workers) as pool:
+        for n, r in enumerate(pool.map(fly, jobs)):
+            runs.append(r)
+            progress.update(f'{n + 1}/{len(jobs)} runs flown ({label(r)})')
+    progress.end()
+    return runs
+
+
 def fly(job):
     """One run: (setting name, plant changes, initial states, seed, ticks, mode) -> its figures."""
     name, changes, starts, seed, ticks, mode = job
@@ -100,13 +112,7 @@ def main():
     jobs = [(name, changes, starts, seed, ns.ticks, mode) for name, changes, starts in settings
             for seed in (ns.seeds if changes.keys() - {'model', 'actuator_lag'} else ns.seeds[:1]) for mode in MODES]
     start = time.perf_counter()
-    progress = Progress()
-    runs = []
-    with ProcessPoolExecutor(ns.jobs) as pool:
-        for n, r in enumerate(pool.map(fly, jobs)):
-            runs.append(r)
-            progress.update(f'{n + 1}/{len(jobs)} runs flown ({r["name"]}, {r["mode"]})')
-    progress.end()
+    runs = fly_all(fly, jobs, ns.jobs, lambda r: f'{r["name"]}, {r["mode"]}')
     cfg = load_config(REPO / 'config' / 'paper.yaml')
     base = {m: next(r for r in runs if r['name'] == SWEEPS[0][0] and r['mode'] == m) for m in MODES}
     print(f'scenario 1, {ns.ticks} ticks, seeds {ns.seeds}; d_o,saf {cfg.safety.obstacle_distance} m, '

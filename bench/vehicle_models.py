@@ -19,16 +19,14 @@ p99 / max (ms) with the same-run baseline's median below.
 import dataclasses
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from robustness import solve_figures, sweep_args  # noqa: E402  (bench/, the script's own folder)
+from robustness import fly_all, solve_figures, sweep_args  # noqa: E402  (bench/, the script's own folder)
 
-from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import Estimation, PlantModel, PredictionModel, load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
@@ -86,13 +84,7 @@ def main():
             for option, model, estimation in options
             for seed in (ns.seeds if changes.keys() & set(STOCHASTIC) else ns.seeds[:1])]
     start = time.perf_counter()
-    progress = Progress()
-    runs = []
-    with ProcessPoolExecutor(ns.jobs) as pool:
-        for n, r in enumerate(pool.map(fly, jobs)):
-            runs.append(r)
-            progress.update(f'{n + 1}/{len(jobs)} runs flown ({r["name"]}, {r["option"]})')
-    progress.end()
+    runs = fly_all(fly, jobs, ns.jobs, lambda r: f'{r["name"]}, {r["option"]}')
     base = next(r for r in runs if r['name'] == SETTINGS[0][0])
     print(f'scenario 1, {ns.ticks} ticks, mpc.constraints soft, seeds {ns.seeds} (worst over them); true states')
     print(f'{"setting":19} {"agent":15} {"runs":>4} {"obst":>6} {"inter":>6} {"E3":>5} {"E1,2":>6} {"/ideal":>6} '

@@ -17,18 +17,19 @@ def cfg(repo):
     return load_config(repo / 'config' / 'paper.yaml')
 
 
-def test_the_lag_model_predicts_what_a_lagged_vehicle_flies(cfg):
-    # core.model.Dynamics and the plant's lag (core.plant) are one model: the prediction is exact
+def test_the_lag_model_predicts_the_exact_solution_of_the_lagged_ode(cfg):
+    # core.model.Dynamics (which the lagged plant flies too) against an independent RK4 integration
+    # of da/dt = (u - a) / tau, dv/dt = a + d, command by command, the acceleration carried over
+    from test_plant import fine_integration
     rng = np.random.default_rng(3)
-    commands = rng.uniform(-1.5, 1.5, (12, 3))
-    vehicle = Vehicle(PlantModel(model='lag', actuator_lag=0.3), 1, [0, 0, 2, 2, 0, 0], cfg.dt)
-    vehicle.acceleration = np.array([0.4, -0.2, 0.1])
-    predicted = Dynamics(cfg.dt, 0.3).rollout(vehicle.state, commands, vehicle.acceleration)
-    flown = [vehicle.state.copy()]
+    commands = rng.uniform(-1.5, 1.5, (4, 3))
+    x, a, d = np.array([0.0, 0.0, 2.0, 2.0, 0.0, 0.0]), np.array([0.4, -0.2, 0.1]), np.array([0.0, 0.3, -0.1])
+    predicted = Dynamics(cfg.dt, 0.3).rollout(x, commands, a, d)
+    flown = [x]
     for u in commands:
-        vehicle.step(u)
-        flown.append(vehicle.state.copy())
-    assert np.abs(predicted - np.array(flown)).max() < 1e-12
+        x, a = fine_integration(x, a, u, d, 0.3, cfg.dt, n=2000)
+        flown.append(x)
+    assert np.abs(predicted - np.array(flown)).max() < 1e-9
     # without a lag or a disturbance it is eq. (1) itself, bit for bit
     from uav_dmpc.core.model import rollout
     assert np.array_equal(Dynamics(cfg.dt).rollout(flown[0], commands), rollout(flown[0], commands, cfg.dt))

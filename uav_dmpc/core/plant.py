@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .config import PlantModel
-from .model import INPUT_DIM, STATE_DIM, rollout
+from .model import INPUT_DIM, STATE_DIM, Dynamics, rollout
 
 
 class Vehicle:
@@ -38,6 +38,7 @@ class Vehicle:
         self._sensing = np.random.default_rng([plant.seed, uav_id, 1])
         self.gust = plant.disturbance_std * self._motion.standard_normal(INPUT_DIM)   # stationary from the start
         self._mean = np.array(plant.disturbance_mean, dtype=float)
+        self._lag = Dynamics(dt, plant.actuator_lag if plant.model == 'lag' else 0.0)
 
     @property
     def disturbance(self) -> np.ndarray:
@@ -57,15 +58,9 @@ class Vehicle:
         self._next_gust()
 
     def _lagged_step(self, u: np.ndarray, d: np.ndarray) -> None:
-        tau, dt = self.plant.actuator_lag, self.dt
-        decay = math.exp(-dt / tau)
-        a0 = self.acceleration
-        p, v = self.state[:3], self.state[3:]
-        gap = a0 - u                                 # a(t) = u + gap e^(-t/tau)
-        v_next = v + (u + d) * dt + gap * tau * (1.0 - decay)
-        p_next = p + v * dt + 0.5 * (u + d) * dt * dt + gap * tau * (dt - tau * (1.0 - decay))
-        self.state = np.concatenate([p_next, v_next])
-        self.acceleration = u + gap * decay
+        # the lag's one exact discretisation, the one mpc.model lag predicts with
+        p, v, self.acceleration = self._lag.step(self.state[:3], self.state[3:], self.acceleration, u, d)
+        self.state = np.concatenate([p, v])
 
     def _next_gust(self) -> None:
         std = self.plant.disturbance_std

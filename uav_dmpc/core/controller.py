@@ -467,7 +467,7 @@ class LocalMPC:
         self._deadline.hit = False
         w0 = guess.ravel()      # row (l) major == ca.vec of the 3 x Np matrix
         if self._n_s or self._n_sigma:
-            w0 = np.concatenate([w0, self._slack_start(x0, guess, p)])
+            w0 = np.concatenate([w0, self._slack_start(x0, guess, p, acceleration, disturbance)])
         ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
         if not ok and budget is not None and self._budget_rescue is not None and not self._deadline.hit:
             first = status
@@ -509,15 +509,15 @@ class LocalMPC:
         np.maximum.at(out, self._slack_kinds, np.maximum(c, 0.0))
         return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
 
-    def _slack_start(self, x0: np.ndarray, guess: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def _slack_start(self, x0: np.ndarray, guess: np.ndarray, p: np.ndarray, acceleration: np.ndarray | None = None,
+                     disturbance: np.ndarray | None = None) -> np.ndarray:
         """The slacks on their bounds along the guess: max{g(d), 0} of the epigraph form, max{c, 0} of the soft one."""
         parts = []
         if self._n_s:
             if self._n_extra:
-                lag = self.problem.lag > 0
-                extra = p[len(p) - self._n_extra:]
-                states = self.dynamics.rollout(x0, guess, extra[:3] if lag else None,
-                                               extra[3 * lag:3 * lag + 3] if self.problem.disturbance else None)
+                # None as parameters() reads it: a(k) = 0 not known yet, d^ = 0 no estimate yet
+                states = self.dynamics.rollout(x0, guess, acceleration,
+                                               disturbance if self.problem.disturbance else None)
                 xy = states[1:, :2].reshape(-1, 1, 2)
             else:
                 phi, gamma = self._xy_prediction

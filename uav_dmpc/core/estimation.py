@@ -31,9 +31,10 @@ class StateEstimator:
         self.estimation = estimation
         self.dynamics = dynamics
         self.n = 3 if estimation.disturbance else 2
-        dt = dynamics.dt
-        # per axis, (p, v, d) -> (p, v, d) one dT on: d acts as a held acceleration (core.model.Dynamics)
-        self._f = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])[:self.n, :self.n]
+        # per axis, (p, v, d) -> (p, v, d) one dT on: the model's own step (linear) on the unit states,
+        # the command and the actuators' acceleration being known inputs; d is held
+        columns = [dynamics.step(p, v, 0.0, 0.0, d)[:2] + (d,) for p, v, d in np.eye(3)]
+        self._f = np.array(columns, dtype=float).T[:self.n, :self.n]
         self._q = np.diag([0.0, estimation.velocity_walk ** 2, estimation.disturbance_walk ** 2][:self.n])
         self._h = np.eye(self.n)[:2]
         self._r = np.diag([max(estimation.position_std, NOISE_FLOOR) ** 2,

@@ -1,6 +1,7 @@
 """The local MPC: the smooth epigraph form equals the literal eq. (9), and failures never fly garbage."""
 from dataclasses import replace
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -106,3 +107,43 @@ def test_infeasible_problem_never_returns_nan_or_unsafe_input(cfg, mode):
         # it moves away from where the neighbours are assumed to be: the gap opens over the horizon
         gaps = np.linalg.norm(plan.states[1:, :3] - beside[1:, :3], axis=1)
         assert gaps[0] > 0.3 and np.all(np.diff(gaps) > 0), gaps
+
+
+class _StopInside(ca.Callback):
+    """A CasADi function shaped like ``like`` whose evaluation is interrupted, as by a stop signal's handler."""
+
+    def __init__(self, like: ca.Function) -> None:
+        ca.Callback.__init__(self)
+        self._like = like
+        self.construct('stop_inside', {})
+
+    def get_n_in(self) -> int:
+        return self._like.n_in()
+
+    def get_n_out(self) -> int:
+        return self._like.n_out()
+
+    def get_sparsity_in(self, i):
+        return self._like.sparsity_in(i)
+
+    def get_sparsity_out(self, i):
+        return self._like.sparsity_out(i)
+
+    def eval(self, arg):
+        raise KeyboardInterrupt('SIGTERM')
+
+
+@pytest.mark.parametrize('evaluation', ['_smooth_violation', '_violation', '_cost'])
+def test_a_stop_signal_inside_any_casadi_call_of_a_solve_is_raised_as_the_interruption(cfg, evaluation):
+    # CasADi reports the handler's exception as a RuntimeError: outside the solver call itself
+    # (the slack start, the slacks, eq. (10)) it once came out as a traceback instead of exit 143
+    agent = TrackingAgent(replace(cfg, constraints=replace(cfg.constraints, mode='soft')), 3)
+    leader, assumed = neighbour_inputs(cfg, agent)
+    mpc = agent.mpc
+    setattr(mpc, evaluation, _StopInside(getattr(mpc, evaluation)))
+    with pytest.raises(KeyboardInterrupt):
+        if evaluation == '_cost':     # eq. (10) is evaluated on its own for a fallback's record
+            mpc.cost(agent.state, np.zeros((cfg.horizon, 3)), agent.reference(0, leader, ()),
+                     np.array([assumed[j] for j in agent.neighbour_ids]), agent.obstacles, agent.weight)
+        else:
+            agent.plan(0, leader, assumed)

@@ -16,12 +16,13 @@ form keeps the max{} in the cost; it exists to test that equivalence.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -33,6 +34,8 @@ from .scheme import leader_weight
 FORMS = ('epigraph', 'literal')
 # A returned plan must satisfy (14c)-(14f) to this tolerance, or it is not flown.
 FEASIBILITY_TOLERANCE = 1e-6
+_P = ParamSpec('_P')
+_R = TypeVar('_R')
 _INTERRUPTED = 'KeyboardInterrupt'   # how CasADi reports a signal handler's exception raised during a call
 
 
@@ -49,6 +52,24 @@ def _interruption(exc: BaseException) -> KeyboardInterrupt | None:
             return seen
         seen = seen.__cause__ or seen.__context__
     return KeyboardInterrupt('interrupted during a solve') if _INTERRUPTED in str(exc) else None
+
+
+def _interruptible(call: Callable[_P, _R]) -> Callable[_P, _R]:
+    """``call``, with a Ctrl-C or stop signal that lands inside any CasADi call it makes raised as itself.
+
+    Not only the solver: evaluating eq. (10) or the slacks is a CasADi call too, and a signal can land
+    there as well (it did, in the slack start).
+    """
+    @functools.wraps(call)
+    def wrapper(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        try:
+            return call(*args, **kwargs)
+        except (RuntimeError, SystemError) as exc:
+            stop = _interruption(exc)
+            if stop is None:
+                raise
+            raise stop from None
+    return wrapper
 
 
 @dataclass(frozen=True)
@@ -437,6 +458,7 @@ class LocalMPC:
         return np.concatenate([np.asarray(x0, dtype=float).ravel(), ref.ravel(), nb[:, 1:, :3].ravel(),
                                obstacles.ravel(), [float(weight)], *extra])
 
+    @_interruptible
     def cost(self, x0: np.ndarray, inputs: np.ndarray, leader: np.ndarray, neighbours: np.ndarray,
              obstacles: np.ndarray, weight: float, acceleration: np.ndarray | None = None,
              disturbance: np.ndarray | None = None) -> float:
@@ -444,6 +466,7 @@ class LocalMPC:
         p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance)
         return float(self._cost(np.asarray(inputs, dtype=float).T, p))
 
+    @_interruptible
     def solve(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
               weight: float, guess: np.ndarray, budget: float | None = None, acceleration: np.ndarray | None = None,
               disturbance: np.ndarray | None = None) -> Solution:
@@ -502,6 +525,7 @@ class LocalMPC:
         return float(self._cost(inputs.T, p)) + weights.l1_weight * float(sigma.sum()) + \
             weights.l2_weight * float((sigma ** 2).sum())
 
+    @_interruptible
     def slack(self, inputs: np.ndarray, p: np.ndarray) -> tuple[float, float, float, float]:
         """The largest violation per SLACK_KINDS of the states that ``inputs`` predict (0 where none)."""
         c = np.asarray(self._violation(np.asarray(inputs, dtype=float).T, p)).ravel()
@@ -549,13 +573,7 @@ class LocalMPC:
 
     def _run(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
         n = self._n
-        try:
-            w, g_all, stats, objective = self._call(solver, w0, p)
-        except (RuntimeError, SystemError) as exc:
-            stop = _interruption(exc)
-            if stop is None:
-                raise
-            raise stop from None
+        w, g_all, stats, objective = self._call(solver, w0, p)
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
         # soft, under a time budget: sqpmethod at times reports Solve_Succeeded with success unset

@@ -4,7 +4,9 @@ Scenario 1 (config/paper.yaml, 200 ticks = 40 s, mpc.constraints soft) flown in-
 simulator on imperfect plants, each with the paper's agents (eq. (1) from the raw odometry) and
 with the option meant for it: a 0.3 s actuator lag with mpc.model lag; gusts of 0.3 and 0.5
 m/s^2 (correlation 2 s) and a steady 0.3 m/s^2 cross wind with estimation.disturbance; odometry
-noise of 0.05 and 0.1 m (the same in m/s) with estimation.filter kalman. The ideal plant and the
+noise of 0.05 and 0.1 m (the same in m/s) with estimation.filter kalman; crazyflow's Crazyflie 2.1
+and Holybro X500 quadrotors (plant.model crazyflow) with the options their shipped scenarios
+(config/scenarios/crazyflie.yaml, x500.yaml) recommend. The ideal plant and the
 no-wind run are flown in the same bench run as the baselines. Stochastic plants are flown with
 every seed; each row prints the worst over its seeds (true states).
 
@@ -34,6 +36,15 @@ from uav_dmpc.core.simulator import Simulator  # noqa: E402
 LAG = {'model': 'lag', 'actuator_lag': 0.3}
 # (setting, plant, [(options, mpc.model, estimation)]); the first option of each is the paper's agent
 PAPER = ('paper agent', PredictionModel(), Estimation())
+
+
+def crazyflow_setting(name, drone, scenario):
+    """The ``drone`` of crazyflow with the paper's agent and with the options config/scenarios/SCENARIO.yaml ships."""
+    shipped = load_config(REPO / 'config' / 'scenarios' / f'{scenario}.yaml')
+    return (f'crazyflow {name}', {'model': 'crazyflow', 'drone': drone},
+            [PAPER, (f'{scenario}.yaml', shipped.model, shipped.estimation)])
+
+
 SETTINGS = (
     ('ideal (baseline)', {}, [PAPER]),
     ('lag 0.3 s', LAG, [PAPER, ('mpc.model lag', PredictionModel('lag', 0.3), Estimation())]),
@@ -47,7 +58,10 @@ SETTINGS = (
      [PAPER, ('kalman', PredictionModel(), Estimation(filter='kalman', position_std=0.05, velocity_std=0.05))]),
     ('noise 0.1 m', {'position_std': 0.1, 'velocity_std': 0.1},
      [PAPER, ('kalman', PredictionModel(), Estimation(filter='kalman', position_std=0.1, velocity_std=0.1))]),
+    *(crazyflow_setting(name, drone, scenario) for name, drone, scenario in
+      (('Crazyflie', 'cf2x_L250', 'crazyflie'), ('X500', 'hb_x500', 'x500'))),
 )
+
 STOCHASTIC = ('disturbance_std', 'position_std', 'velocity_std')
 
 

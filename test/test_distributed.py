@@ -633,6 +633,35 @@ def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(re
     assert (d_hat > 0.02) == (scenario == 'windy') and float(row3[40]['d_hat_y']) == plan3[40].disturbance_estimate.y
 
 
+def test_quadrotors_of_crazyflow_fly_the_simulators_run_at_max_rate_and_report_their_attitude(repo, tmp_path,
+                                                                                              domain_factory):
+    # issue 17 item 4: the world node flies the same crazyflow fleet as the simulator. Not to 1e-9: the
+    # odometry's twist is in the tilted body frame and rotated back, which moves v by ~1e-16 per tick
+    config = 'config/scenarios/crazyflie.yaml'
+    simulate(repo, tmp_path / 'sim', 30, config=config)
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '30',
+                              '--agents-per-process', '5', config=config)
+    assert code == 0, stderr
+    sim = {(r['tick'], r['uav']): r for r in read_csv(tmp_path / 'sim' / 'trajectories.csv')}
+    run = {(r['tick'], r['uav']): r for r in read_csv(tmp_path / 'run' / 'trajectories.csv')}
+    assert sim.keys() == run.keys()
+    assert max(abs(sim[k][c] - run[k][c]) for k in sim for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz')) < 1e-6
+    # the odometry is a quadrotor's: tilted, turning, its twist in the body frame (REP 105)
+    from uav_dmpc.ros.conversions import odometry_to_state
+    from uav_dmpc.storage.bag import deserialize, read_bag
+    truth = [deserialize(raw, t) for _, t, _, raw in read_bag(tmp_path / 'run-bag', {'/uav3/ground_truth'})]
+    tilt = max(1.0 - abs(m.pose.pose.orientation.w) for m in truth)
+    assert 1e-4 < tilt < 0.05 and max(abs(m.twist.twist.angular.y) for m in truth) > 1e-3
+    body_vs_world = []
+    for m in truth:
+        k = round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec - truth[0].header.stamp.sec * 10**9
+                   - truth[0].header.stamp.nanosec) / 0.2e9)
+        row, x = sim[(k, 3)], odometry_to_state(m)
+        assert np.allclose(x, [row['px'], row['py'], row['pz'], row['vx'], row['vy'], row['vz']], atol=1e-6)
+        body_vs_world.append(abs(m.twist.twist.linear.z - row['vz']))
+    assert max(body_vs_world) > 1e-3      # the raw twist is not the world-frame velocity
+
+
 def test_a_run_folder_re_flies_from_its_config_yaml(repo, tmp_path, sim60, domain_factory):
     # issue 18, item 7: config.yaml is an input configuration (every key explicit, generated lists
     # written out, run-time overrides included): sim on it flies the same run to 0 m, from a sim

@@ -84,6 +84,8 @@ def test_a_steady_cross_wind_leaves_no_formation_offset_with_the_disturbance_est
     ({'estimation': {'filter': 'ukf'}}, 'estimation.filter: must be one of none, kalman'),
     ({'estimation': {'disturbance': 'yes'}}, 'estimation.disturbance: must be true or false'),
     ({'estimation': {'position_std': -1}}, 'estimation.position_std'),
+    ({'plant': {'model': 'crazyflow', 'drone': 'tello'}}, 'plant.drone: must be one of cf2x_L250'),
+    ({'plant': {'model': 'crazyflow'}, 'dynamics': {'dt': 0.125}}, 'dynamics.dt: must be a multiple of 1/100 s'),
 ])
 def test_bad_vehicle_model_options_are_one_clear_error(repo, tmp_path, changes, message):
     import yaml
@@ -100,6 +102,8 @@ def test_the_options_travel_as_ros_parameters(repo):
     assert run.model.kind == 'lag' and run.estimation.disturbance and run.estimation.filter == 'kalman'
     back = from_parameters(to_parameters(run), 'params')
     assert back.model == run.model and back.estimation == run.estimation and back.plant == run.plant
+    x500 = load_config(repo / 'config' / 'scenarios' / 'x500.yaml')
+    assert from_parameters(to_parameters(x500), 'params').plant == x500.plant
 
 
 def test_odometry_between_ticks_is_flown_to_the_tick_behind_the_lag(cfg):
@@ -143,3 +147,19 @@ def test_the_disturbance_estimate_is_in_the_record_the_summary_and_the_report(re
     fig = disturbance_figure([runs['windy'], runs['gusty']])
     trace = next(t for t in fig.data if t.name == 'windy UAV 3' and t.xaxis == 'x2')   # the y axis panel
     assert list(trace.y) == [r.d_hat_y for r in sorted(rows, key=lambda r: r.t)]
+
+
+def test_crazyflow_quadrotors_fly_the_same_numbers_every_time_and_track_their_plan(repo):
+    # the fleet is seeded and deterministic (a numpy buffer reused under JAX's asynchronous transfer
+    # once made two runs differ from the first tick), and the vehicle follows its setpoint closely
+    cfg = load_config(repo / 'config' / 'scenarios' / 'crazyflie.yaml').with_overrides(ticks=10)
+    runs = [Simulator(cfg).run() for _ in range(2)]
+    a, b = ([(r.tick, r.uav, r.px, r.py, r.pz, r.vx, r.vy, r.vz) for r in run.record.sorted_trajectories()]
+            for run in runs)
+    assert a == b
+    plans, rows = runs[0].plans, {(r.tick, r.uav): r for r in runs[0].record.sorted_trajectories()}
+    for k in range(cfg.ticks):
+        for i in cfg.ids:
+            x1 = plans[k][i].states[1]
+            row = rows[(k + 1, i)]
+            assert np.linalg.norm(np.array([row.px, row.py, row.pz]) - x1[:3]) < 0.05   # m, in one 0.2 s tick

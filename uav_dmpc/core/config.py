@@ -24,7 +24,10 @@ from .graph import Graph
 from .scheme import scheme_problem
 
 BACKENDS = ('ipopt', 'sqp', 'sqp_lbfgs')   # sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)
-PLANT_MODELS = ('ideal', 'lag')
+PLANT_MODELS = ('ideal', 'lag', 'crazyflow')
+# crazyflow's drones (core.quadrotor): four Crazyflie 2.x builds and the Holybro X500
+QUADROTORS = ('cf2x_L250', 'cf2x_P250', 'cf2x_T350', 'cf21B_500', 'hb_x500')
+QUADROTOR_CONTROL_RATE = 100   # Hz: the Crazyflie firmware's position-controller rate, which crazyflow runs
 PREDICTION_MODELS = ('double_integrator', 'lag')   # mpc.model: what the local MPCs predict with (core.model.Dynamics)
 FILTERS = ('none', 'kalman')                       # estimation.filter (core.estimation)
 QP_SOLVERS = ('qrqp', 'qpoases', 'osqp', 'daqp', 'hpipm', 'proxqp')
@@ -101,7 +104,8 @@ class Constraints:
 class PlantModel:
     """The vehicles' true motion (core.plant), which the controllers do not know: they plan with eq. (1)."""
 
-    model: str = 'ideal'              # ideal: eq. (1) exactly | lag: first-order actuator lag
+    model: str = 'ideal'              # ideal: eq. (1) exactly | lag: first-order actuator lag | crazyflow: quadrotors
+    drone: str = 'cf2x_L250'          # crazyflow's quadrotor (core.quadrotor.DRONES): the Crazyflie 2.1 by default
     actuator_lag: float = 0.0         # s, the lag's time constant
     disturbance_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)   # m/s^2, a steady wind
     disturbance_std: float = 0.0      # m/s^2, gusts: Ornstein-Uhlenbeck per axis
@@ -532,10 +536,18 @@ def _lagged_model(r: _Reader, section: str, models: tuple[str, ...]) -> tuple[st
     return str(model), float(lag)
 
 
-def _plant(r: _Reader) -> PlantModel:
+def _plant(r: _Reader, dt: float) -> PlantModel:
     model, lag = _lagged_model(r, 'plant', PLANT_MODELS)
+    steps = dt * QUADROTOR_CONTROL_RATE
+    if model == 'crazyflow' and (abs(steps - round(steps)) > 1e-9 or round(steps) < 1):
+        r.fail('dynamics.dt', f'must be a multiple of 1/{QUADROTOR_CONTROL_RATE} s with plant.model crazyflow '
+               f'(its position controller\'s rate), got {dt}')
     mean = r.vector('plant.disturbance.mean', 3, r.get('plant.disturbance.mean', [0.0, 0.0, 0.0]))
-    return PlantModel(model=model, actuator_lag=lag, disturbance_mean=(float(mean[0]), float(mean[1]), float(mean[2])),
+    drone = r.get('plant.drone', PlantModel.drone)
+    if drone not in QUADROTORS:
+        r.fail('plant.drone', f'must be one of {", ".join(QUADROTORS)}, got {drone!r}')
+    return PlantModel(model=model, drone=str(drone), actuator_lag=lag,
+                      disturbance_mean=(float(mean[0]), float(mean[1]), float(mean[2])),
                       disturbance_std=r.number('plant.disturbance.std', 0.0, minimum=0.0),
                       correlation_time=r.number('plant.disturbance.correlation_time', 2.0, positive=True),
                       position_std=r.number('plant.noise.position_std', 0.0, minimum=0.0),
@@ -603,7 +615,7 @@ def _constraints(r: _Reader) -> Constraints:
 SCHEMA: dict[str, Any] = {
     'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'catch_up': None,
             'odometry_max_age': None},
-    'plant': {'model': None, 'actuator_lag': None, 'seed': None,
+    'plant': {'model': None, 'drone': None, 'actuator_lag': None, 'seed': None,
               'disturbance': {'mean': None, 'std': None, 'correlation_time': None},
               'noise': {'position_std': None, 'velocity_std': None}},
     'dynamics': {'dt': None},
@@ -683,7 +695,7 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
     catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
     odometry_max_age = r.number('run.odometry_max_age', 0.3, positive=True)
-    plant = _plant(r)
+    plant = _plant(r, dt)
     # The initial states are what the vehicles report at tick 0 (hovering below the speed band, too
     # low, too close to an obstacle or to each other): the swarm engages from them (mpc.constraints: soft).
     cfg = SwarmConfig(

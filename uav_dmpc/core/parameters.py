@@ -57,7 +57,8 @@ SCHEMA = {
     'neighbour_timeout': ('float', 'seconds of silence after which a UAV is lost and flown without'),
     'catch_up': ('int', 'real time: ticks behind the clock after which an agent coasts to the current tick'),
     'odometry_max_age': ('float', 's: older odometry is stale; the agent flies its own prediction, flagged'),
-    'plant_model': ('str', 'the vehicles: ideal | lag'),
+    'plant_model': ('str', 'the vehicles: ideal | lag | crazyflow'),
+    'plant_drone': ('str', 'the crazyflow quadrotor of plant_model crazyflow, e.g. cf2x_L250 or hb_x500'),
     'plant_actuator_lag': ('float', 's, first-order actuator lag'),
     'plant_disturbance_mean': ('float[]', 'm/s^2, steady wind [x, y, z]'),
     'plant_disturbance_std': ('float', 'm/s^2, Ornstein-Uhlenbeck gusts per axis'),
@@ -83,7 +84,7 @@ OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0, 'constraints': 'hard', 'slac
             'solver_budget_rescue': '',   # a run recorded before it existed had no budget rescue
             'mpc_model': 'double_integrator', 'mpc_actuator_lag': 0.0, 'estimation_filter': 'none',
             'estimation_disturbance': False, 'estimation_position_std': 0.0, 'estimation_velocity_std': 0.0,
-            'estimation_disturbance_walk': 0.1, 'estimation_velocity_walk': 0.002}
+            'estimation_disturbance_walk': 0.1, 'estimation_velocity_walk': 0.002, 'plant_drone': 'cf2x_L250'}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -112,7 +113,8 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'slack_l1_weight': float(cfg.constraints.l1_weight), 'slack_l2_weight': float(cfg.constraints.l2_weight),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
         'catch_up': int(cfg.catch_up), 'odometry_max_age': float(cfg.odometry_max_age),
-        'plant_model': cfg.plant.model, 'plant_actuator_lag': float(cfg.plant.actuator_lag),
+        'plant_model': cfg.plant.model, 'plant_drone': cfg.plant.drone,
+        'plant_actuator_lag': float(cfg.plant.actuator_lag),
         'plant_disturbance_mean': [float(x) for x in cfg.plant.disturbance_mean],
         'plant_disturbance_std': float(cfg.plant.disturbance_std),
         'plant_correlation_time': float(cfg.plant.correlation_time),
@@ -165,7 +167,8 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
     data = {
         'run': {'ticks': p['ticks'], 'deadline': p['deadline'], 'neighbour_timeout': p['neighbour_timeout'],
                 'catch_up': p['catch_up'], 'odometry_max_age': p['odometry_max_age']},
-        'plant': {'model': p['plant_model'], 'actuator_lag': p['plant_actuator_lag'], 'seed': p['plant_seed'],
+        'plant': {'model': p['plant_model'], 'drone': p.get('plant_drone', OPTIONAL['plant_drone']),
+                  'actuator_lag': p['plant_actuator_lag'], 'seed': p['plant_seed'],
                   'disturbance': {'mean': list(p['plant_disturbance_mean']), 'std': p['plant_disturbance_std'],
                                   'correlation_time': p['plant_correlation_time']},
                   'noise': {'position_std': p['plant_position_std'], 'velocity_std': p['plant_velocity_std']}},

@@ -19,6 +19,8 @@ nothing.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -55,14 +57,15 @@ class Vehicle:
             # with d = 0 this is bit for bit the agent's own x*(1|k): an exact plant changes no result
             self.state = rollout(self.state, (u + d)[None, :], self.dt)[1]
             self.acceleration = u
-        self._next_gust()
+        self.next_gust()
 
     def _lagged_step(self, u: np.ndarray, d: np.ndarray) -> None:
         # the lag's one exact discretisation, the one mpc.model lag predicts with
         p, v, self.acceleration = self._lag.step(self.state[:3], self.state[3:], self.acceleration, u, d)
         self.state = np.concatenate([p, v])
 
-    def _next_gust(self) -> None:
+    def next_gust(self) -> None:
+        """d(k) -> d(k+1): the gust's next draw."""
         std = self.plant.disturbance_std
         if not std:
             return
@@ -71,8 +74,48 @@ class Vehicle:
 
     def odometry(self) -> np.ndarray:
         """The state as the vehicle reports it: x(k) plus the odometry noise (one draw per call)."""
+        return self.measure(self.state)
+
+    def measure(self, state: np.ndarray) -> np.ndarray:
+        """``state`` plus this vehicle's next draw of odometry noise."""
         noise = self._sensing.standard_normal(STATE_DIM)
         if not (self.plant.position_std or self.plant.velocity_std):
-            return self.state.copy()
+            return np.array(state, dtype=float)
         scale = np.repeat([self.plant.position_std, self.plant.velocity_std], 3)
-        return self.state + scale * noise
+        return state + scale * noise
+
+
+class Fleet:
+    """The tracking UAVs of a run (id -> x_i(0)) as core.plant's vehicles; core.quadrotor.Quadrotors for crazyflow.
+
+    The simulator and the world node fly a fleet, which hides which vehicles it holds: one step
+    flies them all, each on its command u*(0|k) and, where the vehicle tracks a plan (crazyflow),
+    along its plan's x*(0|k) -> x*(1|k).
+    """
+
+    def __init__(self, plant: PlantModel, initial: Mapping[int, ArrayLike], dt: float) -> None:
+        self.vehicles = {i: Vehicle(plant, i, x, dt) for i, x in initial.items()}
+
+    @property
+    def state(self) -> dict[int, np.ndarray]:
+        return {i: v.state for i, v in self.vehicles.items()}
+
+    def step(self, commands: Mapping[int, ArrayLike], plans: Mapping[int, ArrayLike | None]) -> None:
+        for i, vehicle in self.vehicles.items():
+            vehicle.step(commands[i])
+
+    def odometry(self, uav_id: int) -> np.ndarray:
+        return self.vehicles[uav_id].odometry()
+
+    def attitude(self, uav_id: int) -> Attitude | None:
+        """Level flight: these vehicles have no attitude."""
+        return None
+
+
+@dataclass(frozen=True)
+class Attitude:
+    """A vehicle's orientation (world from body, quaternion x, y, z, w) and body rates (rad/s, body frame)."""
+
+    quaternion: tuple[float, float, float, float]
+    body_rates: tuple[float, float, float]
+

@@ -15,11 +15,11 @@ from typing import Any
 from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import Solution
+from .fleet import fleet
 from .leader import Leader
 from .metrics import MetricsValue, SwarmEvaluator
 from .neighbours import NeighbourBook
 from .plan import Plan
-from .plant import Vehicle
 from .records import RunRecord
 
 TickCallback = Callable[[int, dict[int, Plan], MetricsValue], None]
@@ -37,7 +37,7 @@ class Simulator:
         self.cfg = cfg
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
         self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
-        self.vehicles = {u.id: Vehicle(cfg.plant, u.id, u.initial_state, cfg.dt) for u in cfg.uavs}
+        self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
                       for i, a in self.agents.items()}
         self.evaluator = SwarmEvaluator(cfg)
@@ -65,9 +65,9 @@ class Simulator:
         for k in range(ticks + 1):
             leader_plan = self.leader.plan(k)
             plans = {0: leader_plan}
-            truth = {i: v.state.copy() for i, v in self.vehicles.items()}
+            truth = {i: x.copy() for i, x in self.vehicles.state.items()}
             for i, agent in self.agents.items():           # Algorithm 1, step (2): all solve
-                agent.observe(self.vehicles[i].odometry())
+                agent.observe(self.vehicles.odometry(i))
                 book = self.books[i]
                 assumed = {j: book.assumed(j, k)[0] for j in agent.neighbour_ids}
                 heard = [book.leader_estimate(j, k) for j in agent.neighbour_ids]
@@ -83,8 +83,10 @@ class Simulator:
             result.metrics[k] = value
             if on_tick:
                 on_tick(k, plans, value)
-            for i, agent in self.agents.items():           # step (3): the vehicles fly u*(0|k)
-                self.vehicles[i].step(plans[i].applied_input)
+            # step (3): the vehicles fly u*(0|k) (a quadrotor along its plan from x*(0|k) to x*(1|k))
+            self.vehicles.step({i: plans[i].applied_input for i in self.agents},
+                               {i: plans[i].states[:2] for i in self.agents})
+            for agent in self.agents.values():
                 agent.advance()
             self.leader.advance()
         self.wall_time = time.perf_counter() - start

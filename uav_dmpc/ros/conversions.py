@@ -21,6 +21,7 @@ from ..core.errors import MessageError
 from ..core.metrics import MetricsValue
 from ..core.parameters import config_from_text, config_text
 from ..core.plan import STATUS_CODES, STATUS_NAMES, Plan
+from ..core.plant import Attitude
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
@@ -41,28 +42,55 @@ def stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def state_to_odometry(uav_id: int, state: np.ndarray, stamp: Time) -> Odometry:
-    """nav_msgs/Odometry of x = [p, v] (ENU, frame world).
+def _rotation(q: tuple[float, float, float, float]) -> np.ndarray:
+    """The rotation matrix (world from body) of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
-    Level flight: the orientation is the identity, so the twist's frame (child_frame_id
-    uav{i}/base_link) has the world's axes.
+
+def state_to_odometry(uav_id: int, state: np.ndarray, stamp: Time, attitude: Attitude | None = None) -> Odometry:
+    """nav_msgs/Odometry of x = [p, v] (ENU, frame world), with the vehicle's ``attitude`` if it has one.
+
+    The twist is in the child frame uav{i}/base_link, as nav_msgs/Odometry defines it: v rotated
+    into the body by the orientation, and the body rates. Without an attitude (level flight, the
+    identity) the body's axes are the world's and v is as it is.
     """
     msg = Odometry()
     msg.header = Header(stamp=stamp, frame_id=FRAME_ID)
     msg.child_frame_id = f'uav{int(uav_id)}/base_link'
     p, v = msg.pose.pose.position, msg.twist.twist.linear
     p.x, p.y, p.z = (float(x) for x in state[:3])
-    v.x, v.y, v.z = (float(x) for x in state[3:6])
-    msg.pose.pose.orientation.w = 1.0
+    velocity = np.asarray(state[3:6], dtype=float)
+    if attitude is None:
+        msg.pose.pose.orientation.w = 1.0
+    else:
+        o, w = msg.pose.pose.orientation, msg.twist.twist.angular
+        o.x, o.y, o.z, o.w = attitude.quaternion
+        w.x, w.y, w.z = attitude.body_rates
+        velocity = _rotation(attitude.quaternion).T @ velocity
+    v.x, v.y, v.z = (float(x) for x in velocity)
     return msg
 
 
 def odometry_to_state(msg: Any) -> np.ndarray:
-    """X = [p, v] of an Odometry (rclpy or deserialized); MessageError if not finite."""
-    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    """X = [p, v] (world frame) of an Odometry (rclpy or deserialized); MessageError if not finite.
+
+    The twist is in the child (body) frame: rotated into the world by the orientation, unless that
+    is the identity (level flight) or unset (all zero), where it is taken as it is.
+    """
+    p, v, o = msg.pose.pose.position, msg.twist.twist.linear, msg.pose.pose.orientation
     x = np.array([p.x, p.y, p.z, v.x, v.y, v.z], dtype=float)
-    if not np.isfinite(x).all():
+    q = (float(o.x), float(o.y), float(o.z), float(o.w))
+    if not (np.isfinite(x).all() and np.isfinite(q).all()):
         raise MessageError(f'odometry of {msg.child_frame_id or "a vehicle"} is not finite')
+    if q not in ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0)):   # all zero: a publisher that set none
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > 1e-3:
+            raise MessageError(f'odometry of {msg.child_frame_id or "a vehicle"} has an orientation that is not '
+                               f'a unit quaternion (|q| = {norm:.4g})')
+        x[3:] = _rotation(tuple(c / norm for c in q)) @ x[3:]   # type: ignore[arg-type]
     return x
 
 

@@ -10,6 +10,12 @@ run equals the in-process simulator; in real time a command that has not come is
 the tick before, as a vehicle holds its last setpoint. A vehicle silent for
 run.neighbour_timeout flies on at zero acceleration (constant velocity). The tracked UAV 0
 flies the leader's reference: no disturbance, no noise.
+
+With plant.model crazyflow the tracking UAVs are quadrotors (core.quadrotor) that fly from their
+plan's x*(0|k) under the command, as a Crazyflie streams cmd_full_state: the world also takes
+each agent's plan (/uav{i}/trajectory), at --rate max waits for it as for the command, and in real
+time continues the last setpoint when a plan is late. Their odometry carries the attitude and
+body rates; its twist is in the body frame (REP 105's child frame).
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from ..core.config import PlantModel
+from ..core.fleet import fleet
 from ..core.plant import Vehicle
 from . import interface
 from .conversions import msg_to_command, msg_to_plan, stamp_ns, state_to_odometry, tick_stamp
@@ -31,17 +38,23 @@ class WorldNode(SwarmNode):
     def __init__(self) -> None:
         super().__init__('world', 0)
         cfg = self.cfg
-        self.vehicles = {0: Vehicle(PlantModel(), 0, cfg.leader_initial_state, cfg.dt),
-                         **{u.id: Vehicle(cfg.plant, u.id, u.initial_state, cfg.dt) for u in cfg.uavs}}
-        self.odom_pubs = {i: self.publisher(interface.odometry(i)) for i in self.vehicles}
-        self.truth_pubs = {i: self.publisher(interface.ground_truth(i)) for i in self.vehicles}
+        # before anything is matched: crazyflow's build and JIT take seconds, and no tick may wait on them
+        self.fleet = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
+        self.reference = Vehicle(PlantModel(), 0, cfg.leader_initial_state, cfg.dt)   # UAV 0
+        self.tracks_plans = cfg.plant.model == 'crazyflow'
+        self.odom_pubs = {i: self.publisher(interface.odometry(i)) for i in (0, *cfg.ids)}
+        self.truth_pubs = {i: self.publisher(interface.ground_truth(i)) for i in (0, *cfg.ids)}
         for i in cfg.ids:
             self.expect(self.odom_pubs[i], 1)         # the UAV's agent
             self.expect(self.truth_pubs[i], 1 + self.extra_subscribers)   # the metrics (and recorder)
             self.expect(self.subscribe(interface.command(i), functools.partial(self.on_command, i)), 1)
+            if self.tracks_plans:
+                self.expect(self.subscribe(interface.trajectory(i), functools.partial(self.on_plan, i)), 1)
         self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
         self.leader_inputs: dict[int, np.ndarray] = {}     # tick -> the reference's u(0|k) for UAV 0
         self.commands: dict[int, dict[int, np.ndarray]] = {}   # tick -> {uav: u*(0|k)}
+        self.plans: dict[int, dict[int, np.ndarray]] = {}      # tick -> {uav: x*(0|k)} (crazyflow)
+        self.late_plans = 0                                     # vehicle-ticks flown on without their plan
         self.held = {i: np.zeros(3) for i in cfg.ids}      # each vehicle's last command
         self.epoch_ns: int | None = None
         self.stepped = -1                                   # the last tick published
@@ -88,6 +101,16 @@ class WorldNode(SwarmNode):
         self.commands.setdefault(k, {})[uav_id] = u
         self.advance()
 
+    def on_plan(self, uav_id: int, msg: Any) -> None:
+        """A quadrotor's plan: its x*(0|k) starts the tick's setpoint."""
+        k = int(msg.tick)
+        if not self.plan_ok(msg, uav_id, self.ticks_around(self.stepped), duplicate=uav_id in self.plans.get(k, {})):
+            return
+        if k < self.stepped:
+            return     # its tick was flown without it (counted as late)
+        self.plans.setdefault(k, {})[uav_id] = msg_to_plan(msg).states[0]
+        self.advance()
+
     def watch(self) -> None:
         """A vehicle owes its command of the tick just published: silent for run.neighbour_timeout, it is lost."""
         if self.stepped < 0:
@@ -109,32 +132,44 @@ class WorldNode(SwarmNode):
     def fly(self, k: int) -> bool:
         """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
         got = self.commands.get(k - 1, {})
-        missing = [i for i in self.agents.alive() if i not in got]
+        planned = self.plans.get(k - 1, {})
+        missing = [i for i in self.agents.alive() if i not in got or (self.tracks_plans and i not in planned)]
         if self.rate == 'max' and missing:
             return False
+        starts: dict[int, np.ndarray | None] = {}
         for i in self.cfg.ids:
-            if i in got:
+            fresh = i in got
+            if fresh:
                 self.held[i] = got[i]
             elif i in self.agents.lost:
                 self.held[i] = np.zeros(3)
             else:
                 self.held_ticks += 1
-            self.vehicles[i].step(self.held[i])
-        self.vehicles[0].step(self.leader_inputs[k - 1])
+            # a held command continues the last setpoint; a new one starts from its plan (if it has come)
+            starts[i] = planned.get(i) if fresh else None
+            if self.tracks_plans and fresh and starts[i] is None:
+                self.late_plans += 1
+        self.fleet.step(self.held, starts)
+        self.reference.step(self.leader_inputs[k - 1])
         self.commands.pop(k - 1, None)
+        self.plans.pop(k - 1, None)
         self.leader_inputs.pop(k - 1, None)
         return True
 
     def publish_tick(self, k: int) -> None:
         stamp = tick_stamp(k, self.cfg.dt, self.epoch_ns or 0)
-        for i, vehicle in self.vehicles.items():
-            self.truth_pubs[i].publish(state_to_odometry(i, vehicle.state, stamp))
-            self.odom_pubs[i].publish(state_to_odometry(i, vehicle.odometry(), stamp))
+        self.truth_pubs[0].publish(state_to_odometry(0, self.reference.state, stamp))
+        self.odom_pubs[0].publish(state_to_odometry(0, self.reference.odometry(), stamp))
+        for i, state in self.fleet.state.items():
+            attitude = self.fleet.attitude(i)
+            self.truth_pubs[i].publish(state_to_odometry(i, state, stamp, attitude))
+            self.odom_pubs[i].publish(state_to_odometry(i, self.fleet.odometry(i), stamp, attitude))
         self.stepped = self.last_tick = k
         if k >= self.cfg.ticks:
             held = (f'{self.held_ticks} vehicle-ticks on a held command ({self.late_commands} commands came late)'
                     if self.held_ticks else '')
-            self.finish('; '.join(filter(None, (f'ticks 0..{k} flown', held, self.agents.summary()))),
+            unplanned = f'{self.late_plans} vehicle-ticks without their plan' if self.late_plans else ''
+            self.finish('; '.join(filter(None, (f'ticks 0..{k} flown', held, unplanned, self.agents.summary()))),
                         [*self.odom_pubs.values(), *self.truth_pubs.values()])
 
 

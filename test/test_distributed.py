@@ -635,17 +635,15 @@ def test_seeded_disturbance_noise_and_lag_give_the_simulators_run_at_max_rate(re
 
 def test_quadrotors_of_crazyflow_fly_the_simulators_run_at_max_rate_and_report_their_attitude(repo, tmp_path,
                                                                                               domain_factory):
-    # issue 17 item 4: the world node flies the same crazyflow fleet as the simulator. Not to 1e-9: the
-    # odometry's twist is in the tilted body frame and rotated back, which moves v by ~1e-16 per tick
+    # issue 17 item 4: the world node flies the same crazyflow fleet as the simulator, and both read the
+    # vehicles' body-frame odometry through one function (core.plant.read_report): the same run to 1e-9
     config = 'config/scenarios/crazyflie.yaml'
     simulate(repo, tmp_path / 'sim', 30, config=config)
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '30',
                               '--agents-per-process', '5', config=config)
     assert code == 0, stderr
+    assert_same_run(tmp_path / 'sim', tmp_path / 'run')
     sim = {(r['tick'], r['uav']): r for r in read_csv(tmp_path / 'sim' / 'trajectories.csv')}
-    run = {(r['tick'], r['uav']): r for r in read_csv(tmp_path / 'run' / 'trajectories.csv')}
-    assert sim.keys() == run.keys()
-    assert max(abs(sim[k][c] - run[k][c]) for k in sim for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz')) < 1e-6
     # the odometry is a quadrotor's: tilted, turning, its twist in the body frame (REP 105)
     from uav_dmpc.ros.conversions import odometry_to_state
     from uav_dmpc.storage.bag import deserialize, read_bag

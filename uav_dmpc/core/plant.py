@@ -104,8 +104,16 @@ class Fleet:
         for i, vehicle in self.vehicles.items():
             vehicle.step(commands[i])
 
+    def report(self, uav_id: int) -> tuple[np.ndarray, Attitude | None]:
+        """What UAV ``uav_id`` reports now, with its attitude.
+
+        [p, v] with plant.noise (one draw), v in the body frame; attitude None: level flight, v in world axes.
+        """
+        return self.vehicles[uav_id].odometry(), None
+
     def odometry(self, uav_id: int) -> np.ndarray:
-        return self.vehicles[uav_id].odometry()
+        """x_i(k) as the agent reads the vehicle's report (read_report), one draw of noise."""
+        return read_report(*self.report(uav_id))
 
     def attitude(self, uav_id: int) -> Attitude | None:
         """Level flight: these vehicles have no attitude."""
@@ -118,4 +126,30 @@ class Attitude:
 
     quaternion: tuple[float, float, float, float]
     body_rates: tuple[float, float, float]
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """The rotation matrix, world from body, of the (unit) quaternion."""
+        x, y, z, w = self.quaternion
+        return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+    def to_body(self, v: ArrayLike) -> np.ndarray:
+        return self.rotation.T @ np.asarray(v, dtype=float)
+
+    def to_world(self, v_body: ArrayLike) -> np.ndarray:
+        return self.rotation @ np.asarray(v_body, dtype=float)
+
+
+def read_report(report: np.ndarray, attitude: Attitude | None) -> np.ndarray:
+    """The state [p, v] of a vehicle's report [p, v_body]: the twist is in the body frame (nav_msgs/Odometry).
+
+    None (a level vehicle): the body's axes are the world's and the report is x itself. The
+    simulator and the agent nodes read a report through this one function, so they see the
+    same numbers, to the bit.
+    """
+    if attitude is None:
+        return report
+    return np.concatenate([report[:3], attitude.to_world(report[3:6])])
 

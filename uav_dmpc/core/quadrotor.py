@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .config import QUADROTOR_CONTROL_RATE, QUADROTORS, PlantModel
+from .errors import ConfigError
 from .model import INPUT_DIM, STATE_DIM
 from .plant import Attitude, Fleet, Vehicle
 
@@ -95,12 +96,18 @@ class Quadrotors(Fleet):
 
     def __init__(self, plant: PlantModel, initial: Mapping[int, ArrayLike], dt: float) -> None:
         steps = dt * CONTROL_RATE    # an integer: config checks dynamics.dt
-        with _quiet():
-            jax = _jax()
-            import mujoco
-            # MuJoCo appends each warning to MUJOCO_LOG.TXT in the working directory: the user's, not ours
-            mujoco.set_mju_user_warning(_mujoco_warning)
-            from crazyflow.sim import Sim
+        try:
+            with _quiet():
+                jax = _jax()
+                import mujoco
+                # MuJoCo appends each warning to MUJOCO_LOG.TXT in the working directory: the user's, not ours
+                mujoco.set_mju_user_warning(_mujoco_warning)
+                import crazyflow.sim.functional as functional
+                from crazyflow.sim import Sim
+        except ImportError as exc:
+            raise ConfigError('the configuration', 'plant.model',
+                              f'crazyflow needs the crazyflow package, which does not import ({exc}); '
+                              'make setup installs it') from None
         self._jnp = jax.numpy
         self.plant = plant
         self.dt = dt
@@ -111,6 +118,7 @@ class Quadrotors(Fleet):
             self._sim = Sim(n_worlds=1, n_drones=len(self.ids), drone=plant.drone, dynamics=_DYNAMICS[plant.drone],
                             control='state', freq=PHYSICS_RATE, state_freq=CONTROL_RATE)
         self.mass = float(np.asarray(self._sim.data.params.mass).ravel()[0])
+        self._tick = self._build_tick(jax, functional)
         # the gust and noise streams of core.plant's vehicles: the same draws, whatever the vehicle
         self._streams = {i: Vehicle(plant, i, initial[i], dt) for i in self.ids}
         x0 = np.array([np.asarray(initial[i], dtype=float).reshape(STATE_DIM) for i in self.ids])
@@ -118,6 +126,23 @@ class Quadrotors(Fleet):
         self._state = {i: x0[n].copy() for n, i in enumerate(self.ids)}
         # the setpoint's reference state at the next tick: where a held command continues from
         self._reference = {i: x0[n].copy() for n, i in enumerate(self.ids)}
+
+    def _build_tick(self, jax, functional):   # type: ignore[no-untyped-def]
+        """One tick as one compiled call: the force set, then each controller step's setpoint and physics.
+
+        Twenty Python calls into JAX a tick (one per controller step) cost more than the physics.
+        """
+        step = self._sim.build_step_fn()
+        physics = self._physics_per_control
+
+        def tick(data, force, setpoints):   # type: ignore[no-untyped-def]
+            data = data.replace(states=data.states.replace(force=force))
+
+            def control_step(data, setpoint):   # type: ignore[no-untyped-def]
+                return step(functional.state_control(data, setpoint), n_steps=physics), None
+            data, _ = jax.lax.scan(control_step, data, setpoints)
+            return data
+        return jax.jit(tick)
 
     def _device(self, x: np.ndarray):   # type: ignore[no-untyped-def]
         """``x`` for JAX, copied.
@@ -157,18 +182,15 @@ class Quadrotors(Fleet):
         that already holds the wind the plan expects, and a vehicle sent there would fight the wind
         its command was chosen to use, so d^ would never change what the vehicle does.
         """
-        sim = self._sim
-        sim.data = sim.data.replace(states=sim.data.states.replace(force=self._device(self.mass * d[None])))
-        p0, v0 = start[:, :3], start[:, 3:]
-        for s in range(self._control_steps):
-            t = s / CONTROL_RATE
-            cmd = np.zeros((1, len(self.ids), 16))   # a new buffer each time: see _device
-            cmd[..., 12] = 1.0                         # level yaw: the plan has none
-            cmd[0, :, 0:3] = p0 + v0 * t + 0.5 * u * t * t
-            cmd[0, :, 3:6] = v0 + u * t
-            cmd[0, :, 6:9] = u
-            sim.state_control(self._device(cmd))
-            sim.step(self._physics_per_control)
+        n = len(self.ids)
+        t = (np.arange(self._control_steps) / CONTROL_RATE)[:, None, None]
+        p0, v0 = start[None, :, :3], start[None, :, 3:]
+        setpoints = np.zeros((self._control_steps, 1, n, 16))
+        setpoints[..., 12] = 1.0                       # level yaw: the plan has none
+        setpoints[:, 0, :, 0:3] = p0 + v0 * t + 0.5 * u[None] * t * t
+        setpoints[:, 0, :, 3:6] = v0 + u[None] * t
+        setpoints[:, 0, :, 6:9] = u[None]
+        self._sim.data = self._tick(self._sim.data, self._device(self.mass * d[None]), self._device(setpoints))
 
     def step(self, commands: Mapping[int, ArrayLike], plans: Mapping[int, ArrayLike | None]) -> None:
         """Fly one dt: UAV i from its plan's x*(0|k) (``plans[i]``, the plan's states) under ``commands[i]``.
@@ -203,7 +225,9 @@ class Quadrotors(Fleet):
         return Attitude((float(q[0] / norm), float(q[1] / norm), float(q[2] / norm), float(q[3] / norm)),
                         (float(w[0]), float(w[1]), float(w[2])))
 
-    def odometry(self, uav_id: int) -> np.ndarray:
-        """UAV ``uav_id``'s state plus plant.noise (the stream of core.plant's vehicle ``uav_id``)."""
-        return self._streams[uav_id].measure(self._state[uav_id])
+    def report(self, uav_id: int) -> tuple[np.ndarray, Attitude | None]:
+        """UAV ``uav_id``'s state plus plant.noise (core.plant's stream for ``uav_id``), v in the body frame."""
+        x = self._streams[uav_id].measure(self._state[uav_id])
+        attitude = self.attitude(uav_id)
+        return np.concatenate([x[:3], attitude.to_body(x[3:])]), attitude
 

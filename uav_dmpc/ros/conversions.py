@@ -21,7 +21,7 @@ from ..core.errors import MessageError
 from ..core.metrics import MetricsValue
 from ..core.parameters import config_from_text, config_text
 from ..core.plan import STATUS_CODES, STATUS_NAMES, Plan
-from ..core.plant import Attitude
+from ..core.plant import Attitude, read_report
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
@@ -42,14 +42,6 @@ def stamp_ns(stamp: Any) -> int:
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def _rotation(q: tuple[float, float, float, float]) -> np.ndarray:
-    """The rotation matrix (world from body) of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def state_to_odometry(uav_id: int, state: np.ndarray, stamp: Time, attitude: Attitude | None = None) -> Odometry:
     """nav_msgs/Odometry of x = [p, v] (ENU, frame world), with the vehicle's ``attitude`` if it has one.
 
@@ -57,20 +49,25 @@ def state_to_odometry(uav_id: int, state: np.ndarray, stamp: Time, attitude: Att
     into the body by the orientation, and the body rates. Without an attitude (level flight, the
     identity) the body's axes are the world's and v is as it is.
     """
+    if attitude is None:
+        return report_to_odometry(uav_id, state, stamp, None)
+    return report_to_odometry(uav_id, np.concatenate([state[:3], attitude.to_body(state[3:6])]), stamp, attitude)
+
+
+def report_to_odometry(uav_id: int, report: np.ndarray, stamp: Time, attitude: Attitude | None) -> Odometry:
+    """nav_msgs/Odometry of a vehicle's report [p, v_body] (core.plant.Fleet.report) as it is."""
     msg = Odometry()
     msg.header = Header(stamp=stamp, frame_id=FRAME_ID)
     msg.child_frame_id = f'uav{int(uav_id)}/base_link'
     p, v = msg.pose.pose.position, msg.twist.twist.linear
-    p.x, p.y, p.z = (float(x) for x in state[:3])
-    velocity = np.asarray(state[3:6], dtype=float)
+    p.x, p.y, p.z = (float(x) for x in report[:3])
+    v.x, v.y, v.z = (float(x) for x in report[3:6])
     if attitude is None:
         msg.pose.pose.orientation.w = 1.0
     else:
         o, w = msg.pose.pose.orientation, msg.twist.twist.angular
         o.x, o.y, o.z, o.w = attitude.quaternion
         w.x, w.y, w.z = attitude.body_rates
-        velocity = _rotation(attitude.quaternion).T @ velocity
-    v.x, v.y, v.z = (float(x) for x in velocity)
     return msg
 
 
@@ -85,13 +82,15 @@ def odometry_to_state(msg: Any) -> np.ndarray:
     q = (float(o.x), float(o.y), float(o.z), float(o.w))
     if not (np.isfinite(x).all() and np.isfinite(q).all()):
         raise MessageError(f'odometry of {msg.child_frame_id or "a vehicle"} is not finite')
-    if q not in ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0)):   # all zero: a publisher that set none
-        norm = float(np.linalg.norm(q))
-        if abs(norm - 1.0) > 1e-3:
-            raise MessageError(f'odometry of {msg.child_frame_id or "a vehicle"} has an orientation that is not '
-                               f'a unit quaternion (|q| = {norm:.4g})')
-        x[3:] = _rotation(tuple(c / norm for c in q)) @ x[3:]   # type: ignore[arg-type]
-    return x
+    if q in ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0)):   # level (all zero: a publisher that set none)
+        return x
+    norm = float(np.linalg.norm(q))
+    if abs(norm - 1.0) > 1e-3:
+        raise MessageError(f'odometry of {msg.child_frame_id or "a vehicle"} has an orientation that is not '
+                           f'a unit quaternion (|q| = {norm:.4g})')
+    if abs(norm - 1.0) > 1e-12:    # as sent when it is unit already: the simulator reads the same numbers
+        q = (q[0] / norm, q[1] / norm, q[2] / norm, q[3] / norm)
+    return read_report(x, Attitude(q, (0.0, 0.0, 0.0)))
 
 
 def command_to_msg(u: np.ndarray, stamp: Time) -> AccelStamped:

@@ -29,7 +29,7 @@ from ..core.config import PlantModel
 from ..core.fleet import fleet
 from ..core.plant import Vehicle
 from . import interface
-from .conversions import msg_to_command, msg_to_plan, stamp_ns, state_to_odometry, tick_stamp
+from .conversions import msg_to_command, msg_to_plan, report_to_odometry, stamp_ns, state_to_odometry, tick_stamp
 from .liveness import Liveness
 from .swarm_node import SwarmNode, run_node
 
@@ -161,9 +161,9 @@ class WorldNode(SwarmNode):
         self.truth_pubs[0].publish(state_to_odometry(0, self.reference.state, stamp))
         self.odom_pubs[0].publish(state_to_odometry(0, self.reference.odometry(), stamp))
         for i, state in self.fleet.state.items():
-            attitude = self.fleet.attitude(i)
-            self.truth_pubs[i].publish(state_to_odometry(i, state, stamp, attitude))
-            self.odom_pubs[i].publish(state_to_odometry(i, self.fleet.odometry(i), stamp, attitude))
+            self.truth_pubs[i].publish(state_to_odometry(i, state, stamp, self.fleet.attitude(i)))
+            report, attitude = self.fleet.report(i)     # one draw of the odometry noise
+            self.odom_pubs[i].publish(report_to_odometry(i, report, stamp, attitude))
         self.stepped = self.last_tick = k
         if k >= self.cfg.ticks:
             held = (f'{self.held_ticks} vehicle-ticks on a held command ({self.late_commands} commands came late)'

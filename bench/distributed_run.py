@@ -20,6 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from proc_tree import watch  # noqa: E402
 
 from uav_dmpc.cli import Progress  # noqa: E402
+from uav_dmpc.storage.records import read_node_counts  # noqa: E402
 
 
 def run(ticks, rate, domain):
@@ -31,8 +32,7 @@ def run(ticks, rate, domain):
     if code != 0:
         raise SystemExit(f'bringup failed ({code}):\n{stderr}')
     m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s, ticks ([\d.]+) s', stdout)
-    late = sum(int(x) for x in re.findall(r'(\d+) late plans', ''.join(
-        p.read_text() for p in (out / 'logs').glob('uav*.log'))))
+    late = sum(n.late_plans for n in read_node_counts(out)[0].values())
     pacing = re.search(r'tick \d+ published ([\d.]+) s after tick 0', (out / 'logs' / 'leader.log').read_text())
     return total, float(m.group(1)), float(pacing.group(1)), peak, late, stdout
 

@@ -28,7 +28,7 @@ sys.path.insert(0, str(REPO))
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
-from uav_dmpc.storage.records import read_csv, read_record  # noqa: E402
+from uav_dmpc.storage.records import read_csv, read_node_counts, read_record  # noqa: E402
 
 CFG = load_config(REPO / 'config' / 'paper.yaml')
 STAMP = re.compile(r'^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$')
@@ -224,7 +224,7 @@ def replayed_bag(base, domain):
     replay.send_signal(signal.SIGINT)
     replay.wait()
     worst = difference_to_simulator(base, out, 60)
-    dropped = sum(int(n) for n in re.findall(r'(\d+) run_id', stdout))
+    dropped = sum(d.messages for d in read_node_counts(out)[1] if d.kind == 'run_id')
     print(f'7. a bag replayed onto a live --rate max run: exit {proc.returncode}; largest state difference to the '
           f'simulator {worst:.3g} m; {dropped} messages of the other run dropped (run_id), over all nodes')
 

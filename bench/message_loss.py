@@ -8,7 +8,6 @@ the UAVs lost / rejoined (a link silent for run.neighbour_timeout).
     python bench/message_loss.py [--ticks 200] [--rates 0 0.1 0.3] [--seed 1]
 """
 import argparse
-import re
 import subprocess
 import sys
 import tempfile
@@ -19,7 +18,7 @@ sys.path.insert(0, str(REPO))
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
-from uav_dmpc.storage.records import read_csv, read_record  # noqa: E402
+from uav_dmpc.storage.records import read_csv, read_node_counts, read_record  # noqa: E402
 
 
 def run(rate, ticks, seed, domain, out):
@@ -31,9 +30,9 @@ def run(rate, ticks, seed, domain, out):
     cfg = load_config(REPO / 'config' / 'paper.yaml')
     report = check_rows(cfg, read_record(out, cfg.dt).trajectories)
     metrics = read_csv(out / 'metrics.csv')
-    logs = ''.join(p.read_text() for p in (out / 'logs').glob('uav*.log'))
-    late = sum(int(x) for x in re.findall(r'(\d+) late plans', logs))
-    lost = sum(int(x) for x in re.findall(r'(\d+) neighbour plans lost to --drop-rate', logs))
+    nodes = read_node_counts(out)[0].values()
+    late = sum(n.late_plans for n in nodes)
+    lost = sum(n.injected_drops for n in nodes)
     events = read_csv(out / 'events.csv')
     return (f'P = {rate:<4g} exit {proc.returncode}: (14c)-(14f) {"hold" if report.ok() else "VIOLATED"}, '
             f'min inter-UAV {report.min_inter_uav:.2f} m, min obstacle {report.min_obstacle:.2f} m, '

@@ -25,6 +25,7 @@ from proc_tree import watch  # noqa: E402
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
+from uav_dmpc.storage.records import read_node_counts  # noqa: E402
 
 
 def config_for(count, folder):
@@ -45,9 +46,9 @@ def bringup(cfg_path, count, ticks, rate, per_process, domain):
         raise SystemExit(f'bringup of {count} UAVs ({rate}) failed ({code}):\n{stderr[-3000:]}')
     m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s', stdout)
     pacing = re.search(r'ticks 0\.\.\d+ published over ([\d.]+) s', stdout)
-    logs = ''.join(p.read_text(errors='replace') for p in (out / 'logs').glob('*.log') if 'leader' not in p.name)
-    late = sum(int(x) for x in re.findall(r'(\d+) late plans', logs))
-    coasted = sum(int(x) for x in re.findall(r'(\d+) ticks flown on the previous plan', logs))
+    nodes = read_node_counts(out)[0].values()
+    late = sum(n.late_plans for n in nodes)
+    coasted = sum(n.coasted_ticks for n in nodes)
     processes = int(re.search(r'bringup: (\d+) processes', stdout).group(1))
     return {'wall': wall, 'startup': float(m.group(1)), 'ticking': float(pacing.group(1)), 'late': late,
             'coasted': coasted, 'rss': sum(peaks.rss.values()), 'processes': processes, 'code': code}

@@ -30,6 +30,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PredictedTrajectory.msg"
   "msg/SwarmMetrics.msg"
   "msg/AgentStatus.msg"
+  "msg/DropCount.msg"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )
 

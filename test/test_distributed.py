@@ -246,6 +246,13 @@ def test_a_hostile_publisher_is_dropped_and_counted_and_changes_nothing(repo, tm
     line = next(x for x in dropped.splitlines() if x.startswith('    metrics:'))
     for kind in ('shape', 'uav_id', 'not-finite', 'tick', 'dt', 'run_id', 'leader_tick'):
         assert kind in line, line
+    # the same counts, typed, in the run folder (the nodes' DONE statuses)
+    from uav_dmpc.storage.records import read_node_counts
+    nodes, drops = read_node_counts(tmp_path / 'run')
+    metrics_kinds = {d.kind for d in drops if d.node == 'metrics'}
+    assert {'shape', 'uav_id', 'not-finite', 'tick', 'dt', 'run_id', 'leader_tick'} <= metrics_kinds
+    assert nodes['metrics'].dropped == sum(d.messages for d in drops if d.node == 'metrics') > 0
+    assert nodes['uav4'].dropped == 0 and nodes['uav4'].fallbacks == 0
     assert int(re.search(r'run id (0x[0-9a-f]+)', stdout).group(1), 16) == run_id
     from uav_dmpc.storage.bag import deserialize, read_bag
     plans = [deserialize(raw, t) for _, t, _, raw in read_bag(tmp_path / 'run-bag', {'/uav3/predicted_trajectory'})]
@@ -337,6 +344,9 @@ def test_a_lost_agent_does_not_ground_the_swarm_at_max_rate(repo, tmp_path, doma
     assert code == 3, stderr      # completed, degraded
     assert 'uav4' in stderr and 'the swarm flies on without it' in stderr and 'Traceback' not in stderr
     assert 'DEGRADED' in stdout and 'metrics: lost uav4 from tick 20' in stdout, stdout
+    from uav_dmpc.storage.records import read_node_counts
+    nodes, _ = read_node_counts(tmp_path / 'run')
+    assert nodes['metrics'].lost == nodes['leader'].lost == nodes['uav2'].lost == 1 and 'uav4' not in nodes
     cfg = load_config(repo / 'config' / 'paper.yaml')
     assert_flew_on_without(tmp_path / 'run', cfg, 4, 20, 60)
     for neighbour in (2, 6):        # N_4 = {2, 6} re-planned without it

@@ -63,3 +63,61 @@ def test_a_malformed_plan_is_a_message_error_not_a_crash():
     traj.accelerations = traj.accelerations[:2]
     with pytest.raises(MessageError, match='6 positions, 6 velocities, 2 accelerations'):
         msg_to_plan(traj)
+
+
+def test_every_reason_to_drop_a_plan_has_its_own_typed_kind(repo):
+    # the counts bringup, nodes.csv / drops.csv and the benches read are typed (DropKind), not read back
+    # out of the reason's words: 'a slack that is not finite' once counted as whichever word came first
+    import copy
+    import math
+
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.ros.validation import DropKind, drops_summary, plan_problem
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    traj, _ = sample_messages()
+    traj.leader_tick = -1
+    window = (40, 44)
+    assert plan_problem(traj, cfg, 7, window) is None
+
+    def kind(change, uav=7, ticks=window, run_id=0):
+        msg = copy.deepcopy(traj)
+        change(msg)
+        problem = plan_problem(msg, cfg, uav, ticks, run_id)
+        return problem.kind if problem else None
+
+    def set_(field, value):
+        return lambda m: setattr(m, field, value)
+
+    def nan_x(m):
+        m.positions[2].x = math.nan
+
+    assert kind(lambda m: None, uav=3) == DropKind.UAV_ID
+    assert kind(lambda m: None, run_id=5) == DropKind.RUN_ID
+    assert kind(lambda m: None, ticks=(0, 10)) == DropKind.TICK
+    assert kind(lambda m: setattr(m, 'accelerations', m.accelerations[:2])) == DropKind.SHAPE
+    assert kind(set_('dt', 0.1)) == DropKind.DT
+    assert kind(nan_x) == DropKind.NOT_FINITE
+    assert kind(set_('status', 77)) == DropKind.STATUS
+    assert kind(set_('slack_speed', math.nan)) == DropKind.NOT_FINITE
+    assert kind(set_('slack_speed', -1.0)) == DropKind.SLACK
+    assert kind(set_('leader_tick', 43)) == DropKind.LEADER_TICK
+    text = drops_summary([('/uav3/predicted_trajectory', DropKind.TICK, 2), ('/uav3/predicted_trajectory',
+                                                                            DropKind.NOT_FINITE, 1)])
+    assert text == 'dropped 3 invalid messages (/uav3/predicted_trajectory: 1 not-finite, 2 tick)'
+
+
+def test_a_tilted_vehicles_odometry_carries_its_twist_in_the_body_frame():
+    import numpy as np
+    from builtin_interfaces.msg import Time
+
+    from uav_dmpc.core.plant import Attitude
+    from uav_dmpc.ros.conversions import odometry_to_state, state_to_odometry
+    yawed = Attitude((0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)), (0.0, 0.0, 0.5))   # 90 deg about z
+    x = np.array([1.0, 2.0, 3.0, 2.5, 0.0, 0.1])
+    msg = state_to_odometry(3, x, Time(), yawed)
+    body = msg.twist.twist.linear
+    np.testing.assert_allclose([body.x, body.y, body.z], [0.0, -2.5, 0.1], atol=1e-12)   # world x is body -y
+    assert msg.twist.twist.angular.z == 0.5
+    np.testing.assert_allclose(odometry_to_state(msg), x, atol=1e-12)
+    level = state_to_odometry(3, x, Time())
+    assert level.pose.pose.orientation.w == 1.0 and odometry_to_state(level).tolist() == x.tolist()

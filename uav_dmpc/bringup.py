@@ -14,7 +14,7 @@ import sys
 from .cli import add_config, add_engage, add_lambda, add_run_length, add_scheme, tool
 from .core.errors import EXIT_DEGRADED
 from .core.summary import format_summary
-from .storage.records import read_record
+from .storage.records import read_record, write_node_counts
 from .supervisor import Bringup, Supervisor
 
 PROG = 'python -m uav_dmpc.bringup'
@@ -96,7 +96,7 @@ def report(b: Bringup, supervisor: Supervisor) -> None:
         print('  DEGRADED: the swarm flew on without lost UAVs')
         for line in degraded:
             print(f'    {line}')
-    print(f'  wrote {b.out}/trajectories.csv, {b.out}/metrics.csv, {b.out}/config.yaml')
+    print(f'  wrote {b.out}/trajectories.csv, {b.out}/metrics.csv, {b.out}/config.yaml, {b.out}/nodes.csv')
 
 
 @tool(PROG, __doc__, build)
@@ -109,6 +109,8 @@ def main(ns: argparse.Namespace) -> int:
           flush=True)
     supervisor = Supervisor(b)
     code = supervisor.run()
+    if supervisor.reports:     # what the nodes counted, typed, for the benches and for whoever looks
+        write_node_counts(*supervisor.node_counts(), b.out)
     if code in (0, EXIT_DEGRADED):
         report(b, supervisor)
     if b.bag is not None and (b.bag / 'metadata.yaml').exists():

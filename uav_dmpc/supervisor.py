@@ -29,8 +29,10 @@ from .cli import initial_states
 from .core.config import load_config
 from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
+from .core.records import DropRow, NodeCounts
 from .ros.environment import SUPERVISOR_PID, dds_environment
 from .ros.interface import check_namespace
+from .ros.validation import DropKind, drops_summary
 from .selection import parse_selection, run_node_names
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
 from .storage.share import find_config
@@ -365,7 +367,7 @@ class Supervisor:
         self.timing = Timing()
         self.ready: set[str] = set()
         self.done: dict[str, float] = {}      # node name -> when it reported DONE
-        self.reports: dict[str, str] = {}     # node name -> its DONE message
+        self.reports: dict[str, Any] = {}     # node name -> its DONE AgentStatus (typed counts, drops, lost)
         self.lost: dict[str, str] = {}        # agent -> what happened to it (the swarm flew on without it)
         self.respawned: dict[str, list[str]] = {}   # agent -> each death it was respawned after
         self.last_plans: dict[str, Any] = {}  # agent -> its last published plan (what a respawn goes on from)
@@ -390,7 +392,7 @@ class Supervisor:
             return          # another run's node (a replayed bag's status): not one of ours
         if msg.state == AgentStatus.STATE_DONE:
             self.done.setdefault(msg.node_name, time.monotonic())
-            self.reports[msg.node_name] = msg.message
+            self.reports[msg.node_name] = msg
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING, AgentStatus.STATE_DONE):
             self.ready.add(msg.node_name)
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and self.timing.tick0 is None:
@@ -399,9 +401,23 @@ class Supervisor:
             self.timing.leader = msg.message
 
     def dropped(self) -> list[str]:
-        """'node: dropped N invalid messages (...)' of every node that dropped some."""
-        return [f'{name}: {text[text.index("dropped"):]}' for name, text in sorted(self.reports.items())
-                if 'dropped' in text]
+        """'node: dropped N invalid messages (...)' of every node that dropped some (AgentStatus.drops)."""
+        lines = []
+        for name, msg in sorted(self.reports.items()):
+            text = drops_summary((d.sender, DropKind(d.kind), int(d.count)) for d in msg.drops)
+            if text:
+                lines.append(f'{name}: {text}')
+        return lines
+
+    def node_counts(self) -> tuple[list[NodeCounts], list[DropRow]]:
+        """Every node's DONE counts and drops, as the statuses carried them (nodes.csv, drops.csv)."""
+        nodes, drops = [], []
+        for name, msg in sorted(self.reports.items()):
+            nodes.append(NodeCounts(name, int(msg.fallbacks), int(msg.late_plans), int(msg.stale_ticks),
+                                    int(msg.held_ticks), int(msg.coasted_ticks), int(msg.injected_drops),
+                                    sum(int(d.count) for d in msg.drops), len(msg.lost)))
+            drops += [DropRow(name, d.sender, DropKind(d.kind).label, int(d.count)) for d in msg.drops]
+        return nodes, drops
 
     def excuse_exit_hangs(self) -> None:
         """A child that finished its run, then hung or watchdog-exited in DDS shutdown, keeps the run."""
@@ -492,9 +508,10 @@ class Supervisor:
         lines = [f'{name}: {why}' for name, why in sorted(self.lost.items())]
         lines += [f'{name}: {why}' for name, whys in sorted(self.respawned.items()) for why in whys]
         for name in ('leader', 'metrics'):
-            text = self.reports.get(name, '')
-            if 'lost ' in text:
-                lines.append(f'{name}: {text[text.index("lost "):].split(";")[0]}')
+            msg = self.reports.get(name)
+            if msg is not None and len(msg.lost):
+                lost = ', '.join(f'uav{i} from tick {k}' for i, k in zip(msg.lost, msg.lost_since, strict=True))
+                lines.append(f'{name}: lost {lost}')
         return lines
 
     def startup_timed_out(self) -> bool:

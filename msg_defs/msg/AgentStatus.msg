@@ -13,3 +13,14 @@ uint32 uav_id              # 0 = leader; for the metrics and recorder nodes, 0 a
 uint8 state
 uint32 tick                # last tick completed
 string message
+
+# What the node counted over its run (final in DONE): bringup, the summary and the benches read these
+uint32 fallbacks           # an agent's ticks flown on its shifted previous plan
+uint32 late_plans          # an agent's neighbour plans taken after the deadline (extrapolated, eq. 8)
+uint32 stale_ticks         # an agent's ticks flown on stale odometry
+uint32 held_ticks          # the world's vehicle-ticks flown on a held command
+uint32 coasted_ticks       # an agent's ticks flown on its previous plan, unsolved (behind the clock)
+uint32 injected_drops      # neighbour plans an agent threw away for --drop-rate (testing)
+uint32[] lost              # the UAVs this node flies on without (still lost at its end)
+uint32[] lost_since        # the tick each of them was lost at
+DropCount[] drops          # the invalid messages it dropped, by sender and kind

@@ -71,6 +71,29 @@ class MetricsRow(NamedTuple):
     min_obstacle_distance: float
 
 
+class NodeCounts(NamedTuple):
+    """What one node of a distributed run counted (its DONE AgentStatus): a row of nodes.csv."""
+
+    node: str
+    fallbacks: int = 0          # ticks flown on the shifted previous plan
+    late_plans: int = 0         # neighbour plans taken after the deadline (extrapolated, eq. 8)
+    stale_ticks: int = 0        # ticks flown on stale odometry
+    held_ticks: int = 0         # the world's vehicle-ticks on a held command
+    coasted_ticks: int = 0      # ticks flown on the previous plan, unsolved
+    injected_drops: int = 0     # neighbour plans thrown away for --drop-rate
+    dropped: int = 0            # invalid messages dropped (by sender and kind: drops.csv)
+    lost: int = 0               # UAVs it flew on without at its end
+
+
+class DropRow(NamedTuple):
+    """Invalid messages one node dropped from one sender for one reason: a row of drops.csv."""
+
+    node: str
+    sender: str
+    kind: str                   # ros.validation.DropKind's label: run_id, tick, not-finite, ...
+    messages: int
+
+
 TRAJECTORY_COLUMNS: tuple[str, ...] = TrajectoryRow._fields
 METRICS_COLUMNS: tuple[str, ...] = MetricsRow._fields
 

@@ -29,7 +29,7 @@ from ..core.plan import OK, Plan
 from . import interface
 from .conversions import command_to_msg, msg_to_plan, plan_to_msg
 from .liveness import Liveness
-from .swarm_node import SwarmNode, run_node
+from .swarm_node import RunCounts, SwarmNode, run_node
 
 RESPAWN_MATCHING = 5.0   # s a respawned agent waits for its peers to match it (~0.2 s here; more on a loaded host)
 
@@ -354,7 +354,10 @@ class AgentNode(SwarmNode):
             stale = f'{self.stale_count} ticks on stale odometry' if self.stale_count else ''
             self.finish('; '.join(filter(None, (f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} '
                                                 f'late plans', coasted, stale, self.neighbours.summary(),
-                                                injected))), [self.pub, self.cmd_pub])
+                                                injected))), [self.pub, self.cmd_pub],
+                        RunCounts(fallbacks=plan.fallback_count, late_plans=self.late_count,
+                                  stale_ticks=self.stale_count, coasted_ticks=len(self.coasted),
+                                  injected_drops=self.injected_drops, lost=dict(self.neighbours.lost)))
 
 
 def main(args: list[str] | None = None) -> int:

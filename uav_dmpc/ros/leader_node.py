@@ -20,7 +20,7 @@ from ..core.leader import Leader
 from . import interface
 from .conversions import config_to_msg, plan_to_msg
 from .liveness import Liveness
-from .swarm_node import SwarmNode, run_node
+from .swarm_node import RunCounts, SwarmNode, run_node
 
 
 class LeaderNode(SwarmNode):
@@ -141,7 +141,8 @@ class LeaderNode(SwarmNode):
         late_limit = self.t0 + (k + 2) * self.cfg.dt
         if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
             self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s',
-                                                self.agents.summary()))), [self.pub])
+                                                self.agents.summary()))), [self.pub],
+                        RunCounts(lost=dict(self.agents.lost)))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -28,8 +28,8 @@ from . import interface
 from .conversions import metrics_to_msg, msg_to_plan, odometry_to_state, stamp_ns
 from .liveness import Liveness
 from .markers import swarm_markers
-from .swarm_node import SwarmNode, run_node
-from .validation import TICK_WINDOW
+from .swarm_node import RunCounts, SwarmNode, run_node
+from .validation import TICK_WINDOW, DropKind, Problem
 
 
 class MetricsNode(SwarmNode):
@@ -96,12 +96,13 @@ class MetricsNode(SwarmNode):
         offset = (stamp_ns(msg.header.stamp) - self.epoch_ns) / (self.cfg.dt * 1e9)
         tick = round(offset)
         if abs(offset - tick) > 1e-6 or not 0 <= tick <= self.cfg.ticks:
-            self.drop(sender, f'a ground truth stamped at no tick of this run ({offset:.3f} ticks)')
+            self.drop(sender, Problem(DropKind.STAMP,
+                                      f'a ground truth stamped at no tick of this run ({offset:.3f} ticks)'))
             return
         try:
             self.truth.setdefault(tick, {})[uav_id] = odometry_to_state(msg)
         except ValueError as exc:
-            self.drop(sender, str(exc))
+            self.drop(sender, Problem(DropKind.NOT_FINITE, str(exc)))
             return
         self.score_ready()
 
@@ -155,7 +156,7 @@ class MetricsNode(SwarmNode):
         self.last_tick = tick
         if tick >= self.cfg.ticks:
             self.finish('; '.join(filter(None, (f'{tick + 1} ticks scored', self.uavs.summary()))),
-                        [self.pub, self.marker_pub])
+                        [self.pub, self.marker_pub], RunCounts(lost=dict(self.uavs.lost)))
 
     def on_exit(self) -> None:
         if self.out_dir:

@@ -25,6 +25,7 @@ from ..storage.bag import BagWriter
 from . import interface
 from .conversions import config_to_msg
 from .swarm_node import SwarmNode, run_node
+from .validation import DropKind, Problem
 
 GRACE = 1.0   # s after the last tick's metrics for the plans still in flight
 
@@ -81,7 +82,8 @@ class RecorderNode(SwarmNode):
             return True
         if cls is String:
             if msg.data != self.config_text or self.writer.counts[topic]:
-                self.drop(topic, 'a configuration that is not the one this run flies, or again')
+                self.drop(topic, Problem(DropKind.CONFIG,
+                                         'a configuration that is not the one this run flies, or again'))
                 return False
             return True
         if cls is MarkerArray or cls in (Odometry, AccelStamped):
@@ -98,7 +100,7 @@ class RecorderNode(SwarmNode):
             return True
         tick = (_ns(msg.markers[0].header.stamp) - (self.epoch_ns or 0)) / (self.cfg.dt * 1e9)
         if abs(tick - round(tick)) > 1e-6 or not 0 <= round(tick) <= self.cfg.ticks:
-            self.drop(topic, 'markers not stamped with a tick of this run')
+            self.drop(topic, Problem(DropKind.STAMP, 'markers not stamped with a tick of this run'))
             return False
         return True
 
@@ -106,7 +108,7 @@ class RecorderNode(SwarmNode):
         """Odometry and commands have no run id: they must be stamped between this recorder's start and the end."""
         end = (self.epoch_ns or 0) + round((self.cfg.ticks + 5) * self.cfg.dt * 1e9)
         if not self.started_ns - 1_000_000_000 <= _ns(stamp) <= end:
-            self.drop(topic, 'odometry or command not stamped within this run')
+            self.drop(topic, Problem(DropKind.STAMP, 'odometry or command not stamped within this run'))
             return False
         return True
 

@@ -8,7 +8,8 @@ from __future__ import annotations
 import faulthandler
 import os
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
@@ -23,7 +24,7 @@ from rclpy.publisher import Publisher
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
 
-from uav_dmpc_msgs.msg import AgentStatus
+from uav_dmpc_msgs.msg import AgentStatus, DropCount
 
 from ..core.config import load_config
 from ..core.errors import ConfigError, UavDmpcError
@@ -33,13 +34,26 @@ from ..storage.share import find_config
 from . import interface
 from .conversions import header, odometry_to_state, stamp_ns
 from .environment import apply_dds_environment, exit_with_supervisor
-from .validation import TICK_WINDOW, Drops, plan_problem, run_problem
+from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
 VEHICLES = ('world', 'external')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
                 'bool': Parameter.Type.BOOL,
                 'float[]': Parameter.Type.DOUBLE_ARRAY, 'int[]': Parameter.Type.INTEGER_ARRAY}
+
+
+@dataclass(frozen=True)
+class RunCounts:
+    """What a node counted over its run, sent typed in its DONE status (AgentStatus)."""
+
+    fallbacks: int = 0
+    late_plans: int = 0
+    stale_ticks: int = 0
+    held_ticks: int = 0
+    coasted_ticks: int = 0
+    injected_drops: int = 0
+    lost: Mapping[int, int] = field(default_factory=dict)   # uav -> the tick it was lost at (still lost)
 
 
 class SwarmNode(Node):
@@ -110,11 +124,11 @@ class SwarmNode(Node):
         Anything else is dropped and counted (ros.validation): a foreign or broken publisher
         can make a node drop messages, never crash it or reach the core.
         """
-        reason = plan_problem(msg, self.cfg, uav_id, ticks, self.run_id) or (
-            'duplicate of a plan already taken' if duplicate else None)
-        if reason is None:
+        problem = plan_problem(msg, self.cfg, uav_id, ticks, self.run_id) or (
+            Problem(DropKind.DUPLICATE, 'duplicate of a plan already taken') if duplicate else None)
+        if problem is None:
             return True
-        self.drop(self.resolve_topic_name(interface.trajectory(uav_id).name), reason)
+        self.drop(self.resolve_topic_name(interface.trajectory(uav_id).name), problem)
         return False
 
     def decode(self, topic: str, cls: Any, data: bytes) -> Any | None:
@@ -122,7 +136,7 @@ class SwarmNode(Node):
         try:
             return deserialize_message(data, cls)
         except Exception as exc:   # noqa: BLE001 - bytes that are not of the topic's type at all
-            self.drop(topic, f'not a {cls.__name__} ({exc})')
+            self.drop(topic, Problem(DropKind.TYPE, f'not a {cls.__name__} ({exc})'))
             return None
 
     def first_of_run(self, topic: str, uav_id: int, msg: Any, taken: set[tuple[str, int]]) -> bool:
@@ -138,14 +152,14 @@ class SwarmNode(Node):
 
     def of_this_run(self, msg: Any, sender: str) -> bool:
         """Whether a status or metrics message is this run's; another run's is dropped and counted."""
-        reason = run_problem(msg, self.run_id)
-        if reason:
-            self.drop(sender, reason)
-        return reason is None
+        problem = run_problem(msg, self.run_id)
+        if problem:
+            self.drop(sender, problem)
+        return problem is None
 
-    def drop(self, sender: str, reason: str) -> None:
-        self.drops.add(sender, reason)
-        self.get_logger().warning(f'dropped a message on {sender}: {reason} ({self.drops.total} so far)',
+    def drop(self, sender: str, problem: Problem) -> None:
+        self.drops.add(sender, problem.kind)
+        self.get_logger().warning(f'dropped a message on {sender}: {problem.reason} ({self.drops.total} so far)',
                                   throttle_duration_sec=2.0)
 
     def _declare(self, name: str, default: Any, description: str, read_only: bool = False) -> None:
@@ -184,15 +198,23 @@ class SwarmNode(Node):
         try:
             self.odometry.add(stamp_ns(msg.header.stamp), odometry_to_state(msg))
         except ValueError as exc:
-            self.drop(self.resolve_topic_name(interface.odometry(uav_id).name), str(exc))
+            self.drop(self.resolve_topic_name(interface.odometry(uav_id).name), Problem(DropKind.NOT_FINITE, str(exc)))
             return False
         return True
 
-    def publish_status(self, state: int | None = None, message: str = '') -> None:
+    def publish_status(self, state: int | None = None, message: str = '', counts: RunCounts | None = None) -> None:
+        """AgentStatus: the state, a line for people, and (in DONE) the run's counts and drops, typed."""
         if state is not None:
             self.state = state
         msg = AgentStatus(header=header(self.last_tick, self.cfg.dt), run_id=self.run_id, node_name=self.get_name(),
                           uav_id=self.uav_id, state=self.state, tick=self.last_tick, message=message)
+        if counts is not None:
+            msg.fallbacks, msg.late_plans = counts.fallbacks, counts.late_plans
+            msg.stale_ticks, msg.held_ticks = counts.stale_ticks, counts.held_ticks
+            msg.coasted_ticks, msg.injected_drops = counts.coasted_ticks, counts.injected_drops
+            lost = sorted(counts.lost.items())
+            msg.lost, msg.lost_since = [int(i) for i, _ in lost], [int(k) for _, k in lost]
+            msg.drops = [DropCount(sender=sender, kind=int(kind), count=n) for sender, kind, n in self.drops.items()]
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
 
@@ -205,15 +227,15 @@ class SwarmNode(Node):
                 self.publish_status()
         self.create_timer(period, beat)
 
-    def finish(self, message: str, publishers: Sequence[Publisher]) -> None:
+    def finish(self, message: str, publishers: Sequence[Publisher], counts: RunCounts | None = None) -> None:
         """Report DONE (with the messages dropped) and stop; the last messages are flushed once spinning ends.
 
         Not here: nodes sharing an executor (an agent group) would each block the others for an
         acknowledgement round-trip (~0.1 s), and 25 of them long enough to be taken for lost.
         """
         report = '; '.join(filter(None, (message, self.drops.summary())))
-        self.get_logger().info(f'done: {report}')    # the log holds the summary too (bench/ reads it)
-        self.publish_status(AgentStatus.STATE_DONE, report)
+        self.get_logger().info(f'done: {report}')    # the log holds the summary too, for a reader
+        self.publish_status(AgentStatus.STATE_DONE, report, counts or RunCounts())
         self._unflushed = [*publishers, self._status_pub]
         self.finished = True
 

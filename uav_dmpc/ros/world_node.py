@@ -31,7 +31,8 @@ from ..core.plant import Vehicle
 from . import interface
 from .conversions import msg_to_command, msg_to_plan, report_to_odometry, stamp_ns, state_to_odometry, tick_stamp
 from .liveness import Liveness
-from .swarm_node import SwarmNode, run_node
+from .swarm_node import RunCounts, SwarmNode, run_node
+from .validation import DropKind, Problem
 
 
 class WorldNode(SwarmNode):
@@ -78,12 +79,13 @@ class WorldNode(SwarmNode):
         """A command counts for the tick its stamp names; one stamped at no tick of this run is dropped."""
         sender = self.resolve_topic_name(interface.command(uav_id).name)
         if self.epoch_ns is None:
-            self.drop(sender, 'a command before tick 0')
+            self.drop(sender, Problem(DropKind.TICK, 'a command before tick 0'))
             return
         offset = (stamp_ns(msg.header.stamp) - self.epoch_ns) / (self.cfg.dt * 1e9)
         k = round(offset)
         if abs(offset - k) > 1e-6 or not self.stepped - 1 <= k <= self.cfg.ticks:
-            self.drop(sender, f'a command stamped at no current tick of this run ({offset:.3f} ticks)')
+            self.drop(sender, Problem(DropKind.STAMP,
+                                      f'a command stamped at no current tick of this run ({offset:.3f} ticks)'))
             return
         self.agents.heard(uav_id)
         self.agents.rejoin(uav_id, k)  # a lost vehicle's agent is back: its next commands are waited for again
@@ -93,10 +95,10 @@ class WorldNode(SwarmNode):
         try:
             u = msg_to_command(msg)
         except ValueError as exc:
-            self.drop(sender, str(exc))
+            self.drop(sender, Problem(DropKind.NOT_FINITE, str(exc)))
             return
         if uav_id in self.commands.get(k, {}):
-            self.drop(sender, 'duplicate of a command already taken')
+            self.drop(sender, Problem(DropKind.DUPLICATE, 'duplicate of a command already taken'))
             return
         self.commands.setdefault(k, {})[uav_id] = u
         self.advance()
@@ -170,7 +172,8 @@ class WorldNode(SwarmNode):
                     if self.held_ticks else '')
             unplanned = f'{self.late_plans} vehicle-ticks without their plan' if self.late_plans else ''
             self.finish('; '.join(filter(None, (f'ticks 0..{k} flown', held, unplanned, self.agents.summary()))),
-                        [*self.odom_pubs.values(), *self.truth_pubs.values()])
+                        [*self.odom_pubs.values(), *self.truth_pubs.values()],
+                        RunCounts(held_ticks=self.held_ticks, lost=dict(self.agents.lost)))
 
 
 def main(args: list[str] | None = None) -> int:

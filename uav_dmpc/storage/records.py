@@ -12,14 +12,24 @@ from pathlib import Path
 import numpy as np
 
 from ..core.errors import InputError
-from ..core.records import METRICS_COLUMNS, TRAJECTORY_COLUMNS, MetricsRow, RunRecord, TrajectoryRow
+from ..core.records import (
+    METRICS_COLUMNS,
+    TRAJECTORY_COLUMNS,
+    DropRow,
+    MetricsRow,
+    NodeCounts,
+    RunRecord,
+    TrajectoryRow,
+)
 
 TRAJECTORIES_CSV = 'trajectories.csv'
 METRICS_CSV = 'metrics.csv'
 EVENTS_CSV = 'events.csv'            # what happened to the swarm: a UAV lost, from which tick
 EVENT_COLUMNS = ('tick', 'uav', 'event', 'detail')
-_TEXT_COLUMNS = {'status', 'event', 'detail'}
-_INT_COLUMNS = {'tick', 'uav'}
+NODES_CSV = 'nodes.csv'              # a distributed run: what each node counted (its DONE status)
+DROPS_CSV = 'drops.csv'              # and the invalid messages each dropped, by sender and kind
+_TEXT_COLUMNS = {'status', 'event', 'detail', 'node', 'sender', 'kind'}
+_INT_COLUMNS = {'tick', 'uav', *NodeCounts._fields[1:], 'messages'}
 
 
 def _fmt(x: object) -> str:
@@ -45,6 +55,21 @@ def write_events(events: Iterable[tuple[int, int, str, str]], out_dir: str | Pat
     path = Path(out_dir) / EVENTS_CSV
     _write(path, EVENT_COLUMNS, sorted(events))
     return path
+
+
+def write_node_counts(nodes: Iterable[NodeCounts], drops: Iterable[DropRow], out_dir: str | Path) -> Path:
+    """OUT/nodes.csv and OUT/drops.csv of a distributed run, in node order; returns nodes.csv's path."""
+    out = Path(out_dir)
+    _write(out / DROPS_CSV, DropRow._fields, sorted(drops))
+    _write(out / NODES_CSV, NodeCounts._fields, sorted(nodes))
+    return out / NODES_CSV
+
+
+def read_node_counts(folder: str | Path) -> tuple[dict[str, NodeCounts], list[DropRow]]:
+    """nodes.csv (node -> its counts) and drops.csv of a bringup's run folder."""
+    folder = Path(folder)
+    nodes = {str(r['node']): NodeCounts(**r) for r in read_csv(folder / NODES_CSV)}   # type: ignore[arg-type]
+    return nodes, [DropRow(**r) for r in read_csv(folder / DROPS_CSV)]   # type: ignore[arg-type]
 
 
 def read_record(folder: str | Path, dt: float) -> RunRecord:

@@ -1,9 +1,13 @@
 """Install uav_dmpc as an ament_python package (colcon) or with pip (the venv of `make setup`)."""
+import os
+import runpy
 from glob import glob
 
 from setuptools import find_packages, setup
 
 package_name = 'uav_dmpc'
+# the tools and nodes are named once, in uav_dmpc/tools.py (read here without importing the package)
+TOOLS = runpy.run_path(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'uav_dmpc', 'tools.py'))
 
 setup(
     name=package_name,
@@ -17,30 +21,12 @@ setup(
     ],
     python_requires='>=3.10',
     install_requires=['setuptools', 'numpy', 'casadi', 'pyyaml', 'rosbags', 'matplotlib', 'plotly', 'foxglove-sdk'],
+    extras_require={'quadrotors': ['crazyflow']},   # plant.model crazyflow (core/quadrotor.py)
     zip_safe=True,
     maintainer='uav_dmpc developers',
     maintainer_email='uav-dmpc@example.org',
     description='Distributed MPC formation control of a UAV swarm with live cooperative-capability metrics.',
     license='Apache-2.0',
     tests_require=['pytest'],
-    entry_points={
-        'console_scripts': [
-            'agent = uav_dmpc.ros.agent_node:main',
-            'leader = uav_dmpc.ros.leader_node:main',
-            'metrics = uav_dmpc.ros.metrics_node:main',
-            'recorder = uav_dmpc.ros.recorder_node:main',
-            'world = uav_dmpc.ros.world_node:main',
-            'bringup = uav_dmpc.bringup:main',
-            'sim = uav_dmpc.sim:main',
-            'tune = uav_dmpc.tune:main',
-            'topic = uav_dmpc.topic:main',
-            'replay = uav_dmpc.replay:main',
-            'export = uav_dmpc.export:main',
-            'plot = uav_dmpc.plot:main',
-            'reproduce = uav_dmpc.reproduce:main',
-            'evaluate = uav_dmpc.evaluate:main',
-            'stability = uav_dmpc.stability:main',
-            'report = uav_dmpc.report:main',
-        ],
-    },
+    entry_points={'console_scripts': TOOLS['console_scripts']()},
 )

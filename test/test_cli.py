@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-TOOLS = ('sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce', 'evaluate')
+from uav_dmpc.tools import TOOLS  # the one list of the tools
 
 
 def cpu_seconds(pid):
@@ -77,7 +77,8 @@ def test_unknown_option_is_one_line(tool):
     args = {'topic': ('echo', '/x', '--nope'), 'sim': ('paper.yaml', '--nope'), 'tune': ('paper.yaml', '--nope'),
             'bringup': ('paper.yaml', '--nope'), 'replay': ('bag', '--nope'), 'export': ('bag', '--out', 'x', '--nope'),
             'plot': ('run', '--out', 'x', '--nope'), 'reproduce': ('--nope',),
-            'evaluate': ('bag', '--config', 'paper.yaml', '--nope')}[tool]
+            'evaluate': ('bag', '--config', 'paper.yaml', '--nope'), 'stability': ('paper.yaml', '--nope'),
+            'report': ('run', '--out', 'x.html', '--nope')}[tool]
     assert_bad_input(run_tool(tool, *args), tool, '--nope', '--help')
 
 

@@ -11,10 +11,12 @@ from pathlib import Path
 
 import pytest
 
+from uav_dmpc.tools import TOOLS  # the one list of the tools
+
 PACKAGE = Path(__file__).resolve().parent.parent / 'uav_dmpc'
-TOOLS = {'sim', 'tune', 'bringup', 'topic', 'replay', 'export', 'plot', 'reproduce', 'evaluate', 'stability',
-         'report'}
-LIBRARIES = {'cli', 'supervisor', 'selection', 'figures', 'reproduction', 'evaluation', 'reporting', '__init__'}
+
+LIBRARIES = {'cli', 'supervisor', 'selection', 'figures', 'reproduction', 'evaluation', 'reporting', 'tools',
+             '__init__'}
 RANK = {'core': 0, 'storage': 1, 'ros': 2, 'library': 3, 'tool': 4}
 
 
@@ -179,3 +181,15 @@ def test_readme_layout_names_every_module():
             assert f'{parts[0]}/{parts[1]}.py' in layout, f'README layout does not list {path}'
         else:
             assert re.search(rf'\b{parts[0]}\b', layout), f'README layout does not list {path}'
+
+
+def test_the_installed_console_scripts_are_the_one_tool_list():
+    # issue 18 item 6: uav_dmpc/tools.py names the tools and nodes once; setup.py installs exactly those
+    from importlib.metadata import entry_points
+
+    from uav_dmpc.tools import NODES, console_scripts
+    installed = {e.name: e.value for e in entry_points(group='console_scripts') if e.value.startswith('uav_dmpc.')}
+    assert installed == dict(line.split(' = ') for line in console_scripts())
+    assert set(installed) == set(TOOLS) | set(NODES)
+    for name in TOOLS:
+        assert (PACKAGE / f'{name}.py').exists(), name

@@ -5,6 +5,7 @@ waits until all have discovered each other (tick 0 is not started before), shows
 and stops after the configured run. Ctrl-C / SIGTERM stop every child within 5 s (exit 130 /
 143); a child that dies is reported by name and reason, and the others are stopped (exit 1).
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

@@ -6,6 +6,7 @@ it: another controller, a real flight, this package. CONFIG gives the formation 
 topology, obstacles, safety distances) and the sampling period dt. Writes trajectories.csv,
 metrics.csv, config.yaml and the figures into DIR.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

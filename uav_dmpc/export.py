@@ -4,6 +4,7 @@ Writes trajectories.csv and metrics.csv (the simulator's format) and config.yaml
 recorded run. The metrics are recomputed from the recorded states; any disagreement
 with the recorded /swarm/metrics is reported (exit 1 if beyond --tolerance).
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

@@ -4,6 +4,7 @@ PNG figures of runs (bags or run folders), as in the paper: 3D and 2D trajectori
 with their bounds, the four metrics over time and the paper's metrics against the comparison
 metrics. Several sources overlay their metrics; trajectories and speeds get one file each.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

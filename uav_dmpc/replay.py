@@ -5,6 +5,7 @@ were recorded (nothing re-encoded), so `python -m uav_dmpc.topic echo`, RViz or 
 subscriber sees the run again. /swarm/config and /swarm/status are published latched.
 With --foxglove the same messages are served to the Foxglove app, as bringup --foxglove does live.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

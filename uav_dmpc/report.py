@@ -6,6 +6,7 @@ slider over every UAV and its predicted horizon, the metrics and comparison metr
 with the obstacle-avoidance windows shaded, the margins of (14c)-(14f), fallback and late-plan
 events, and each run's summary and configuration. Several sources overlay (e.g. lambda 43 vs 100).
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

@@ -4,6 +4,7 @@ Regenerates docs/reproduction.md and docs/figures/: Sections 5.1, 5.2 and 5.3 of
 9, 366, each claim of the paper beside the value measured here, plus one distributed run
 compared with the in-process simulator.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

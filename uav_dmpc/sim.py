@@ -3,6 +3,7 @@
 Runs Algorithm 1 for the whole swarm in this one process and writes trajectories.csv,
 metrics.csv and config.yaml in DIR. Ctrl-C or SIGTERM writes the ticks flown so far, then exits 130 / 143.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

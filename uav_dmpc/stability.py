@@ -7,6 +7,7 @@ the input limits (14e) hold them, in a chatter (the paper's scheme on long chain
 the obstacles and the constraints (14c)-(14f), which are inactive in formation flight, and
 assumes the paper's vehicles (plant: ideal). With --strict the exit code is 1 when unstable.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

@@ -3,6 +3,7 @@
 `ros2 topic echo` / `ros2 topic list` for machines without ros2cli: prints each message of
 TOPIC as the same YAML, '---' after each. The type is found from the ROS graph.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

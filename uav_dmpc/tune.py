@@ -4,6 +4,7 @@ The lambda study of Section 5.3: bisection over the obstacle weight lambda_{i,1}
 smallest value that keeps E3 = 1 over the whole run, and its trade-off against lambda = 100.
 Each probe is a full in-process simulation.
 """
+# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
 
 import argparse

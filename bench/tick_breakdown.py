@@ -9,8 +9,11 @@ solves (their solve_time) and the message conversions (each plan, odometry and c
 encoded and decoded as often as a tick does, timed here in-process), the rest being the
 executor, rclpy and DDS. Also the transport: one hop of a plan between two processes (half a
 round trip, measured here). Baseline: the in-process simulator on the same ticks, same machine.
+Inside one solve (LocalMPC.solve, simulator, same ticks): the CasADi solver calls (C work and the
+numpy <-> DM conversion of their arguments and results) against the Python around them (the
+parameters, the slack start, stats(), the feasibility check, the slacks).
 
-    python bench/tick_breakdown.py [--ticks 100]
+    python bench/tick_breakdown.py [--ticks 100] [--solve-split]   # --solve-split: that split alone
 """
 import argparse
 import os
@@ -146,11 +149,61 @@ def run(ticks, executor, per_process, domain):
             'solves': solves, 'processes': int(re.search(r'bringup: (\d+) processes', stdout).group(1))}
 
 
+def solve_split(ticks):
+    """Medians over a simulator run, s per solve: the whole LocalMPC.solve, its CasADi solver calls, the rest."""
+    from uav_dmpc.core.controller import LocalMPC
+    calls, solves = [], []
+    call, solve = LocalMPC._call, LocalMPC.solve
+
+    def timed_call(self, solver, w0, p):
+        t = time.perf_counter()
+        out = solver(x0=w0, p=p, **self._bounds)
+        calls[-1] += time.perf_counter() - t
+        return call(self, _Replay(out, solver), w0, p)
+
+    def timed_solve(self, *args, **kwargs):
+        calls.append(0.0)
+        t = time.perf_counter()
+        sol = solve(self, *args, **kwargs)
+        solves.append(time.perf_counter() - t)
+        return sol
+    LocalMPC._call, LocalMPC.solve = timed_call, timed_solve
+    try:
+        Simulator(load_config(REPO / 'config' / 'paper.yaml').with_overrides(ticks=ticks)).run()
+    finally:
+        LocalMPC._call, LocalMPC.solve = call, solve
+    return (statistics.median(solves), statistics.median(calls),
+            statistics.median(s - c for s, c in zip(solves, calls, strict=True)))
+
+
+class _Replay:
+    """A solver that returns what the timed call already got: _call's own work (stats, arrays) stays outside."""
+
+    def __init__(self, out, solver):
+        self.out, self.solver = out, solver
+
+    def __call__(self, **_):
+        return self.out
+
+    def stats(self):
+        return self.solver.stats()
+
+
+def print_solve_split(ticks):
+    whole, casadi, rest = solve_split(ticks)
+    print(f'one solve (medians over {ticks + 1} ticks x 10 UAVs, simulator): {whole * 1e3:.3f} ms; its CasADi '
+          f'solver calls {casadi * 1e3:.3f} ms ({casadi / whole:.0%}), the Python around them {rest * 1e3:.3f} ms')
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--ticks', type=int, default=100)
     ap.add_argument('--domain-id', type=int, default=92)
+    ap.add_argument('--solve-split', action='store_true', help='print the split of one solve alone')
     ns = ap.parse_args()
+    print_solve_split(ns.ticks)
+    if ns.solve_split:
+        return
     t = ns.ticks
     cfg = load_config(REPO / 'config' / 'paper.yaml').with_overrides(ticks=3 * t)
     sim = Simulator(cfg)

@@ -137,6 +137,14 @@ def test_replay_and_topic_argument_errors(paths):
     assert_bad_input(run_tool('topic', 'echo', '/swarm/metrics', '--timeout', -1), 'topic', '--timeout must be > 0')
 
 
+def test_a_bad_only_is_one_line_and_leaves_no_run_folder(tmp_path):
+    # issue 18 item 5: --only is checked before the run folder (and its logs/) is made
+    out = tmp_path / 'run'
+    assert_bad_input(run_tool('bringup', 'paper.yaml', '--only', 'uav99', '--run-id', '0x1', '--out', out),
+                     'bringup', '--only', 'uav99')
+    assert not out.exists()
+
+
 def test_plot_and_reproduce_out_errors(repo, paths, tmp_path, read_only_dir):
     run = tmp_path / 'run'
     assert run_tool('sim', 'paper.yaml', '--ticks', 2, '--out', run, '--quiet').returncode == 0

@@ -54,16 +54,37 @@ def say(line: str) -> None:
     raise_if_stopped()
 
 
-class Progress:
-    """A live line on a terminal (stderr) saying what a long tool is doing; nothing when not a terminal.
+def tick_text(k: int, ticks: int, e11: float, e12: float, e2: float, e3: float) -> str:
+    """'tick k/K  E1,1 ...  E3 ...': how every tool shows a run's tick."""
+    return f'tick {k}/{ticks}  E1,1 {e11:.3f}  E1,2 {e12:.3f}  E2 {e2:.3f}  E3 {e3:.3f}'
 
-    Like bringup's progress bar: one line rewritten in place, so a log or a pipe gets only the
-    tool's results. Between updates it checks for a stop signal that C code swallowed.
+
+class Progress:
+    """The one progress renderer of the tools: a live line on a terminal (stderr) saying what a long tool does.
+
+    One line rewritten in place, so a log or a pipe gets only the tool's results; a run's ticks
+    show as a bar. ``logged``: when not on a terminal, print a run's tick every tenth of the run
+    on stdout instead (bringup's log of a run in CI). Between updates it checks for a stop
+    signal that C code swallowed.
     """
 
-    def __init__(self, enabled: bool | None = None) -> None:
+    def __init__(self, enabled: bool | None = None, logged: bool = False) -> None:
         self.live = sys.stderr.isatty() if enabled is None else enabled
+        self.logged = logged and not sys.stderr.isatty() and enabled is not False
         self.shown = False
+        self.last_logged = -1
+
+    def run_tick(self, k: int, ticks: int, e11: float, e12: float, e2: float, e3: float) -> None:
+        """Tick k of a run of ``ticks``: a bar on a terminal, else (``logged``) a line every tenth of the run."""
+        text = tick_text(k, ticks, e11, e12, e2, e3)
+        if self.live:
+            done = int(30 * (k + 1) / (ticks + 1))
+            self.update(f'[{"#" * done}{"." * (30 - done)}] {text}')
+            return
+        if self.logged and (k == ticks or k - self.last_logged >= max(1, ticks // 10)):
+            print(text, flush=True)
+            self.last_logged = k
+        raise_if_stopped()
 
     def update(self, text: str) -> None:
         if self.live:
@@ -75,6 +96,13 @@ class Progress:
         """An ``on_tick(k, plans, metrics)`` of the simulator that shows ``label`` and the tick."""
         def on_tick(k: int, _plans: Any, value: Any) -> None:
             self.update(f'{label}: tick {k}/{ticks}  E1,2 {value.position_matching:.3f}  E3 {value.safety:.3f}')
+        return on_tick
+
+    def sim_ticks(self, ticks: int) -> Callable[[int, Any, Any], None]:
+        """An ``on_tick(k, plans, metrics)`` of the simulator that shows the run's bar."""
+        def on_tick(k: int, _plans: Any, v: Any) -> None:
+            self.run_tick(k, ticks, v.velocity_consistency, v.position_matching, v.communication_equilibrium,
+                          v.safety)
         return on_tick
 
     def end(self) -> None:

@@ -9,11 +9,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .cli import add_config, add_engage, add_lambda, add_run_length, add_scheme, initial_states, raise_if_stopped, tool
+from .cli import Progress, add_config, add_engage, add_lambda, add_run_length, add_scheme, initial_states, tool
 from .core.config import load_config
-from .core.metrics import MetricsValue
-from .core.plan import Plan
-from .core.simulator import Simulator, TickCallback
+from .core.simulator import Simulator
 from .core.summary import format_summary
 from .storage.records import write_record
 from .storage.runs import ensure_output_dir, new_run_dir, write_config
@@ -32,17 +30,6 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--quiet', action='store_true', help='no progress line')
 
 
-def after_tick(ticks: int, show: bool) -> TickCallback:
-    """Between ticks: the progress line on a terminal, and a stop signal that C code may have swallowed."""
-    def progress(k: int, _plans: dict[int, Plan], value: MetricsValue) -> None:
-        if show:
-            print(f'\rtick {k}/{ticks}  E1,1 {value.velocity_consistency:.3f}  E1,2 {value.position_matching:.3f}  '
-                  f'E2 {value.communication_equilibrium:.3f}  E3 {value.safety:.3f}', end='', file=sys.stderr,
-                  flush=True)
-        raise_if_stopped()
-    return progress
-
-
 @tool(PROG, __doc__, build)
 def main(ns: argparse.Namespace) -> int:
     cfg = load_config(find_config(ns.config)).with_overrides(
@@ -50,15 +37,15 @@ def main(ns: argparse.Namespace) -> int:
         initial_states=initial_states(ns.initial_state))
     out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
     sim = Simulator(cfg)
-    show = not ns.quiet and sys.stderr.isatty()
+    progress = Progress(enabled=None if not ns.quiet else False)   # it checks for a swallowed stop signal, too
     try:
-        sim.run(on_tick=after_tick(cfg.ticks, show))
+        sim.run(on_tick=progress.sim_ticks(cfg.ticks))
     except KeyboardInterrupt:
-        print(f'\n{PROG}: stopped, writing the ticks flown so far', file=sys.stderr)
+        progress.end()
+        print(f'{PROG}: stopped, writing the ticks flown so far', file=sys.stderr)
         raise
     finally:
-        if show:
-            print(file=sys.stderr)
+        progress.end()
         write_record(sim.partial_record, out)
         write_config(cfg, out)
         print(format_summary(cfg, sim.partial_record, 'simulation', sim.wall_time))

@@ -25,7 +25,7 @@ from typing import IO, Any
 
 import yaml
 
-from .cli import initial_states
+from .cli import Progress, initial_states
 from .core.config import load_config
 from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
 from .core.parameters import to_parameters
@@ -174,6 +174,10 @@ class Bringup:
         # every message of this run carries it; the nodes drop any other (a replayed bag, an earlier run)
         self.run_id = (secrets.randbits(63) or 1) if ns.run_id is None else parse_run_id(ns.run_id)
         self.env = {**dds_environment(domain_id=ns.domain_id), SUPERVISOR_PID: str(os.getpid())}
+        self.nodes = run_node_names(self.cfg.ids, ns.vehicles == 'world', not ns.no_record, ns.foxglove is not None)
+        # --only: this host's part of a run spread over several (None: the whole run here); checked before
+        # anything is made, so a typo leaves no empty run folder behind
+        self.only = None if ns.only is None else parse_selection(ns.only, self.nodes)
         self.bag = None if ns.no_record else Path(ns.record) if ns.record else None
         if self.bag is not None and self.bag.exists():
             raise BagError(f'the bag folder {self.bag} exists already')
@@ -186,9 +190,6 @@ class Bringup:
         if self.bag is not None:
             ensure_output_dir(self.bag.parent)
         self.log_dir = ensure_output_dir(Path(ns.log_dir) if ns.log_dir else self.out / 'logs')
-        self.nodes = run_node_names(self.cfg.ids, ns.vehicles == 'world', self.bag is not None, ns.foxglove is not None)
-        # --only: this host's part of a run spread over several (None: the whole run here)
-        self.only = None if ns.only is None else parse_selection(ns.only, self.nodes)
         self.children: list[Child] = []
         self.excused: set[str] = set()    # children that finished their run but did not exit cleanly
         self.stop_signal: int | None = None
@@ -311,32 +312,18 @@ class Bringup:
         return killed
 
 
-class Progress:
-    """One line per tick on a terminal (a bar), every tenth of the run otherwise."""
+class RunProgress(Progress):
+    """bringup's view of /swarm/metrics through the tools' one renderer: a bar, or every tenth tick when logged."""
 
     def __init__(self, ticks: int, enabled: bool, run_id: int) -> None:
-        self.ticks = ticks
-        self.enabled = enabled
+        super().__init__(enabled=None if enabled else False, logged=enabled)
+        self.run_ticks = ticks
         self.run_id = run_id
-        self.tty = sys.stdout.isatty()
-        self.last_print = -1
 
     def show(self, msg: Any) -> None:
-        if not self.enabled or msg.run_id != self.run_id:
-            return
-        k = msg.tick
-        text = (f'tick {k}/{self.ticks}  E1,1 {msg.velocity_consistency:.3f}  E1,2 {msg.position_matching:.3f}  '
-                f'E2 {msg.communication_equilibrium:.3f}  E3 {msg.safety:.3f}')
-        if self.tty:
-            done = int(30 * (k + 1) / (self.ticks + 1))
-            print(f'\r[{"#" * done}{"." * (30 - done)}] {text}', end='', flush=True)
-        elif k == self.ticks or k - self.last_print >= max(1, self.ticks // 10):
-            print(text, flush=True)
-            self.last_print = k
-
-    def end(self) -> None:
-        if self.enabled and self.tty:
-            print()
+        if msg.run_id == self.run_id:
+            self.run_tick(msg.tick, self.run_ticks, msg.velocity_consistency, msg.position_matching,
+                          msg.communication_equilibrium, msg.safety)
 
 
 @dataclass
@@ -363,7 +350,7 @@ class Supervisor:
 
     def __init__(self, bringup: Bringup) -> None:
         self.b = bringup
-        self.progress = Progress(bringup.cfg.ticks, not bringup.ns.no_progress, bringup.run_id)
+        self.progress = RunProgress(bringup.cfg.ticks, not bringup.ns.no_progress, bringup.run_id)
         self.timing = Timing()
         self.ready: set[str] = set()
         self.done: dict[str, float] = {}      # node name -> when it reported DONE

@@ -106,6 +106,18 @@ def test_odometry_of_the_tick_is_taken_as_is_and_other_reports_are_flown_to_the_
     assert buf.estimate(t + 400_000_000, [0, 0, 0]) is None          # newest is 0.4 s old: stale
 
 
+def test_the_worlds_newest_tick_counts_only_reports_on_this_runs_tick_grid():
+    # two runs side by side on one domain: the other run's world publishes on the same /uav{i}/odom from
+    # its own epoch. Its newer stamps once made an agent believe its world was ticks ahead, and coast.
+    buf = OdometryBuffer(max_age=0.3)
+    epoch, step_ns = 5_000_000_000, 200_000_000
+    for k in range(3):
+        buf.add(epoch + k * step_ns, X0)
+    for k in range(10):
+        buf.add(epoch + 37_123_456 + k * step_ns, X0)         # the other run's world, 10 ticks ahead
+    assert buf.newest_tick(epoch, step_ns) == 2 and buf.newest_tick(epoch + 5_000, step_ns) == -1
+
+
 def test_the_plant_section_is_validated_and_travels_as_parameters(tmp_path, repo):
     cfg = load_config(repo / 'config' / 'scenarios' / 'gusty.yaml')
     assert cfg.plant.model == 'lag' and cfg.plant.seed == 7 and not cfg.plant.exact

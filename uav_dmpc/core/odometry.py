@@ -36,6 +36,16 @@ class OdometryBuffer:
         """The stamp of the newest report (0 if none)."""
         return max((s for s, _ in self._reports), default=0)
 
+    def newest_tick(self, epoch_ns: int, step_ns: int) -> int:
+        """The newest tick k with a report stamped at epoch + k step (a lockstep world's), -1 if none.
+
+        A report off that grid is not this run's world's: another run's world on the same topic
+        (two runs side by side on one domain) stamps its ticks from its own epoch.
+        """
+        ticks = [round((s - epoch_ns) / step_ns) for s, _ in self._reports]
+        return max((k for k, (s, _) in zip(ticks, self._reports, strict=True)
+                    if abs(s - (epoch_ns + k * step_ns)) <= EXACT_NS), default=-1)
+
     def exact(self, t_ns: int) -> np.ndarray | None:
         """The report stamped at ``t_ns`` (a lockstep vehicle's state at that tick), if it came."""
         for stamp, x in reversed(self._reports):

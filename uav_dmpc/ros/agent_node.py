@@ -265,7 +265,7 @@ class AgentNode(SwarmNode):
         """The newest tick the built-in world has reported this vehicle at (-1 if none or not the world)."""
         if self.vehicles != 'world' or not self.odometry or not self.leader_plans:
             return -1
-        return round((self.odometry.newest_ns - self.epoch_ns()) / (self.cfg.dt * 1e9))
+        return self.odometry.newest_tick(self.epoch_ns(), round(self.cfg.dt * 1e9))
 
     def catch_up(self) -> bool:
         """Tick k is ``run.catch_up`` ticks or more behind the clock: coast to the current tick (True)."""

@@ -13,7 +13,7 @@ flies the leader's reference: no disturbance, no noise.
 
 With plant.model crazyflow the tracking UAVs are quadrotors (core.quadrotor) that fly from their
 plan's x*(0|k) under the command, as a Crazyflie streams cmd_full_state: the world also takes
-each agent's plan (/uav{i}/trajectory), at --rate max waits for it as for the command, and in real
+each agent's plan (/uav{i}/predicted_trajectory), at --rate max waits for it as for the command, and in real
 time continues the last setpoint when a plan is late. Their odometry carries the attitude and
 body rates; its twist is in the body frame (REP 105's child frame).
 """

@@ -8,7 +8,6 @@
     python bench/distributed_run.py [--ticks 150] [--skip-realtime]
 """
 import argparse
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -20,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from proc_tree import watch  # noqa: E402
 
 from uav_dmpc.cli import Progress  # noqa: E402
-from uav_dmpc.storage.records import read_node_counts  # noqa: E402
+from uav_dmpc.storage.records import read_node_counts, read_timing  # noqa: E402
 
 
 def run(ticks, rate, domain):
@@ -31,10 +30,9 @@ def run(ticks, rate, domain):
     peak = peaks.by_name(peaks.rss)
     if code != 0:
         raise SystemExit(f'bringup failed ({code}):\n{stderr}')
-    m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s, ticks ([\d.]+) s', stdout)
+    timing = read_timing(out)
     late = sum(n.late_plans for n in read_node_counts(out)[0].values())
-    pacing = re.search(r'tick \d+ published ([\d.]+) s after tick 0', (out / 'logs' / 'leader.log').read_text())
-    return total, float(m.group(1)), float(pacing.group(1)), peak, late, stdout
+    return total, timing.startup_s, timing.span_s, peak, late, stdout
 
 
 def main():

@@ -11,7 +11,6 @@ in-process simulator's time per tick on the same ticks.
     python bench/scale.py [--ticks 100] [--sizes 10,25,50,100] [--agents-per-process 25] [--realtime-max 50]
 """
 import argparse
-import re
 import sys
 import tempfile
 from pathlib import Path
@@ -25,7 +24,7 @@ from proc_tree import watch  # noqa: E402
 from uav_dmpc.cli import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
-from uav_dmpc.storage.records import read_node_counts  # noqa: E402
+from uav_dmpc.storage.records import read_node_counts, read_timing  # noqa: E402
 
 
 def config_for(count, folder):
@@ -44,14 +43,12 @@ def bringup(cfg_path, count, ticks, rate, per_process, domain):
     code, stdout, stderr, peaks, wall = watch(cmd, REPO)
     if code not in (0, 3):
         raise SystemExit(f'bringup of {count} UAVs ({rate}) failed ({code}):\n{stderr[-3000:]}')
-    m = re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s', stdout)
-    pacing = re.search(r'ticks 0\.\.\d+ published over ([\d.]+) s', stdout)
+    timing = read_timing(out)
     nodes = read_node_counts(out)[0].values()
     late = sum(n.late_plans for n in nodes)
     coasted = sum(n.coasted_ticks for n in nodes)
-    processes = int(re.search(r'bringup: (\d+) processes', stdout).group(1))
-    return {'wall': wall, 'startup': float(m.group(1)), 'ticking': float(pacing.group(1)), 'late': late,
-            'coasted': coasted, 'rss': sum(peaks.rss.values()), 'processes': processes, 'code': code}
+    return {'wall': wall, 'startup': timing.startup_s, 'ticking': timing.span_s, 'late': late,
+            'coasted': coasted, 'rss': sum(peaks.rss.values()), 'processes': timing.processes, 'code': code}
 
 
 def simulator_per_tick(cfg_path, ticks):

@@ -17,7 +17,6 @@ parameters, the slack start, stats(), the feasibility check, the slacks).
 """
 import argparse
 import os
-import re
 import statistics
 import subprocess
 import sys
@@ -45,7 +44,7 @@ from uav_dmpc.ros.conversions import (  # noqa: E402
     state_to_odometry,
     tick_stamp,
 )
-from uav_dmpc.storage.records import read_csv  # noqa: E402
+from uav_dmpc.storage.records import read_csv, read_timing  # noqa: E402
 
 ECHO = '''
 import sys, rclpy
@@ -144,9 +143,9 @@ def run(ticks, executor, per_process, domain):
     for name, seconds in peaks.by_name(peaks.cpu).items():
         cpu['agents' if name.startswith(('uav', 'agents')) else name] += seconds
     solves = sum(r['solve_time'] for r in read_csv(out / 'trajectories.csv') if r['uav'])
-    return {'startup': float(re.search(r'start-up \(processes \+ discovery\) ([\d.]+) s', stdout).group(1)),
-            'ticking': float(re.search(r'published over ([\d.]+) s', stdout).group(1)), 'cpu': cpu,
-            'solves': solves, 'processes': int(re.search(r'bringup: (\d+) processes', stdout).group(1))}
+    timing = read_timing(out)
+    return {'startup': timing.startup_s, 'ticking': timing.span_s, 'cpu': cpu, 'solves': solves,
+            'processes': timing.processes}
 
 
 def solve_split(ticks):

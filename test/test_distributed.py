@@ -39,6 +39,13 @@ def test_rate_max_run_equals_the_simulator(repo, tmp_path, sim60, domain_factory
     assert code == 0, stderr
     assert 'distributed run' in stdout and 'start-up (processes + discovery)' in stdout
     assert_same_run(sim60, tmp_path / 'run')
+    # what the nodes counted and where the time went, typed in the run folder (issue 18 item 3)
+    from uav_dmpc.storage.records import read_node_counts, read_timing
+    nodes, drops = read_node_counts(tmp_path / 'run')
+    assert {f'uav{i}' for i in range(1, 11)} | {'leader', 'metrics', 'world', 'recorder'} <= set(nodes) and not drops
+    assert all(n.fallbacks == n.late_plans == n.stale_ticks == n.lost == 0 for n in nodes.values())
+    timing = read_timing(tmp_path / 'run')
+    assert timing.processes == 14 and timing.startup_s > 0 and 0 < timing.span_s < timing.ticking_s
 
 
 def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim60, domain_factory):

@@ -14,8 +14,9 @@ import sys
 
 from .cli import add_config, add_engage, add_lambda, add_run_length, add_scheme, tool
 from .core.errors import EXIT_DEGRADED
+from .core.records import RunTiming
 from .core.summary import format_summary
-from .storage.records import read_record, write_node_counts
+from .storage.records import read_record, write_node_counts, write_timing
 from .supervisor import Bringup, Supervisor
 
 PROG = 'python -m uav_dmpc.bringup'
@@ -112,6 +113,10 @@ def main(ns: argparse.Namespace) -> int:
     code = supervisor.run()
     if supervisor.reports:     # what the nodes counted, typed, for the benches and for whoever looks
         write_node_counts(*supervisor.node_counts(), b.out)
+        t = supervisor.timing
+        leader = supervisor.reports.get('leader')
+        write_timing(RunTiming(b.process_count, t.startup(), t.ticking(),
+                               float(leader.span_seconds) if leader is not None else float('nan')), b.out)
     if code in (0, EXIT_DEGRADED):
         report(b, supervisor)
     if b.bag is not None and (b.bag / 'metadata.yaml').exists():

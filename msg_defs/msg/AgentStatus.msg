@@ -21,6 +21,7 @@ uint32 stale_ticks         # an agent's ticks flown on stale odometry
 uint32 held_ticks          # the world's vehicle-ticks flown on a held command
 uint32 coasted_ticks       # an agent's ticks flown on its previous plan, unsolved (behind the clock)
 uint32 injected_drops      # neighbour plans an agent threw away for --drop-rate (testing)
+float64 span_seconds       # the leader's: from tick 0 to its last tick's publication, s
 uint32[] lost              # the UAVs this node flies on without (still lost at its end)
 uint32[] lost_since        # the tick each of them was lost at
 DropCount[] drops          # the invalid messages it dropped, by sender and kind

@@ -85,6 +85,15 @@ class NodeCounts(NamedTuple):
     lost: int = 0               # UAVs it flew on without at its end
 
 
+class RunTiming(NamedTuple):
+    """Where a distributed run's wall time went: timing.csv (one row)."""
+
+    processes: int
+    startup_s: float            # bringup's start to tick 0 (processes, imports, discovery, READY)
+    ticking_s: float            # tick 0 to the run's end, shut-down included
+    span_s: float               # the leader's tick 0 to its last tick's publication
+
+
 class DropRow(NamedTuple):
     """Invalid messages one node dropped from one sender for one reason: a row of drops.csv."""
 

@@ -142,7 +142,7 @@ class LeaderNode(SwarmNode):
         if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
             self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s',
                                                 self.agents.summary()))), [self.pub],
-                        RunCounts(lost=dict(self.agents.lost)))
+                        RunCounts(lost=dict(self.agents.lost), span_seconds=self.last_publish - self.t0))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -53,6 +53,7 @@ class RunCounts:
     held_ticks: int = 0
     coasted_ticks: int = 0
     injected_drops: int = 0
+    span_seconds: float = 0.0     # the leader's tick span
     lost: Mapping[int, int] = field(default_factory=dict)   # uav -> the tick it was lost at (still lost)
 
 
@@ -212,6 +213,7 @@ class SwarmNode(Node):
             msg.fallbacks, msg.late_plans = counts.fallbacks, counts.late_plans
             msg.stale_ticks, msg.held_ticks = counts.stale_ticks, counts.held_ticks
             msg.coasted_ticks, msg.injected_drops = counts.coasted_ticks, counts.injected_drops
+            msg.span_seconds = float(counts.span_seconds)
             lost = sorted(counts.lost.items())
             msg.lost, msg.lost_since = [int(i) for i, _ in lost], [int(k) for _, k in lost]
             msg.drops = [DropCount(sender=sender, kind=int(kind), count=n) for sender, kind, n in self.drops.items()]

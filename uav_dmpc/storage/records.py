@@ -19,6 +19,7 @@ from ..core.records import (
     MetricsRow,
     NodeCounts,
     RunRecord,
+    RunTiming,
     TrajectoryRow,
 )
 
@@ -28,8 +29,9 @@ EVENTS_CSV = 'events.csv'            # what happened to the swarm: a UAV lost, f
 EVENT_COLUMNS = ('tick', 'uav', 'event', 'detail')
 NODES_CSV = 'nodes.csv'              # a distributed run: what each node counted (its DONE status)
 DROPS_CSV = 'drops.csv'              # and the invalid messages each dropped, by sender and kind
+TIMING_CSV = 'timing.csv'            # and where its wall time went
 _TEXT_COLUMNS = {'status', 'event', 'detail', 'node', 'sender', 'kind'}
-_INT_COLUMNS = {'tick', 'uav', *NodeCounts._fields[1:], 'messages'}
+_INT_COLUMNS = {'tick', 'uav', *NodeCounts._fields[1:], 'messages', 'processes'}
 
 
 def _fmt(x: object) -> str:
@@ -70,6 +72,21 @@ def read_node_counts(folder: str | Path) -> tuple[dict[str, NodeCounts], list[Dr
     folder = Path(folder)
     nodes = {str(r['node']): NodeCounts(**r) for r in read_csv(folder / NODES_CSV)}   # type: ignore[arg-type]
     return nodes, [DropRow(**r) for r in read_csv(folder / DROPS_CSV)]   # type: ignore[arg-type]
+
+
+def write_timing(timing: RunTiming, out_dir: str | Path) -> Path:
+    """OUT/timing.csv of a distributed run: one row."""
+    path = Path(out_dir) / TIMING_CSV
+    _write(path, RunTiming._fields, [timing])
+    return path
+
+
+def read_timing(folder: str | Path) -> RunTiming:
+    """timing.csv of a bringup's run folder."""
+    rows = read_csv(Path(folder) / TIMING_CSV)
+    if len(rows) != 1:
+        raise InputError(f'{Path(folder) / TIMING_CSV}: not one row of run timing')
+    return RunTiming(**rows[0])   # type: ignore[arg-type]
 
 
 def read_record(folder: str | Path, dt: float) -> RunRecord:

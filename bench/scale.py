@@ -4,7 +4,7 @@ For each size, a bringup of the V formation of config/scenarios/v25.yaml with th
 (generated, chain topology, the relay scheme: the paper's chatters beyond ~16 UAVs in a chain),
 at --rate max and, up to 50 UAVs, in real time at 5 Hz, with --agents-per-process as given.
 Prints per run: wall time, start-up (processes + discovery), per-tick time, late plans (summed
-from the agents' logs), peak RSS (the sum over the processes of each one's peak, sampled from
+from the run folder's nodes.csv), peak RSS (the sum over the processes of each one's peak, sampled from
 /proc every 0.1 s) and the processes; and, as the baseline of the same machine and moment, the
 in-process simulator's time per tick on the same ticks.
 

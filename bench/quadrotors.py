@@ -54,9 +54,9 @@ def tick_cost(config: Path, ticks: int) -> tuple[float, float, float]:
         steps = []
         for k in range(ticks):
             commands = {i: result.plans[k][i].applied_input for i in cfg.ids}
-            plans = {i: result.plans[k][i].states for i in cfg.ids}
+            starts = {i: result.plans[k][i].state for i in cfg.ids}
             t = time.perf_counter()
-            vehicles.step(commands, plans)
+            vehicles.step(commands, starts)
             steps.append(time.perf_counter() - t)
         times[name] = float(np.median(steps))
     return times['crazyflow'], times['ideal'], float(solves)

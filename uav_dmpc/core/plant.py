@@ -89,8 +89,8 @@ class Fleet:
     """The tracking UAVs of a run (id -> x_i(0)) as core.plant's vehicles; core.quadrotor.Quadrotors for crazyflow.
 
     The simulator and the world node fly a fleet, which hides which vehicles it holds: one step
-    flies them all, each on its command u*(0|k) and, where the vehicle tracks a plan (crazyflow),
-    along its plan's x*(0|k) -> x*(1|k).
+    flies them all, each on its command u*(0|k) and, where the vehicle tracks a setpoint
+    (crazyflow), from its plan's x*(0|k).
     """
 
     def __init__(self, plant: PlantModel, initial: Mapping[int, ArrayLike], dt: float) -> None:
@@ -100,7 +100,8 @@ class Fleet:
     def state(self) -> dict[int, np.ndarray]:
         return {i: v.state for i, v in self.vehicles.items()}
 
-    def step(self, commands: Mapping[int, ArrayLike], plans: Mapping[int, ArrayLike | None]) -> None:
+    def step(self, commands: Mapping[int, ArrayLike], starts: Mapping[int, ArrayLike | None]) -> None:
+        """Fly one dt: UAV i on ``commands[i]``; ``starts[i]`` (x*(0|k), or None) is for a tracking vehicle."""
         for i, vehicle in self.vehicles.items():
             vehicle.step(commands[i])
 

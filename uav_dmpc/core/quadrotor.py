@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from .config import QUADROTOR_CONTROL_RATE, QUADROTORS, PlantModel
 from .errors import ConfigError
-from .model import INPUT_DIM, STATE_DIM
+from .model import INPUT_DIM, STATE_DIM, step
 from .plant import Attitude, Fleet, Vehicle
 
 # the X500 has no first-principles parameters in crazyflow: its identified attitude model with rotor lag and drag
@@ -123,6 +123,7 @@ class Quadrotors(Fleet):
         self._streams = {i: Vehicle(plant, i, initial[i], dt) for i in self.ids}
         x0 = np.array([np.asarray(initial[i], dtype=float).reshape(STATE_DIM) for i in self.ids])
         self._spin_up(x0)
+        self._attitudes = self._read_attitudes()
         self._state = {i: x0[n].copy() for n, i in enumerate(self.ids)}
         # the setpoint's reference state at the next tick: where a held command continues from
         self._reference = {i: x0[n].copy() for n, i in enumerate(self.ids)}
@@ -192,38 +193,43 @@ class Quadrotors(Fleet):
         setpoints[:, 0, :, 6:9] = u[None]
         self._sim.data = self._tick(self._sim.data, self._device(self.mass * d[None]), self._device(setpoints))
 
-    def step(self, commands: Mapping[int, ArrayLike], plans: Mapping[int, ArrayLike | None]) -> None:
-        """Fly one dt: UAV i from its plan's x*(0|k) (``plans[i]``, the plan's states) under ``commands[i]``.
+    def step(self, commands: Mapping[int, ArrayLike], starts: Mapping[int, ArrayLike | None]) -> None:
+        """Fly one dt: UAV i from its plan's x*(0|k) (``starts[i]``) under ``commands[i]``.
 
-        ``plans[i]`` None (no new plan this tick): the setpoint continues from where the last one ended
+        ``starts[i]`` None (no new plan this tick): the setpoint continues from where the last one ended
         under the command held, so it does not jump.
         """
         n = len(self.ids)
         start, u, d = np.zeros((n, STATE_DIM)), np.zeros((n, INPUT_DIM)), np.zeros((n, INPUT_DIM))
         for row, i in enumerate(self.ids):
-            plan = plans.get(i)
-            start[row] = self._reference[i] if plan is None else np.asarray(plan, dtype=float).reshape(-1, STATE_DIM)[0]
+            x0 = starts.get(i)
+            start[row] = self._reference[i] if x0 is None else np.asarray(x0, dtype=float).reshape(STATE_DIM)
             u[row] = np.asarray(commands[i], dtype=float).reshape(INPUT_DIM)
             d[row] = self._streams[i].disturbance
         self._fly(start, u, d)
         states = self._sim.data.states
         pos, vel = np.asarray(states.pos)[0], np.asarray(states.vel)[0]
+        self._attitudes = self._read_attitudes()
         for row, i in enumerate(self.ids):
             self._state[i] = np.concatenate([pos[row], vel[row]])
-            r = start[row]
-            self._reference[i] = np.concatenate([r[:3] + r[3:] * self.dt + 0.5 * u[row] * self.dt ** 2,
-                                                 r[3:] + u[row] * self.dt])
+            self._reference[i] = step(start[row], u[row], self.dt)     # where this tick's setpoint ends
             self._streams[i].next_gust()
+
+    def _read_attitudes(self) -> dict[int, Attitude]:
+        """Every UAV's orientation and body rates, read from the simulation once per tick."""
+        states = self._sim.data.states
+        quat, rates = np.asarray(states.quat)[0], np.asarray(states.ang_vel)[0]
+        out = {}
+        for row, i in enumerate(self.ids):
+            q, w = quat[row], rates[row]
+            norm = math.sqrt(float(q @ q))
+            out[i] = Attitude((float(q[0] / norm), float(q[1] / norm), float(q[2] / norm), float(q[3] / norm)),
+                              (float(w[0]), float(w[1]), float(w[2])))
+        return out
 
     def attitude(self, uav_id: int) -> Attitude:
         """UAV ``uav_id``'s true orientation and body rates, now."""
-        row = self.ids.index(uav_id)
-        states = self._sim.data.states
-        q = np.asarray(states.quat)[0, row]
-        w = np.asarray(states.ang_vel)[0, row]
-        norm = math.sqrt(float(q @ q))
-        return Attitude((float(q[0] / norm), float(q[1] / norm), float(q[2] / norm), float(q[3] / norm)),
-                        (float(w[0]), float(w[1]), float(w[2])))
+        return self._attitudes[uav_id]
 
     def report(self, uav_id: int) -> tuple[np.ndarray, Attitude | None]:
         """UAV ``uav_id``'s state plus plant.noise (core.plant's stream for ``uav_id``), v in the body frame."""

@@ -83,9 +83,9 @@ class Simulator:
             result.metrics[k] = value
             if on_tick:
                 on_tick(k, plans, value)
-            # step (3): the vehicles fly u*(0|k) (a quadrotor along its plan from x*(0|k) to x*(1|k))
+            # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
             self.vehicles.step({i: plans[i].applied_input for i in self.agents},
-                               {i: plans[i].states[:2] for i in self.agents})
+                               {i: plans[i].state for i in self.agents})
             for agent in self.agents.values():
                 agent.advance()
             self.leader.advance()

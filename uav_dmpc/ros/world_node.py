@@ -138,7 +138,7 @@ class WorldNode(SwarmNode):
         missing = [i for i in self.agents.alive() if i not in got or (self.tracks_plans and i not in planned)]
         if self.rate == 'max' and missing:
             return False
-        starts: dict[int, np.ndarray | None] = {}
+        starts: dict[int, np.ndarray | None] = {}   # x*(0|k) of a tracking vehicle's new plan
         for i in self.cfg.ids:
             fresh = i in got
             if fresh:

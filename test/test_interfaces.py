@@ -101,6 +101,8 @@ def test_every_reason_to_drop_a_plan_has_its_own_typed_kind(repo):
     assert kind(set_('slack_speed', math.nan)) == DropKind.NOT_FINITE
     assert kind(set_('slack_speed', -1.0)) == DropKind.SLACK
     assert kind(set_('leader_tick', 43)) == DropKind.LEADER_TICK
+    from uav_dmpc_msgs.msg import DropCount
+    assert all(getattr(DropCount, f'KIND_{kind.name}') == kind for kind in DropKind)   # the enum is the message's
     text = drops_summary([('/uav3/predicted_trajectory', DropKind.TICK, 2), ('/uav3/predicted_trajectory',
                                                                             DropKind.NOT_FINITE, 1)])
     assert text == 'dropped 3 invalid messages (/uav3/predicted_trajectory: 1 not-finite, 2 tick)'

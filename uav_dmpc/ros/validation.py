@@ -45,8 +45,7 @@ class DropKind(IntEnum):
     @property
     def label(self) -> str:
         """The name the summaries use: 'not-finite', 'uav_id', ..."""
-        return {DropKind.NOT_FINITE: 'not-finite', DropKind.UAV_ID: 'uav_id', DropKind.RUN_ID: 'run_id',
-                DropKind.LEADER_TICK: 'leader_tick'}.get(self, self.name.lower())
+        return 'not-finite' if self is DropKind.NOT_FINITE else self.name.lower()
 
 
 class Problem(NamedTuple):

@@ -7,13 +7,14 @@ YAML file, so a node started with hand-written parameters gets the same clear er
 """
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
 import yaml
 
-from .config import SwarmConfig, build_config
+from .config import Estimation, PlantModel, PredictionModel, SwarmConfig, build_config
 from .errors import ConfigError
 
 # name -> (kind, description); kind is one of float, int, str, bool, float[], int[]
@@ -82,9 +83,10 @@ EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
 OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0, 'constraints': 'hard', 'slack_l1_weight': 1.0e4,
             'slack_l2_weight': 1.0e2, 'solver_time_budget': None,
             'solver_budget_rescue': '',   # a run recorded before it existed had no budget rescue
-            'mpc_model': 'double_integrator', 'mpc_actuator_lag': 0.0, 'estimation_filter': 'none',
-            'estimation_disturbance': False, 'estimation_position_std': 0.0, 'estimation_velocity_std': 0.0,
-            'estimation_disturbance_walk': 0.1, 'estimation_velocity_walk': 0.002, 'plant_drone': 'cf2x_L250'}
+            # the prediction model, the estimation and the quadrotor came later: the dataclasses' own defaults
+            'mpc_model': PredictionModel.kind, 'mpc_actuator_lag': PredictionModel.actuator_lag,
+            **{f'estimation_{f.name}': f.default for f in dataclasses.fields(Estimation)},
+            'plant_drone': PlantModel.drone}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -197,9 +199,8 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
         'topology': {'leader_links': list(p['leader_links']),
                      'edges': _chunks(p.get('edges', []), 2, 'edges', source)},
         'obstacles': _chunks(p.get('obstacles', []), 2, 'obstacles', source),
-        'estimation': {k: p.get(f'estimation_{k}', OPTIONAL[f'estimation_{k}'])
-                       for k in ('filter', 'disturbance', 'position_std', 'velocity_std', 'disturbance_walk',
-                                 'velocity_walk')},
+        'estimation': {f.name: p.get(f'estimation_{f.name}', OPTIONAL[f'estimation_{f.name}'])
+                       for f in dataclasses.fields(Estimation)},
     }
     return data
 

@@ -310,7 +310,7 @@ class AgentNode(SwarmNode):
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
         if k == self.crash_tick:
-            self.crash(3, f'debug_crash_tick: crashing at tick {k} as asked')
+            self.crash(3, f'debug_crash_tick: crashing at tick {k} as asked', [self.pub, self.cmd_pub])
             return
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)

@@ -241,13 +241,17 @@ class SwarmNode(Node):
         self._unflushed = [*publishers, self._status_pub]
         self.finished = True
 
-    def crash(self, code: int, message: str) -> None:
+    def crash(self, code: int, message: str, published: Sequence[Publisher] = ()) -> None:
         """End this node's process at once with exit code ``code``, publishing nothing more (testing).
 
+        What it had published (``published``) is delivered first: the injected crash is a node that
+        dies at this tick, its earlier ticks sent (the metrics lost a crashed agent two ticks early
+        when the process ended before its last two plans left). SIGKILL tests the harder crash.
         Not an exception: an executor logs one raised in a callback as a fatal error with its
         traceback, which would bury ``message`` in the log bringup shows.
         """
         self.get_logger().error(message)
+        self._unflushed = list(published)
         self.exit_code = code
         self.finished = True
 

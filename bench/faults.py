@@ -7,6 +7,7 @@
 5. An agent is frozen (SIGSTOP) for 3 s of a real-time run, then resumed (SIGCONT).
 6. An agent is killed (SIGKILL) 2 s into a real-time run with --on-agent-exit respawn.
 7. A real-time run's bag is replayed (rate 1) onto a --rate max run on the same domain.
+8. An agent, then the world, stopped (SIGSTOP) 1.6 s each during a --rate max run: slow, not dead.
 
 For each: how long until the others re-planned without the lost UAV (from the nodes' own log
 stamps), the exit code, the min distances of the UAVs that flew on, E1,2 at the end, the drops.
@@ -91,8 +92,8 @@ def flew_on(out, lost):
 
 
 def replan_delay(out, victim, since):
-    lost = log_lines(out, rf'neighbour {victim} silent')
-    barrier = log_lines(out, rf'^tick \d+: {victim} silent')
+    lost = log_lines(out, rf'neighbour {victim} (silent|its process died)')
+    barrier = log_lines(out, rf'^tick \d+: {victim} (silent|its process died)')
     first = min((t for t, _, _ in lost), default=None)
     b = min((t for t, _, _ in barrier), default=None)
     return (f'neighbours re-planned without {victim} {first - since:.2f} s after it stopped '
@@ -229,6 +230,25 @@ def replayed_bag(base, domain):
           f'simulator {worst:.3g} m; {dropped} messages of the other run dropped (run_id), over all nodes')
 
 
+def stopped_at_max_rate(base, domain):
+    out = base / 'stopped'
+    proc = start(out, domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05')
+    wait_for_tick0(out, proc)
+    pids = processes_of(out)
+    for node in ('uav5', 'world'):
+        victim = next(p for p, cmd in pids.items() if f'__node:={node}' in cmd)
+        os.kill(victim, signal.SIGSTOP)
+        time.sleep(1.6)
+        os.kill(victim, signal.SIGCONT)
+    proc.communicate(timeout=300)
+    worst = difference_to_simulator(base, out, 60)
+    nodes = read_node_counts(out)[0]
+    lost = sum(n.lost for n in nodes.values())
+    stale = sum(n.stale_ticks + n.held_ticks for n in nodes.values())
+    print(f'8. an agent, then the world, stopped 1.6 s each, --rate max: exit {proc.returncode}; largest state '
+          f'difference to the simulator {worst:.3g} m; UAVs lost {lost}, stale or held ticks {stale}')
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--domain-id', type=int, default=88)
@@ -236,7 +256,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
         faults = (crash_at_max_rate, kill_in_real_time, hostile_publisher, kill_bringup, freeze_in_real_time,
-                  respawn_in_real_time, replayed_bag)
+                  respawn_in_real_time, replayed_bag, stopped_at_max_rate)
         progress = Progress()
         for n, fault in enumerate(faults):
             progress.update(f'fault {n + 1}/{len(faults)}: {fault.__name__.replace("_", " ")} ...')

@@ -5,7 +5,9 @@ run:
   duration: 40.0          # s = 200 ticks: the formation settles again after the second obstacle
   deadline: 0.5           # real time only: a neighbour plan later than 0.5 dt into a tick is extrapolated (eq. 8)
   neighbour_timeout: 1.0  # s = 5 ticks: a UAV silent that long is lost (killed, frozen, cut off); its neighbours
-                          # re-plan without it. Long enough for a slow solve, short enough to keep --rate max moving.
+                          # re-plan without it. Long enough for a slow solve, short enough to keep flying on time.
+  stall_timeout: 30.0     # s: --rate max waits this long for a UAV that is slow, not dead (a loaded machine): losing a
+                          # live one would make a run other than the simulator's; bringup reports a dead one at once
   catch_up: 2             # ticks: in real time an agent this far behind the clock (frozen, too slow) flies the ticks
                           # it missed on its previous plan and solves the current one: solving old ticks helps no one
   odometry_max_age: 0.3   # s: odometry older than 1.5 dt is stale; the agent flies its own prediction and says so

@@ -79,6 +79,24 @@ def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(re
     assert not [t for t in topics if not t.startswith('/second/')]
 
 
+def test_two_bringups_started_at_once_on_one_domain_one_flies_the_other_refuses(repo, tmp_path, sim60,
+                                                                                 domain_factory):
+    # issue 18 item 4: neither sees a live run in its 0.5 s look; each says it is starting (its claim
+    # on /swarm/status, stamped), and the later of the two refuses in one line instead of both stalling
+    domain = domain_factory()
+    runs = [bringup(repo, tmp_path / name, domain, '--rate', 'max', '--ticks', '60', wait=False) for name in 'ab']
+    results = []
+    for run in runs:
+        stdout, stderr = run.communicate(timeout=300)
+        results.append((run.returncode, stderr))
+    assert sorted(code for code, _ in results) == [0, 2], results
+    flew = 'ab'[[code for code, _ in results].index(0)]
+    refused = next(stderr for code, stderr in results if code == 2)
+    assert refused.strip().splitlines()[-1].endswith('start this one with --namespace NAME or --domain-id N')
+    assert 'Traceback' not in refused
+    assert_same_run(sim60, tmp_path / flew)
+
+
 def test_two_runs_on_different_domains_do_not_see_each_other(repo, tmp_path, sim60, domain_factory):
     a = bringup(repo, tmp_path / 'a', domain_factory(), '--rate', 'max', '--ticks', '60', wait=False)
     b = bringup(repo, tmp_path / 'b', domain_factory(), '--rate', 'max', '--ticks', '60', wait=False)
@@ -357,9 +375,36 @@ def test_a_lost_agent_does_not_ground_the_swarm_at_max_rate(repo, tmp_path, doma
     cfg = load_config(repo / 'config' / 'paper.yaml')
     assert_flew_on_without(tmp_path / 'run', cfg, 4, 20, 60)
     for neighbour in (2, 6):        # N_4 = {2, 6} re-planned without it
-        assert 'neighbour uav4 silent for more than 1 s: lost' in (tmp_path / 'run' / 'logs' /
-                                                                   f'uav{neighbour}.log').read_text()
+        # bringup's news on /swarm/exits: at --rate max silence alone would take run.stall_timeout (30 s)
+        assert 'neighbour uav4 its process died (exit code 3): lost' in (tmp_path / 'run' / 'logs' /
+                                                                         f'uav{neighbour}.log').read_text()
     assert not live_children(str(tmp_path))
+
+
+def test_a_uav_or_the_world_stopped_at_max_rate_is_waited_for_and_the_run_is_the_simulators(repo, tmp_path, sim60,
+                                                                                           domain_factory):
+    # --rate max keeps no clock: a process that does not run for longer than run.neighbour_timeout (a
+    # loaded machine; SIGSTOP here) is slow, not dead. A clean clone on a slow day lost a live UAV so
+    # and flew 1.12 m off the simulator's run. UAV 3's 50 ms per solve stretches the 60 ticks to >= 3 s.
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60', '--inject-delay',
+                   '3:0.05', wait=False)
+    try:
+        wait_for_tick0(tag, proc, poll=0.02)
+        for node in ('uav5', 'world'):
+            victim = pid_of(tag, node)
+            os.kill(victim, signal.SIGSTOP)
+            time.sleep(1.6)                       # > run.neighbour_timeout, 1 s
+            os.kill(victim, signal.SIGCONT)
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0, stderr
+    assert_same_run(sim60, tmp_path / 'run')
+    from uav_dmpc.storage.records import read_node_counts
+    nodes, _ = read_node_counts(tmp_path / 'run')
+    last = max(int(r['tick']) for r in read_csv(tmp_path / 'run' / 'metrics.csv'))
+    assert last == 60 and not any(n.lost or n.stale_ticks or n.held_ticks for n in nodes.values()), nodes
 
 
 def test_an_agent_killed_in_real_time_does_not_ground_the_swarm(repo, tmp_path, domain_factory):
@@ -380,6 +425,8 @@ def test_an_agent_killed_in_real_time_does_not_ground_the_swarm(repo, tmp_path, 
     cfg = load_config(repo / 'config' / 'paper.yaml')
     assert_flew_on_without(tmp_path / 'run', cfg, 7, last + 1, 40)
     assert 'died with exit code -9' in stderr
+    logs = [p.read_text() for p in (tmp_path / 'run' / 'logs').glob('uav*.log')]   # bringup's news reached them
+    assert any('neighbour uav7 its process died (exit code -9): lost' in text for text in logs)
 
 
 def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):

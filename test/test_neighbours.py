@@ -91,11 +91,11 @@ def test_an_agent_takes_back_a_neighbour_that_rejoins_ahead_of_it(cfg, agent8):
     node.on_neighbour(6, plan_to_msg(plan_of(cfg, 6, 4), cfg.dt))
     lead(node, leader_msgs[5])                          # tick 5 needs 10's plan of tick 4: never comes
     assert node.next_tick == 5 and node.missing_plans(5) == [10]
-    end = time.monotonic() + cfg.neighbour_timeout + 0.2
-    while time.monotonic() < end:                           # the node's 0.1 s watch timer, as it runs
-        node.watch_neighbours()
-        time.sleep(0.1)
-    # silent 1 s: lost, tick 5 solved with 6 alone
+    node.watch_neighbours()
+    assert node.agent.neighbour_ids == (6, 10)              # --rate max: silent, it is only slow
+    node.neighbours.died(10, 'exit code -9')                # bringup's news (/swarm/exits)
+    node.watch_neighbours()
+    # its process died: lost, tick 5 solved with 6 alone
     assert node.agent.neighbour_ids == (6,) and node.next_tick == 6
     # 10 is heard again with its plan of tick 8, while this UAV waits to solve tick 6
     node.on_neighbour(10, plan_to_msg(plan_of(cfg, 10, 8), cfg.dt))
@@ -127,7 +127,7 @@ def test_an_agent_behind_the_clock_coasts_to_the_current_tick(cfg, repo):
             msgs.append(plan_to_msg(leader.plan(len(msgs)), cfg.dt, epoch))
             leader.advance()
         lead(node, msgs[0])                 # tick 0 arrives 10 ticks late (the agent was frozen)
-        assert node.coasted == set(range(10)) and node.next_tick == 10   # 0..9 flown, none solved
+        assert node.ticks.coasted == set(range(10)) and node.next_tick == 10   # 0..9 flown, none solved
         first = node.agent.previous
         lead(node, msgs[1])                 # the queue of old ticks: taken silently, not counted as drops
         assert node.drops.total == 0 and node.next_tick == 10

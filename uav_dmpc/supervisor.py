@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType
-from typing import IO, Any
+from typing import IO, Any, NoReturn
 
 import yaml
 
@@ -359,24 +359,64 @@ class Supervisor:
         self.respawned: dict[str, list[str]] = {}   # agent -> each death it was respawned after
         self.last_plans: dict[str, Any] = {}  # agent -> its last published plan (what a respawn goes on from)
         self.node: Any = None
+        self.exits: Any = None                # /swarm/exits: which agents' processes ended
+        self.announced: set[int] = set()      # pids of the dead children already announced
+        self.others: dict[tuple[int, str], Any] = {}   # (run id, node) -> the latest status of another run's node
+        self.claim: Any = None                # bringup's own /swarm/status publisher
+        self.started_ns = time.time_ns()
 
     def refuse_beside_another_run(self, node: Any) -> None:
-        """InputError if a run is live in this domain and namespace: the two would take each other's plans."""
+        """InputError if a run is live in this domain and namespace: the two would take each other's plans.
+
+        Each bringup says it is starting on /swarm/status (``claim``) before it looks: of two started in
+        the same second, the later one (by its stamp, then its run id) sees the other's claim and refuses;
+        ``check`` keeps looking until tick 0, for a claim discovered after this window.
+        """
         import rclpy
 
         from .ros import interface
         end = time.monotonic() + DISCOVERY_WINDOW
         while time.monotonic() < end:
-            if node.count_publishers(interface.STATUS.name) or node.count_publishers(interface.CONFIG.name):
-                domain = self.b.env.get('ROS_DOMAIN_ID', '0')
-                raise InputError(f'another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace '
-                                 f'{self.b.namespace}; start this one with --namespace NAME or --domain-id N')
+            if node.count_publishers(interface.CONFIG.name):
+                self.refuse()
             rclpy.spin_once(node, timeout_sec=0.02)
+            self.refuse_if_second()
+
+    def refuse_if_second(self) -> None:
+        """InputError if another run's node is up, or another bringup started before this one (its claim)."""
+        from uav_dmpc_msgs.msg import AgentStatus
+
+        from .ros.conversions import stamp_ns
+        for msg in self.others.values():
+            if msg.node_name != 'bringup' or (msg.state != AgentStatus.STATE_ERROR and
+                                              (stamp_ns(msg.header.stamp), msg.run_id) < (self.started_ns,
+                                                                                           self.b.run_id)):
+                self.refuse()
+
+    def refuse(self) -> NoReturn:
+        from uav_dmpc_msgs.msg import AgentStatus
+        if self.claim is not None:     # the other bringup need not wait for this one
+            self.publish_claim(AgentStatus.STATE_ERROR, 'refused: another run is live here')
+        domain = self.b.env.get('ROS_DOMAIN_ID', '0')
+        raise InputError(f'another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace '
+                         f'{self.b.namespace}; start this one with --namespace NAME or --domain-id N')
+
+    def publish_claim(self, state: int, message: str) -> None:
+        """This bringup's AgentStatus: its run (the id, stamped with bringup's start) is starting here."""
+        from builtin_interfaces.msg import Time
+
+        from uav_dmpc_msgs.msg import AgentStatus
+        stamp = Time(sec=self.started_ns // 10**9, nanosec=self.started_ns % 10**9)
+        msg = AgentStatus(run_id=self.b.run_id, node_name='bringup', state=state, message=message)
+        msg.header.stamp = stamp
+        self.claim.publish(msg)
 
     def on_status(self, msg: Any) -> None:
         from uav_dmpc_msgs.msg import AgentStatus
         if msg.run_id != self.b.run_id:
-            return          # another run's node (a replayed bag's status): not one of ours
+            # another run's node (a live run, a bringup starting beside this one, a replayed bag's status)
+            self.others[(int(msg.run_id), msg.node_name)] = msg
+            return
         if msg.state == AgentStatus.STATE_DONE:
             self.done.setdefault(msg.node_name, time.monotonic())
             self.reports[msg.node_name] = msg
@@ -459,6 +499,21 @@ class Supervisor:
                   f'(--on-agent-exit respawn); log {c.log_path}:\n{c.tail()}', file=sys.stderr)
         return left
 
+    def announce_exits(self, dead: list[Child]) -> None:
+        """Tell the run which agents' processes ended (/swarm/exits): its nodes lose them at once.
+
+        Without the news a node loses a UAV only once it is silent for the silence limit; at --rate max
+        that is run.stall_timeout, as a slow UAV must not be lost (core.liveness).
+        """
+        from uav_dmpc_msgs.msg import AgentStatus
+        for c in dead:
+            if not c.flies_agents or c.proc.pid in self.announced or self.exits is None:
+                continue
+            self.announced.add(c.proc.pid)
+            for name in c.nodes:
+                self.exits.publish(AgentStatus(run_id=self.b.run_id, node_name=name, uav_id=int(name[3:]),
+                                               state=AgentStatus.STATE_ERROR, message=f'exit code {c.poll()}'))
+
     def drain(self, seconds: float = 0.3) -> None:
         """Take the messages already on their way to bringup's node."""
         import rclpy
@@ -511,9 +566,13 @@ class Supervisor:
             print(f'uav_dmpc.bringup: {signal.Signals(self.b.stop_signal).name}: stopping {len(self.b.children)} '
                   f'processes', file=sys.stderr)
             return 128 + self.b.stop_signal
+        if self.b.only is None and self.timing.tick0 is None:
+            self.refuse_if_second()      # a bringup that started first, discovered only now
         self.excuse_exit_hangs()
         self.stop_stragglers()
-        dead = self.fly_on_without(self.respawn_dead(self.dead_children()))
+        died = self.dead_children()
+        self.announce_exits(died)
+        dead = self.fly_on_without(self.respawn_dead(died))
         if dead:
             self.progress.end()
             for c in dead:
@@ -549,12 +608,17 @@ class Supervisor:
                                  interface.STATUS.profile())
         node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,
                                  interface.METRICS.profile())
+        self.exits = node.create_publisher(interface.EXITS.msg_class, interface.EXITS.name, interface.EXITS.profile())
+        self.claim = node.create_publisher(interface.STATUS.msg_class, interface.STATUS.name,
+                                           interface.STATUS.profile())
+        from uav_dmpc_msgs.msg import AgentStatus
+        self.publish_claim(AgentStatus.STATE_STARTING, f'starting run {self.b.run_id:#x}')
         if self.b.ns.on_agent_exit == 'respawn':   # every topic but status, as counted in extra_subscribers
             for uav in self.b.cfg.ids:
                 topic = interface.trajectory(uav)
                 node.create_subscription(topic.msg_class, topic.name, functools.partial(self.on_plan, f'uav{uav}'),
                                          topic.profile())
-            counted = {interface.STATUS, interface.METRICS, interface.CONFIG,
+            counted = {interface.STATUS, interface.EXITS, interface.METRICS, interface.CONFIG,
                        *(interface.trajectory(uav) for uav in self.b.cfg.ids)}
             for topic in interface.run_topics(self.b.cfg.ids):
                 if topic not in counted:

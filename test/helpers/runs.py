@@ -65,13 +65,20 @@ def assert_same_run(a, b):
     tb = {(r['tick'], r['uav']): r for r in read_csv(b / 'trajectories.csv')}
     assert ta.keys() == tb.keys()
     worst = max(abs(ta[k][c] - tb[k][c]) for k in ta for c in STATE_COLUMNS)
-    assert worst <= 1e-9, worst          # m and m/s: the same run
+    assert worst <= 1e-9, divergence(ta, tb, b, worst)          # m and m/s: the same run
     assert all(ta[k]['status'] == tb[k]['status'] for k in ta)
     ma, mb = read_csv(a / 'metrics.csv'), read_csv(b / 'metrics.csv')
     assert [m['tick'] for m in ma] == [m['tick'] for m in mb]
     for x, y in zip(ma, mb, strict=True):
         for c in METRIC_COLUMNS:
             assert x[c] == y[c] or abs(x[c] - y[c]) <= 1e-9, (x['tick'], c, x[c], y[c])
+
+
+def divergence(ta, tb, folder, worst):
+    """What a failed equality says: how far, from which (tick, uav), and what the run's nodes counted."""
+    first = min(k for k in ta if max(abs(ta[k][c] - tb[k][c]) for c in STATE_COLUMNS) > 1e-9)
+    counts = (folder / 'nodes.csv').read_text() if (folder / 'nodes.csv').exists() else '(no nodes.csv)'
+    return f'{worst:.3g} m apart; first at (tick, uav) {first}; nodes.csv of {folder}:\n{counts}'
 
 
 def assert_bag_opens(path, min_ticks):

@@ -177,6 +177,7 @@ class SwarmConfig:
     ticks: int = 0                  # the run flies ticks 0..ticks
     deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
     neighbour_timeout: float = 1.0  # s: a UAV silent this long is lost; the others fly on without it
+    stall_timeout: float = 30.0     # s: --rate max: a UAV that did not die is waited for this long (core.liveness)
     catch_up: int = 2               # real time: an agent this many ticks behind the clock coasts to the current one
     odometry_max_age: float = 0.3   # s: older odometry is stale; the agent flies on its own prediction, flagged
     plant: PlantModel = PlantModel()
@@ -613,8 +614,8 @@ def _constraints(r: _Reader) -> Constraints:
 
 # Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
 SCHEMA: dict[str, Any] = {
-    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'catch_up': None,
-            'odometry_max_age': None},
+    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'stall_timeout': None,
+            'catch_up': None, 'odometry_max_age': None},
     'plant': {'model': None, 'drone': None, 'actuator_lag': None, 'seed': None,
               'disturbance': {'mean': None, 'std': None, 'correlation_time': None},
               'noise': {'position_std': None, 'velocity_std': None}},
@@ -693,6 +694,10 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     neighbour_timeout = r.number('run.neighbour_timeout', 1.0, positive=True)
     if neighbour_timeout < dt:
         r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
+    stall_timeout = r.number('run.stall_timeout', 30.0, positive=True)
+    if stall_timeout < neighbour_timeout:
+        r.fail('run.stall_timeout', f'must be at least run.neighbour_timeout ({neighbour_timeout} s), '
+                                    f'got {stall_timeout}')
     catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
     odometry_max_age = r.number('run.odometry_max_age', 0.3, positive=True)
     plant = _plant(r, dt)
@@ -706,7 +711,8 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
         solver=_solver(r, dt), constraints=_constraints(r),
         leader_initial_state=r.vector('leader.initial_state', 6),
         uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
-        neighbour_timeout=neighbour_timeout, catch_up=catch_up, odometry_max_age=odometry_max_age,
+        neighbour_timeout=neighbour_timeout, stall_timeout=stall_timeout, catch_up=catch_up,
+        odometry_max_age=odometry_max_age,
         plant=plant, scheme=_scheme(r), relay_weight=r.number('mpc.relay_weight', 1.0, positive=True),
         model=_model(r), estimation=_estimation(r, plant))
     _check_budget(r, cfg)

@@ -56,6 +56,7 @@ SCHEMA = {
     'ticks': ('int', 'the run flies ticks 0..ticks'),
     'deadline': ('float', 'real time: a plan is late after this fraction of dt'),
     'neighbour_timeout': ('float', 'seconds of silence after which a UAV is lost and flown without'),
+    'stall_timeout': ('float', '--rate max: seconds a UAV that did not die is waited for before it is lost'),
     'catch_up': ('int', 'real time: ticks behind the clock after which an agent coasts to the current tick'),
     'odometry_max_age': ('float', 's: older odometry is stale; the agent flies its own prediction, flagged'),
     'plant_model': ('str', 'the vehicles: ideal | lag | crazyflow'),
@@ -86,7 +87,7 @@ OPTIONAL = {'scheme': 'paper', 'relay_weight': 1.0, 'constraints': 'hard', 'slac
             # the prediction model, the estimation and the quadrotor came later: the dataclasses' own defaults
             'mpc_model': PredictionModel.kind, 'mpc_actuator_lag': PredictionModel.actuator_lag,
             **{f'estimation_{f.name}': f.default for f in dataclasses.fields(Estimation)},
-            'plant_drone': PlantModel.drone}
+            'plant_drone': PlantModel.drone, 'stall_timeout': SwarmConfig.stall_timeout}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -114,6 +115,7 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'estimation_velocity_walk': float(cfg.estimation.velocity_walk),
         'slack_l1_weight': float(cfg.constraints.l1_weight), 'slack_l2_weight': float(cfg.constraints.l2_weight),
         'ticks': int(cfg.ticks), 'deadline': float(cfg.deadline), 'neighbour_timeout': float(cfg.neighbour_timeout),
+        'stall_timeout': float(cfg.stall_timeout),
         'catch_up': int(cfg.catch_up), 'odometry_max_age': float(cfg.odometry_max_age),
         'plant_model': cfg.plant.model, 'plant_drone': cfg.plant.drone,
         'plant_actuator_lag': float(cfg.plant.actuator_lag),
@@ -168,6 +170,7 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
     tw = list(p['terminal_weight'])
     data = {
         'run': {'ticks': p['ticks'], 'deadline': p['deadline'], 'neighbour_timeout': p['neighbour_timeout'],
+                'stall_timeout': p.get('stall_timeout', OPTIONAL['stall_timeout']),
                 'catch_up': p['catch_up'], 'odometry_max_age': p['odometry_max_age']},
         'plant': {'model': p['plant_model'], 'drone': p.get('plant_drone', OPTIONAL['plant_drone']),
                   'actuator_lag': p['plant_actuator_lag'], 'seed': p['plant_seed'],

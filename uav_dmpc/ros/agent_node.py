@@ -17,18 +17,18 @@ import time
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
 
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.agent import TrackingAgent
 from ..core.controller import BUDGET_STATUS
 from ..core.errors import ConfigError
+from ..core.liveness import Liveness, silence_limit
 from ..core.neighbours import NeighbourBook
 from ..core.plan import OK, Plan
+from ..core.ticks import AgentTicks, Coast, LeaderPlan, Solve, TickClock
 from . import interface
-from .conversions import command_to_msg, msg_to_plan, plan_to_msg
-from .liveness import Liveness
+from .conversions import command_to_msg, msg_to_plan, plan_to_msg, stamp_ns, time_of
 from .swarm_node import RunCounts, SwarmNode, run_node
 
 RESPAWN_MATCHING = 5.0   # s a respawned agent waits for its peers to match it (~0.2 s here; more on a loaded host)
@@ -66,19 +66,18 @@ class AgentNode(SwarmNode):
             self.expect(self.cmd_pub, 1 + self.extra_subscribers)        # the world (and the recorder)
         self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), 1)
         self.stale_count = 0
-        self.waiting_since: float | None = None   # --rate max: since when tick next_tick waits for odometry
         self.expect(self.pub, len(nbrs) + 2 + self.extra_subscribers)   # neighbours, leader, metrics
         self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
         for j in nbrs:
             self.expect(self.subscribe(interface.trajectory(j), functools.partial(self.on_neighbour, j)), 1)
-        self.leader_plans: dict[int, tuple[Any, float, Time]] = {}   # tick -> (states, arrival, header stamp)
-        self.next_tick = 0
+        self.neighbours = Liveness(nbrs, silence_limit(cfg, self.rate))
+        # the tick rules (core.ticks): the leader's plans by tick, the deadline, the wait for odometry
+        self.ticks = AgentTicks(cfg.dt, cfg.ticks, self.rate, self.vehicles == 'world', cfg.deadline, cfg.catch_up,
+                                self.neighbours.timeout)
         self.late_count = 0
         self.deadline_timer: Any = None
         self.retry_timer: Any = None            # respawned: try again while the peers match it
-        self.neighbours = Liveness(nbrs, cfg.neighbour_timeout)
         self.rejoining: set[int] = set()   # back, but ahead of this UAV: flown with from the tick after its plan
-        self.coasted: set[int] = set()     # ticks flown on the previous plan, not solved (behind the clock)
         self.drop_rate = float(self.get_parameter('debug_drop_rate').value)
         if not 0.0 <= self.drop_rate < 1.0:
             raise ConfigError('parameter debug_drop_rate', 'debug_drop_rate',
@@ -91,6 +90,7 @@ class AgentNode(SwarmNode):
         resume_tick = int(self.get_parameter('resume_tick').value)
         if resume_tick >= 0:
             self.resume(resume_tick, list(self.get_parameter('resume_plan').value))
+        self.watch_exits(self.neighbours, self.watch_neighbours)
         self.create_timer(0.1, self.watch_neighbours)
         self.start_heartbeat()
 
@@ -103,7 +103,7 @@ class AgentNode(SwarmNode):
                               f'(x(0..{n}) then u(0..{n - 1})) of a tick in 0..{self.cfg.ticks}')
         plan = Plan(self.uav_id, tick, data[:(n + 1) * 6].reshape(n + 1, 6), data[(n + 1) * 6:].reshape(n, 3))
         self.agent.resume(plan)
-        self.next_tick = self.last_tick = tick + 1
+        self.ticks.next_tick = self.last_tick = tick + 1
         nbrs = self.agent.neighbour_ids
         self.agent.fly_with(())
         for j in nbrs:
@@ -119,14 +119,19 @@ class AgentNode(SwarmNode):
             self.get_logger().warning('debug_hang_on_exit: hanging after the last tick as asked')
             time.sleep(3600)
 
+    @property
+    def next_tick(self) -> int:
+        return self.ticks.next_tick
+
     def on_leader(self, msg: Any) -> None:
-        coasted = msg.tick in self.coasted
-        taken = msg.tick in self.leader_plans or (msg.tick < self.next_tick and not coasted)
+        coasted = msg.tick in self.ticks.coasted
+        taken = msg.tick in self.ticks.leader or (msg.tick < self.next_tick and not coasted)
         window = self.leader_window or self.ticks_around(self.next_tick)
         if not self.plan_ok(msg, 0, window, duplicate=taken) or coasted:
             return
         self.leader_window = None
-        self.leader_plans[msg.tick] = (msg_to_plan(msg).states, time.monotonic(), msg.header.stamp)
+        self.ticks.leader_plan(int(msg.tick), LeaderPlan(msg_to_plan(msg).states, time.monotonic(),
+                                                         stamp_ns(msg.header.stamp)))
         self.try_solve()
 
     def on_odometry(self, msg: Any) -> None:
@@ -140,7 +145,7 @@ class AgentNode(SwarmNode):
         vehicle's nearest report is flown to the tick's time (core.odometry); with neither,
         the agent's own prediction x*(1|k-1) is flown and flagged stale.
         """
-        t = self.epoch_ns() + k * round(self.cfg.dt * 1e9)
+        t = self.clock().stamp_ns(k)
         exact = self.odometry.exact(t)
         if exact is not None:
             return exact, 'odometry'
@@ -193,67 +198,37 @@ class AgentNode(SwarmNode):
         for j in silent:
             self.agent.drop_neighbour(j)
             self.book.forget(j)
-            self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} silent for more than '
-                                      f'{self.cfg.neighbour_timeout:g} s: lost, re-planning with '
-                                      f'{list(self.agent.neighbour_ids)}')
-        if silent or self.waiting_since is not None:
+            self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} {self.neighbours.why(j)}: lost, '
+                                      f're-planning with {list(self.agent.neighbour_ids)}')
+        if silent or self.ticks.waiting_since is not None:
             self.try_solve()
 
     def try_solve(self, deadline_passed: bool = False) -> None:
+        """Do what the tick rules say now (core.ticks): coast, solve, or arm the deadline and wait."""
         if self.matching_until is not None:
             if not self.matched() and time.monotonic() < self.matching_until:
                 if self.retry_timer is None:
                     self.retry_timer = self.create_timer(0.02, self.retry_once)
                 return
             self.matching_until = None
-        while not self.finished and self.leader_plans:
-            if self.next_tick not in self.leader_plans:
-                first = min(self.leader_plans)
-                if first < self.next_tick:
-                    return
-                # the leader is past tick k: this agent was respawned, or the leader itself skipped
-                self.coast_to(first, f'the leader is at tick {first}')
-                deadline_passed = False
-            newest = max(self.leader_plans)
-            if newest - self.next_tick >= self.cfg.catch_up:
-                # the leader flew on without this agent (lost, respawned): its old ticks are past for everyone;
-                # solving them one by one would keep it behind (and its vehicle off its commands) for as many ticks
-                self.coast_to(newest, f'the leader is already at tick {newest}')
-                deadline_passed = False
-            world = self.world_tick()
-            if world > self.next_tick:
-                # the world flew the vehicle past tick k without this agent (it was lost, or respawned)
-                self.coast_to(min(world, self.cfg.ticks), f'the world has flown its vehicle to tick {world}')
-                deadline_passed = False
-                if self.next_tick not in self.leader_plans:
-                    return
-            if self.rate == 'realtime' and self.catch_up():
-                deadline_passed = False     # that deadline was an old tick's
-                if self.next_tick not in self.leader_plans:
-                    return
-            k = self.next_tick
-            self.take_back(k)
-            missing = self.missing_plans(k)
-            give_up = deadline_passed or self.odometry_overdue(k)
-            state = self.own_state(k, give_up)
-            if (missing or state is None) and not deadline_passed:
-                if self.rate == 'realtime' and self.deadline_timer is None:
-                    arrived = self.leader_plans[k][1]
-                    wait = max(0.0, arrived + self.cfg.deadline * self.cfg.dt - time.monotonic())
-                    self.deadline_timer = self.create_timer(wait, self.on_deadline)
+        for step in self.ticks.steps(time.monotonic, time.time_ns, deadline_passed, self):
+            if self.finished:
                 return
-            assert state is not None
-            self.solve(k, *state)
-            deadline_passed = False
+            if isinstance(step, Coast):
+                self.coast_to(step.to, step.why)
+            elif isinstance(step, Solve):
+                state = self.own_state(step.tick, step.give_up)
+                assert state is not None     # the rules solve a lockstep tick without odometry only on giving up
+                self.solve(step.tick, *state)
+            elif step.deadline is not None and self.deadline_timer is None:
+                self.deadline_timer = self.create_timer(max(0.0, step.deadline - time.monotonic()), self.on_deadline)
 
-    def odometry_overdue(self, k: int) -> bool:
-        """--rate max: the world's odometry of tick k has been waited for run.neighbour_timeout."""
-        if self.rate != 'max' or self.odometry.exact(self.epoch_ns() + k * round(self.cfg.dt * 1e9)) is not None:
-            self.waiting_since = None
-            return False
-        if self.waiting_since is None:
-            self.waiting_since = time.monotonic()
-        return time.monotonic() - self.waiting_since > self.cfg.neighbour_timeout
+    # the TickView of core.ticks
+    def has_odometry(self, tick: int) -> bool:
+        return self.odometry.exact(self.clock().stamp_ns(tick)) is not None
+
+    def missing(self, tick: int) -> list[int]:
+        return self.missing_plans(tick)
 
     def retry_once(self) -> None:
         if self.retry_timer is not None:     # one-shot
@@ -263,23 +238,16 @@ class AgentNode(SwarmNode):
 
     def world_tick(self) -> int:
         """The newest tick the built-in world has reported this vehicle at (-1 if none or not the world)."""
-        if self.vehicles != 'world' or not self.odometry or not self.leader_plans:
+        if self.vehicles != 'world' or not self.odometry or not self.ticks.leader:
             return -1
-        return self.odometry.newest_tick(self.epoch_ns(), round(self.cfg.dt * 1e9))
+        clock = self.clock()
+        return self.odometry.newest_tick(clock.epoch_ns, clock.period_ns)
 
-    def catch_up(self) -> bool:
-        """Tick k is ``run.catch_up`` ticks or more behind the clock: coast to the current tick (True)."""
-        k = self.next_tick
-        behind = (time.time_ns() - self.epoch_ns()) // round(self.cfg.dt * 1e9) - k
-        if behind < self.cfg.catch_up:
-            return False
-        self.coast_to(min(k + behind, self.cfg.ticks), f'{behind} ticks behind the clock')
-        return True
-
-    def epoch_ns(self) -> int:
-        """The run's tick-0 time, from the leader's stamps (tick k at epoch + k dt)."""
-        k, (_, _, stamp) = next(iter(self.leader_plans.items()))
-        return stamp.sec * 1_000_000_000 + stamp.nanosec - k * round(self.cfg.dt * 1e9)
+    def clock(self) -> TickClock:
+        """The run's tick clock, from the leader's stamps (tick k at epoch + k dt)."""
+        clock = self.ticks.clock
+        assert clock is not None, 'no leader plan yet'
+        return clock
 
     def coast_to(self, current: int, why: str) -> None:
         """Fly ticks next_tick..current-1 on the previous plan and publish them as such; solve current next."""
@@ -287,14 +255,12 @@ class AgentNode(SwarmNode):
         if self.deadline_timer is not None:
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
-        epoch_ns = self.epoch_ns()
+        epoch_ns = self.clock().epoch_ns
         for t in range(k, current):
             self.pub.publish(plan_to_msg(self.agent.coast(t), self.cfg.dt, epoch_ns, self.run_id))
             self.agent.advance()
-            self.coasted.add(t)
-            self.leader_plans.pop(t, None)
+        self.ticks.coasted_to(current)
         self.book.forget_before(current)
-        self.next_tick = current
         self.last_tick = current - 1
         flown = f'tick {k}' if current == k + 1 else f'ticks {k}..{current - 1}'
         self.get_logger().warning(f'tick {k}: {why}: flew {flown} on the previous plan, solving tick {current}')
@@ -305,7 +271,6 @@ class AgentNode(SwarmNode):
         self.try_solve(deadline_passed=True)
 
     def solve(self, k: int, state: Any, source: str) -> None:
-        self.waiting_since = None
         if self.deadline_timer is not None:
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
@@ -329,10 +294,17 @@ class AgentNode(SwarmNode):
                                       f'flying its own prediction x*(1|k-1) ({self.stale_count} stale so far)',
                                       throttle_duration_sec=2.0)
         else:
+            if source == 'estimated' and self.vehicles == 'world':
+                # the lockstep world's odometry of this tick never came: an older report flown on is a fallback
+                self.stale_count += 1
+                self.get_logger().warning(f'tick {k}: no odometry of this tick from the world after '
+                                          f'{self.neighbours.timeout:g} s: flying its last report to the tick '
+                                          f'({self.stale_count} stale so far)', throttle_duration_sec=2.0)
             self.agent.observe(state)
         if self.delay:
             time.sleep(self.delay)
-        leader_states, _, stamp = self.leader_plans.pop(k)
+        leader = self.ticks.solved(k)
+        leader_states, stamp = leader.states, time_of(leader.stamp_ns)
         heard = [self.book.leader_estimate(j, k) for j in self.agent.neighbour_ids]   # relay scheme only
         # real time: every solve fits mpc.solver.time_budget; --rate max leaves the result to the numbers alone
         budget = self.cfg.solver.time_budget if self.rate == 'realtime' else None
@@ -347,16 +319,16 @@ class AgentNode(SwarmNode):
         self.agent.advance()
         self.book.forget_before(k)
         self.last_tick = k
-        self.next_tick = k + 1
         if k >= self.cfg.ticks:
             injected = f'{self.injected_drops} neighbour plans lost to --drop-rate' if self.drop_rng else ''
-            coasted = f'{len(self.coasted)} ticks flown on the previous plan, unsolved' if self.coasted else ''
+            n = len(self.ticks.coasted)
+            coasted = f'{n} ticks flown on the previous plan, unsolved' if n else ''
             stale = f'{self.stale_count} ticks on stale odometry' if self.stale_count else ''
             self.finish('; '.join(filter(None, (f'{k + 1} ticks, {plan.fallback_count} fallbacks, {self.late_count} '
                                                 f'late plans', coasted, stale, self.neighbours.summary(),
                                                 injected))), [self.pub, self.cmd_pub],
                         RunCounts(fallbacks=plan.fallback_count, late_plans=self.late_count,
-                                  stale_ticks=self.stale_count, coasted_ticks=len(self.coasted),
+                                  stale_ticks=self.stale_count, coasted_ticks=n,
                                   injected_drops=self.injected_drops, lost=dict(self.neighbours.lost)))
 
 

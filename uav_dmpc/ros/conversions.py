@@ -23,13 +23,18 @@ from ..core.parameters import config_from_text, config_text
 from ..core.plan import STATUS_CODES, STATUS_NAMES, Plan
 from ..core.plant import Attitude, read_report
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
+from ..core.ticks import TickClock
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
 
 
 def tick_stamp(tick: int, dt: float, epoch_ns: int = 0) -> Time:
     """The header stamp of tick k: the run's epoch + k dt (deterministic, not the wall clock)."""
-    ns = int(epoch_ns) + int(round(tick * dt * 1e9))
+    return time_of(TickClock(dt, int(epoch_ns)).stamp_ns(tick))
+
+
+def time_of(ns: int) -> Time:
+    """A header stamp of ``ns`` nanoseconds."""
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 

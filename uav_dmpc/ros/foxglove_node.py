@@ -35,13 +35,13 @@ class FoxgloveNode(SwarmNode):
         vehicle = set(interface.vehicle_topics(self.cfg.ids))
         self.metrics_topic = self.resolve_topic_name(interface.METRICS.name)
         self.plan_topics = {self.resolve_topic_name(interface.trajectory(i).name): i for i in (0, *self.cfg.ids)}
-        self.status_topic = self.resolve_topic_name(interface.STATUS.name)
+        self.status_topics = {self.resolve_topic_name(t.name) for t in (interface.STATUS, interface.EXITS)}
         self.shown: set[tuple[str, int]] = set()     # (plan topic, tick) already relayed
         for topic in topics:
             name = self.resolve_topic_name(topic.name)
             self.relay.channel(name, topic.type_name)      # advertised now: a viewer sees every topic at once
             sub = self.subscribe(topic, self._callback(name, topic.type_name), raw=True)
-            if topic is not interface.STATUS and topic not in vehicle:
+            if topic not in interface.UNAWAITED and topic not in vehicle:
                 self.expect(sub, 1)
         self.start_heartbeat()
 
@@ -50,7 +50,7 @@ class FoxgloveNode(SwarmNode):
         if topic in self.plan_topics:
             msg = self.decode(topic, PredictedTrajectory, data)
             return msg is not None and self.first_of_run(topic, self.plan_topics[topic], msg, self.shown)
-        if topic == self.status_topic:
+        if topic in self.status_topics:
             msg = self.decode(topic, AgentStatus, data)
             return msg is not None and self.of_this_run(msg, topic)
         if topic == self.metrics_topic:

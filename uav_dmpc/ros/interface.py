@@ -13,6 +13,7 @@ the default namespace / gives the names below).
 | /swarm/markers                | visualization_msgs/msg/MarkerArray    | reliable, volatile, depth 100 |
 | /swarm/status                 | uav_dmpc_msgs/msg/AgentStatus         | reliable, transient local, 20 |
 | /swarm/config                 | std_msgs/msg/String                   | reliable, transient local, 1  |
+| /swarm/exits                  | uav_dmpc_msgs/msg/AgentStatus         | reliable, volatile, depth 20  |
 | /uav{i}/odom                  | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
 | /uav{i}/cmd_accel (i >= 1)    | geometry_msgs/msg/AccelStamped        | reliable, volatile, depth 100 |
 | /uav{i}/ground_truth          | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
@@ -70,6 +71,9 @@ TICK_QOS = TopicQos(depth=100, latched=False)
 STATUS_QOS = TopicQos(depth=20, latched=True)
 # /swarm/config: latched, one message, so a late subscriber still gets what is flown.
 CONFIG_QOS = TopicQos(depth=1, latched=True)
+# /swarm/exits: a supervisor's news that a node's process ended (STATE_ERROR, the node's name and
+# UAV): volatile, news of the moment; a node that missed it waits out the silence limit instead.
+EXITS_QOS = TopicQos(depth=20, latched=False)
 
 
 @dataclass(frozen=True)
@@ -99,7 +103,10 @@ STATUS = Topic('swarm/status', STATUS_TYPE, STATUS_QOS, per_tick=False)
 METRICS = Topic('swarm/metrics', METRICS_TYPE, TICK_QOS, per_tick=True)
 MARKERS = Topic('swarm/markers', MARKERS_TYPE, TICK_QOS, per_tick=True)
 CONFIG = Topic('swarm/config', CONFIG_TYPE, CONFIG_QOS, per_tick=False)
-SWARM_TOPICS = (METRICS, MARKERS, STATUS, CONFIG)
+EXITS = Topic('swarm/exits', STATUS_TYPE, EXITS_QOS, per_tick=False)
+SWARM_TOPICS = (METRICS, MARKERS, STATUS, CONFIG, EXITS)
+# published by whoever is up (each node its status, a supervisor the exits): nothing to wait for before tick 0
+UNAWAITED = (STATUS, EXITS)
 
 
 def trajectory(uav_id: int) -> Topic:

@@ -17,9 +17,10 @@ import numpy as np
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.leader import Leader
+from ..core.liveness import Liveness, silence_limit
+from ..core.ticks import TickClock
 from . import interface
 from .conversions import config_to_msg, plan_to_msg
-from .liveness import Liveness
 from .swarm_node import RunCounts, SwarmNode, run_node
 
 
@@ -38,12 +39,13 @@ class LeaderNode(SwarmNode):
             self.expect(self.subscribe(interface.odometry(0), self.on_odometry), 1)
         self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
         self.newest = -1                           # the newest tick any agent sent a plan of
-        self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)   # the tick barrier stops waiting for lost ones
+        self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))   # the tick barrier stops waiting for lost ones
         for u in cfg.uavs:
             self.expect(self.subscribe(interface.trajectory(u.id), functools.partial(self.on_plan, u.id)), 1)
         self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
         self.ready_nodes: set[str] = set()
         self.subscribe(interface.STATUS, self.on_status)
+        self.watch_exits(self.agents, self.watch_agents)
         self.next_tick = 0
         self.t0: float | None = None
         self.last_publish = 0.0
@@ -59,7 +61,7 @@ class LeaderNode(SwarmNode):
 
     def track(self, k: int) -> None:
         """External target: x_r(k) from its odometry at the tick's time; the horizon is then eq. (1) at u = 0."""
-        guess = self.odometry.estimate(self.epoch_ns + k * round(self.cfg.dt * 1e9), np.zeros(3))
+        guess = self.odometry.estimate(TickClock(self.cfg.dt, self.epoch_ns).stamp_ns(k), np.zeros(3))
         if guess is not None:
             self.leader.state = guess[0]
             return
@@ -98,8 +100,8 @@ class LeaderNode(SwarmNode):
             return
         behind = [i for i in self.agents.alive() if i not in self.received[self.newest]]   # who has not sent it
         for i in self.agents.newly_lost(time.monotonic(), behind, self.newest):
-            self.get_logger().warning(f'tick {self.next_tick - 1}: uav{i} silent for more than '
-                                      f'{self.cfg.neighbour_timeout:g} s: lost, the ticks go on without it')
+            self.get_logger().warning(f'tick {self.next_tick - 1}: uav{i} {self.agents.why(i)}: lost, '
+                                      f'the ticks go on without it')
 
     def on_timer(self) -> None:
         if self.t0 is None:

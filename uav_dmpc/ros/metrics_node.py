@@ -20,13 +20,14 @@ from std_msgs.msg import Header
 
 from uav_dmpc_msgs.msg import AgentStatus
 
+from ..core.liveness import Liveness, silence_limit
 from ..core.metrics import SwarmEvaluator
 from ..core.plan import Plan
 from ..core.records import RunRecord
+from ..core.ticks import TickClock
 from ..storage.records import write_events, write_record
 from . import interface
 from .conversions import metrics_to_msg, msg_to_plan, odometry_to_state, stamp_ns
-from .liveness import Liveness
 from .markers import swarm_markers
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import TICK_WINDOW, DropKind, Problem
@@ -58,7 +59,8 @@ class MetricsNode(SwarmNode):
         self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1
         # a tick is scored once every live UAV's plan is in; a UAV silent for neighbour_timeout is lost
-        self.uavs = Liveness((0, *cfg.ids), cfg.neighbour_timeout)
+        self.uavs = Liveness((0, *cfg.ids), silence_limit(cfg, self.rate))
+        self.watch_exits(self.uavs, self.watch_uavs)
         self.create_timer(0.1, self.watch_uavs)
         self.start_heartbeat()
 
@@ -71,7 +73,7 @@ class MetricsNode(SwarmNode):
             return
         self.taken.add((int(msg.tick), uav_id))
         if uav_id == 0 and self.epoch_ns is None:
-            self.epoch_ns = stamp_ns(msg.header.stamp) - round(int(msg.tick) * self.cfg.dt * 1e9)
+            self.epoch_ns = TickClock.from_stamp(self.cfg.dt, int(msg.tick), stamp_ns(msg.header.stamp)).epoch_ns
             for held in self.early:
                 self.on_truth(*held)
             self.early.clear()
@@ -93,7 +95,7 @@ class MetricsNode(SwarmNode):
             self.early.append((uav_id, msg))
             return
         sender = self.resolve_topic_name(interface.ground_truth(uav_id).name)
-        offset = (stamp_ns(msg.header.stamp) - self.epoch_ns) / (self.cfg.dt * 1e9)
+        offset = TickClock(self.cfg.dt, self.epoch_ns).offset(stamp_ns(msg.header.stamp))
         tick = round(offset)
         if abs(offset - tick) > 1e-6 or not 0 <= tick <= self.cfg.ticks:
             self.drop(sender, Problem(DropKind.STAMP,
@@ -115,8 +117,8 @@ class MetricsNode(SwarmNode):
         oldest = min(self.pending)                    # the tick to score next: who has not sent it is behind
         behind = [i for i in self.uavs.alive() if i not in self.pending[oldest]]
         for i in self.uavs.newly_lost(time.monotonic(), behind, oldest):
-            self.get_logger().warning(f'tick {self.scored + 1}: uav{i} silent for more than '
-                                      f'{self.cfg.neighbour_timeout:g} s: lost, scoring the UAVs alive')
+            self.get_logger().warning(f'tick {self.scored + 1}: uav{i} {self.uavs.why(i)}: lost, '
+                                      f'scoring the UAVs alive')
             self.score_ready()
 
     def score_ready(self) -> None:
@@ -161,9 +163,7 @@ class MetricsNode(SwarmNode):
     def on_exit(self) -> None:
         if self.out_dir:
             write_record(self.record, self.out_dir)
-            detail = {'lost': f'behind and silent for more than {self.cfg.neighbour_timeout:g} s',
-                      'rejoined': 'its plans arrive again'}
-            write_events([(tick, uav, what, detail[what]) for tick, uav, what in self.uavs.events], self.out_dir)
+            write_events(self.uavs.events, self.out_dir)
 
 
 def main(args: list[str] | None = None) -> int:

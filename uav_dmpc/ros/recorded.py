@@ -15,6 +15,7 @@ from ..core.errors import BagError, InputError
 from ..core.metrics import MetricsValue, SwarmEvaluator
 from ..core.plan import Plan
 from ..core.records import RunRecord
+from ..core.ticks import TickClock
 from ..storage.bag import deserialize, is_bag, read_bag
 from ..storage.runs import Run, load_folder
 from . import interface
@@ -40,7 +41,7 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
             p = msg_to_plan(m)
             plans_by_tick.setdefault(p.tick, {})[p.uav_id] = p
             if p.uav_id == 0 and epoch_ns is None:
-                epoch_ns = stamp_ns(m.header.stamp) - round(p.tick * m.dt * 1e9)
+                epoch_ns = TickClock.from_stamp(m.dt, p.tick, stamp_ns(m.header.stamp)).epoch_ns
         elif msgtype == interface.ODOMETRY_TYPE and topic.endswith('/ground_truth'):
             m = deserialize(raw, msgtype)
             uav = int(topic.rsplit('/', 2)[-2][3:])
@@ -53,7 +54,7 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
     truth: dict[tuple[int, int], np.ndarray] = {}
     if epoch_ns is not None:
         for uav, stamp, x in truths:
-            truth[(round((stamp - epoch_ns) / (config.dt * 1e9)), uav)] = x
+            truth[(round(TickClock(config.dt, epoch_ns).offset(stamp)), uav)] = x
     evaluator = SwarmEvaluator(config)
     record = RunRecord(config.dt)
     for tick in sorted(plans_by_tick):

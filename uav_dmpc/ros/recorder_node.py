@@ -21,6 +21,7 @@ from visualization_msgs.msg import MarkerArray
 from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
 
 from ..core.errors import ConfigError
+from ..core.ticks import TickClock
 from ..storage.bag import BagWriter
 from . import interface
 from .conversions import config_to_msg
@@ -51,6 +52,7 @@ class RecorderNode(SwarmNode):
             self.held: list[tuple[str, bytes]] = []    # markers that came before it: (topic, data)
             self.config_text = config_to_msg(self.cfg).data
             self.classes = {full[interface.METRICS.name]: SwarmMetrics, full[interface.STATUS.name]: AgentStatus,
+                            full[interface.EXITS.name]: AgentStatus,
                             full[interface.MARKERS.name]: MarkerArray, full[interface.CONFIG.name]: String}
             vehicle_topics = interface.vehicle_topics(self.cfg.ids)
             for t in vehicle_topics:
@@ -59,7 +61,7 @@ class RecorderNode(SwarmNode):
             for topic in run_topics:
                 sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
                 # the vehicles may be external and start at any time: their topics are recorded, not waited for
-                if topic is not interface.STATUS and topic not in vehicle_topics:
+                if topic not in interface.UNAWAITED and topic not in vehicle_topics:
                     self.expect(sub, 1)
             self.start_heartbeat()
         except BaseException:
@@ -78,7 +80,7 @@ class RecorderNode(SwarmNode):
             if not self.first_of_run(topic, self.plan_topics[topic], msg, self.taken):
                 return False
             if topic == self.leader_topic and self.epoch_ns is None:
-                self.epoch_ns = _ns(msg.header.stamp) - int(round(msg.tick * self.cfg.dt * 1e9))
+                self.epoch_ns = TickClock.from_stamp(self.cfg.dt, int(msg.tick), _ns(msg.header.stamp)).epoch_ns
             return True
         if cls is String:
             if msg.data != self.config_text or self.writer.counts[topic]:
@@ -98,7 +100,7 @@ class RecorderNode(SwarmNode):
     def marker_of_this_run(self, topic: str, msg: MarkerArray) -> bool:
         if not msg.markers:
             return True
-        tick = (_ns(msg.markers[0].header.stamp) - (self.epoch_ns or 0)) / (self.cfg.dt * 1e9)
+        tick = TickClock(self.cfg.dt, self.epoch_ns or 0).offset(_ns(msg.markers[0].header.stamp))
         if abs(tick - round(tick)) > 1e-6 or not 0 <= round(tick) <= self.cfg.ticks:
             self.drop(topic, Problem(DropKind.STAMP, 'markers not stamped with a tick of this run'))
             return False
@@ -106,7 +108,7 @@ class RecorderNode(SwarmNode):
 
     def in_this_run(self, topic: str, stamp: Any) -> bool:
         """Odometry and commands have no run id: they must be stamped between this recorder's start and the end."""
-        end = (self.epoch_ns or 0) + round((self.cfg.ticks + 5) * self.cfg.dt * 1e9)
+        end = TickClock(self.cfg.dt, self.epoch_ns or 0).stamp_ns(self.cfg.ticks + 5)
         if not self.started_ns - 1_000_000_000 <= _ns(stamp) <= end:
             self.drop(topic, Problem(DropKind.STAMP, 'odometry or command not stamped within this run'))
             return False

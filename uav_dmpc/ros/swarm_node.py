@@ -28,6 +28,7 @@ from uav_dmpc_msgs.msg import AgentStatus, DropCount
 
 from ..core.config import load_config
 from ..core.errors import ConfigError, UavDmpcError
+from ..core.liveness import Liveness
 from ..core.odometry import OdometryBuffer
 from ..core.parameters import SCHEMA, from_parameters
 from ..storage.share import find_config
@@ -157,6 +158,21 @@ class SwarmNode(Node):
         if problem:
             self.drop(sender, problem)
         return problem is None
+
+    def watch_exits(self, liveness: Liveness, then: Callable[[], None]) -> None:
+        """A supervisor's news that a UAV's process ended (/swarm/exits) into ``liveness``; ``then`` looks again."""
+        topic = self.resolve_topic_name(interface.EXITS.name)
+
+        def on_exit_news(msg: AgentStatus) -> None:
+            if not self.of_this_run(msg, topic) or msg.state != AgentStatus.STATE_ERROR:
+                return
+            uav = int(msg.uav_id)
+            if uav in liveness.ids and uav not in liveness.lost:
+                self.get_logger().info(f'{msg.node_name}: {msg.message} (its supervisor)')
+                liveness.died(uav, msg.message)
+                then()
+
+        self.subscribe(interface.EXITS, on_exit_news)
 
     def drop(self, sender: str, problem: Problem) -> None:
         self.drops.add(sender, problem.kind)

@@ -27,10 +27,11 @@ import numpy as np
 
 from ..core.config import PlantModel
 from ..core.fleet import fleet
+from ..core.liveness import Liveness, silence_limit
 from ..core.plant import Vehicle
+from ..core.ticks import TickClock
 from . import interface
 from .conversions import msg_to_command, msg_to_plan, report_to_odometry, stamp_ns, state_to_odometry, tick_stamp
-from .liveness import Liveness
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
 
@@ -59,7 +60,8 @@ class WorldNode(SwarmNode):
         self.held = {i: np.zeros(3) for i in cfg.ids}      # each vehicle's last command
         self.epoch_ns: int | None = None
         self.stepped = -1                                   # the last tick published
-        self.agents = Liveness(cfg.ids, cfg.neighbour_timeout)
+        self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))
+        self.watch_exits(self.agents, self.advance)
         self.held_ticks = 0                                 # vehicle-ticks flown on a held command
         self.late_commands = 0                              # of those, commands that came after their tick
         self.create_timer(0.05, self.advance)
@@ -71,7 +73,7 @@ class WorldNode(SwarmNode):
             return
         k = int(msg.tick)
         if self.epoch_ns is None:
-            self.epoch_ns = stamp_ns(msg.header.stamp) - round(k * self.cfg.dt * 1e9)
+            self.epoch_ns = TickClock.from_stamp(self.cfg.dt, k, stamp_ns(msg.header.stamp)).epoch_ns
         self.leader_inputs[k] = msg_to_plan(msg).inputs[0]
         self.advance()
 
@@ -81,7 +83,7 @@ class WorldNode(SwarmNode):
         if self.epoch_ns is None:
             self.drop(sender, Problem(DropKind.TICK, 'a command before tick 0'))
             return
-        offset = (stamp_ns(msg.header.stamp) - self.epoch_ns) / (self.cfg.dt * 1e9)
+        offset = TickClock(self.cfg.dt, self.epoch_ns).offset(stamp_ns(msg.header.stamp))
         k = round(offset)
         if abs(offset - k) > 1e-6 or not self.stepped - 1 <= k <= self.cfg.ticks:
             self.drop(sender, Problem(DropKind.STAMP,
@@ -119,8 +121,8 @@ class WorldNode(SwarmNode):
             return
         missing = [i for i in self.agents.alive() if i not in self.commands.get(self.stepped, {})]
         for i in self.agents.newly_lost(time.monotonic(), missing, self.stepped):
-            self.get_logger().warning(f'tick {self.stepped}: uav{i} sent no command for more than '
-                                      f'{self.cfg.neighbour_timeout:g} s: it flies on at zero acceleration')
+            self.get_logger().warning(f'tick {self.stepped}: uav{i} sent no command, {self.agents.why(i)}: '
+                                      f'it flies on at zero acceleration')
 
     def advance(self) -> None:
         """Publish every tick the leader has started whose commands are in (or not waited for)."""

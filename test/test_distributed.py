@@ -107,6 +107,30 @@ def test_two_runs_on_different_domains_do_not_see_each_other(repo, tmp_path, sim
     assert_same_run(sim60, tmp_path / 'b')
 
 
+def test_with_use_sim_time_a_real_time_run_follows_the_published_clock(repo, tmp_path, domain_factory):
+    # issue 18 item 1: the nodes take time from their clock, so a simulated clock (/clock, here 2x
+    # wall time from t = 1000 s) sets the ticks' pace, their stamps, the deadlines and the catch-up rule
+    domain = domain_factory()
+    clock = start_helper([sys.executable, str(Path(__file__).resolve().parent / 'helpers' / 'clock.py'), '1000', '2'],
+                         'PUBLISHING', dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    try:
+        code, _, stderr = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', '--use-sim-time')
+    finally:
+        reap(clock)
+    assert code == 0, stderr
+    from uav_dmpc.storage.bag import deserialize, read_bag
+    from uav_dmpc.storage.records import read_node_counts
+    plans = read_bag(tmp_path / 'run-bag', {'/uav0/predicted_trajectory'})
+    leader = [(t, deserialize(raw, m)) for _, m, t, raw in plans]
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in leader]
+    assert len(leader) == 41 and 1000 < stamps[0] < 1000 + 2 * 120      # ROS time, not the wall clock (~1.8e9 s)
+    assert stamps[-1] - stamps[0] == pytest.approx(40 * 0.2, abs=1e-6)
+    wall = (leader[-1][0] - leader[0][0]) * 1e-9                       # when the recorder received them
+    assert 8.0 / wall > 1.4, wall                                      # 8 s of ROS time in about 4 s of wall time
+    nodes, _ = read_node_counts(tmp_path / 'run')
+    assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) == 41 and nodes['recorder'].dropped == 0
+
+
 def test_late_plan_is_extrapolated_and_flagged_in_real_time(repo, tmp_path, domain_factory):
     # UAV 3 needs 350 ms per solve: its tick k-1 plan misses the 0.5 dt deadline of tick k at its
     # neighbours 1 and 5, who extrapolate it with eq. (8) and say so; the run still completes

@@ -30,6 +30,9 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_lambda(ap)
     add_scheme(ap)
     add_engage(ap)
+    ap.add_argument('--use-sim-time', action='store_true',
+                    help='every node takes its time from /clock (ROS time, published by a simulator or a '
+                         'replay): the ticks, their stamps and the deadlines follow it')
     ap.add_argument('--domain-id', type=int, default=None, help='ROS_DOMAIN_ID of the run (default: as set)')
     ap.add_argument('--namespace', default='/', metavar='NS',
                     help='ROS namespace of the run: its topics are /NS/uav{i}/..., /NS/swarm/... (default /); '

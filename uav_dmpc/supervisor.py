@@ -247,6 +247,8 @@ class Bringup:
         extra = ('recorder' in self.nodes) + ('foxglove' in self.nodes) + (self.ns.on_agent_exit == 'respawn')
         common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id,
                   'vehicles': self.ns.vehicles}
+        if self.ns.use_sim_time:
+            common['use_sim_time'] = True
         params_file = self.write_parameters()
         write_config(self.cfg, self.out)
 

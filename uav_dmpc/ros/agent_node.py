@@ -130,7 +130,7 @@ class AgentNode(SwarmNode):
         if not self.plan_ok(msg, 0, window, duplicate=taken) or coasted:
             return
         self.leader_window = None
-        self.ticks.leader_plan(int(msg.tick), LeaderPlan(msg_to_plan(msg).states, time.monotonic(),
+        self.ticks.leader_plan(int(msg.tick), LeaderPlan(msg_to_plan(msg).states, self.now_ns() / 1e9,
                                                          stamp_ns(msg.header.stamp)))
         self.try_solve()
 
@@ -211,7 +211,8 @@ class AgentNode(SwarmNode):
                     self.retry_timer = self.create_timer(0.02, self.retry_once)
                 return
             self.matching_until = None
-        for step in self.ticks.steps(time.monotonic, time.time_ns, deadline_passed, self):
+        # the node's clock (use_sim_time: /clock) for the ticks' times and the deadline's timer alike
+        for step in self.ticks.steps(lambda: self.now_ns() / 1e9, self.now_ns, deadline_passed, self):
             if self.finished:
                 return
             if isinstance(step, Coast):
@@ -221,7 +222,8 @@ class AgentNode(SwarmNode):
                 assert state is not None     # the rules solve a lockstep tick without odometry only on giving up
                 self.solve(step.tick, *state)
             elif step.deadline is not None and self.deadline_timer is None:
-                self.deadline_timer = self.create_timer(max(0.0, step.deadline - time.monotonic()), self.on_deadline)
+                self.deadline_timer = self.create_timer(max(0.0, step.deadline - self.now_ns() / 1e9),
+                                                        self.on_deadline)
 
     # the TickView of core.ticks
     def has_odometry(self, tick: int) -> bool:

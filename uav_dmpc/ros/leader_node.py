@@ -47,8 +47,8 @@ class LeaderNode(SwarmNode):
         self.subscribe(interface.STATUS, self.on_status)
         self.watch_exits(self.agents, self.watch_agents)
         self.next_tick = 0
-        self.t0: float | None = None
-        self.last_publish = 0.0
+        self.t0: int | None = None          # ns on the node's clock: tick 0
+        self.last_publish = 0               # ns
         self.epoch_ns = 0
         # the configuration of the run, latched, so a bag holds what was flown
         self.config_pub = self.publisher(interface.CONFIG)
@@ -106,11 +106,11 @@ class LeaderNode(SwarmNode):
     def on_timer(self) -> None:
         if self.t0 is None:
             if self.ready() and self.expected_nodes <= self.ready_nodes:
-                self.t0 = time.monotonic()
-                self.epoch_ns = time.time_ns()
+                self.t0 = self.now_ns()      # the node's clock: ROS time with use_sim_time
+                self.epoch_ns = self.t0
                 self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
                 self.get_logger().info(f'all {len(self.expected_nodes)} nodes ready after '
-                                       f'{self.t0 - self.started_at:.2f} s: tick 0')
+                                       f'{time.monotonic() - self.started_at:.2f} s: tick 0')
                 self.maybe_publish()
             return
         self.watch_agents()
@@ -122,16 +122,16 @@ class LeaderNode(SwarmNode):
         if k > self.cfg.ticks or self.t0 is None:
             return
         if self.rate == 'realtime':
-            if time.monotonic() < self.t0 + k * self.cfg.dt:
+            if self.now_ns() < TickClock(self.cfg.dt, self.t0).stamp_ns(k):
                 return
         elif k > 0 and not self.all_in(k - 1):
             return
         if self.vehicles == 'external':
             self.track(k)
         self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns, self.run_id))
-        self.last_publish = time.monotonic()
+        self.last_publish = self.now_ns()
         if k == self.cfg.ticks:
-            self.get_logger().info(f'tick {k} published {self.last_publish - self.t0:.3f} s after tick 0')
+            self.get_logger().info(f'tick {k} published {(self.last_publish - self.t0) / 1e9:.3f} s after tick 0')
         self.last_tick = k
         self.leader.advance()
         self.next_tick = k + 1
@@ -140,11 +140,12 @@ class LeaderNode(SwarmNode):
         k = self.cfg.ticks
         if self.next_tick <= k or self.finished or self.t0 is None:
             return
-        late_limit = self.t0 + (k + 2) * self.cfg.dt
-        if self.all_in(k) or (self.rate == 'realtime' and time.monotonic() > late_limit):
-            self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {self.last_publish - self.t0:.3f} s',
+        late_limit = TickClock(self.cfg.dt, self.t0).stamp_ns(k + 2)
+        if self.all_in(k) or (self.rate == 'realtime' and self.now_ns() > late_limit):
+            span = (self.last_publish - self.t0) / 1e9
+            self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {span:.3f} s',
                                                 self.agents.summary()))), [self.pub],
-                        RunCounts(lost=dict(self.agents.lost), span_seconds=self.last_publish - self.t0))
+                        RunCounts(lost=dict(self.agents.lost), span_seconds=span))
 
 
 def main(args: list[str] | None = None) -> int:

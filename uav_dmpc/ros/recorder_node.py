@@ -48,7 +48,7 @@ class RecorderNode(SwarmNode):
             self.metrics_topic = full[interface.METRICS.name]
             self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
             self.epoch_ns: int | None = None           # of this run's tick stamps, from the leader's first plan
-            self.started_ns = time.time_ns()
+            self.started_ns = self.now_ns()     # the stamps' clock (use_sim_time: /clock, 0 before the first)
             self.held: list[tuple[str, bytes]] = []    # markers that came before it: (topic, data)
             self.config_text = config_to_msg(self.cfg).data
             self.classes = {full[interface.METRICS.name]: SwarmMetrics, full[interface.STATUS.name]: AgentStatus,

@@ -206,9 +206,14 @@ class SwarmNode(Node):
         """Whether this node can fly tick 0: everything it needs has matched.
 
         A node that flies an external vehicle also waits for its first odometry: before that it has no state.
+        With use_sim_time it waits for the first /clock: before that its time is 0.
         """
         external = self.FLIES_A_VEHICLE and self.vehicles == 'external'
-        return self.matched() and (not external or bool(self.odometry))
+        return self.matched() and (not external or bool(self.odometry)) and self.now_ns() > 0
+
+    def now_ns(self) -> int:
+        """The node's clock (ns): ROS time from /clock with use_sim_time, else the system clock."""
+        return int(self.get_clock().now().nanoseconds)
 
     def take_odometry(self, uav_id: int, msg: Any) -> bool:
         """Add UAV ``uav_id``'s odometry report to ``odometry``; one that is not finite is dropped and counted."""

@@ -12,7 +12,7 @@
 For each: how long until the others re-planned without the lost UAV (from the nodes' own log
 stamps), the exit code, the min distances of the UAVs that flew on, E1,2 at the end, the drops.
 
-    python bench/faults.py [--domain-id 88]
+    python bench/faults.py [--domain-id 88] [--fault N ...]
 """
 import argparse
 import os
@@ -135,10 +135,13 @@ def kill_in_real_time(base, domain):
 def hostile_publisher(base, domain):
     out = base / 'hostile'
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    hostile = subprocess.Popen([sys.executable, str(REPO / 'test' / 'helpers' / 'hostile.py'), '5'], env=env,
+    run_id = '0x5eed0001'      # the hostile publisher copies the run's id (anyone can read it off a plan)
+    hostile = subprocess.Popen([sys.executable, str(REPO / 'test' / 'helpers' / 'hostile.py'), '5', run_id], env=env,
                                stdout=subprocess.PIPE, text=True)
+    if hostile.stdout is None or not hostile.stdout.readline().startswith('PUBLISHING'):   # up before the run
+        raise SystemExit('the hostile publisher did not start')
     proc = start(out, domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05', '--record',
-                 str(base / 'hostile-bag'))
+                 str(base / 'hostile-bag'), '--run-id', run_id)
     stdout, _ = proc.communicate(timeout=300)
     hostile.kill()
     worst = difference_to_simulator(base, out, 60)
@@ -252,6 +255,7 @@ def stopped_at_max_rate(base, domain):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--domain-id', type=int, default=88)
+    ap.add_argument('--fault', type=int, action='append', metavar='N', help='only fault N (1-8; repeatable)')
     ns = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp)
@@ -259,6 +263,8 @@ def main():
                   respawn_in_real_time, replayed_bag, stopped_at_max_rate)
         progress = Progress()
         for n, fault in enumerate(faults):
+            if ns.fault and n + 1 not in ns.fault:
+                continue
             progress.update(f'fault {n + 1}/{len(faults)}: {fault.__name__.replace("_", " ")} ...')
             fault(base, ns.domain_id + n)
             progress.end()

@@ -176,7 +176,7 @@ class SwarmConfig:
     obstacles: np.ndarray = field(compare=False)   # (No, 2)
     ticks: int = 0                  # the run flies ticks 0..ticks
     deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
-    neighbour_timeout: float = 1.0  # s: a UAV silent this long is lost; the others fly on without it
+    neighbour_timeout: float = 1.0  # s: real time: a UAV silent this long is lost; the others fly on without it
     stall_timeout: float = 30.0     # s: --rate max: a UAV that did not die is waited for this long (core.liveness)
     catch_up: int = 2               # real time: an agent this many ticks behind the clock coasts to the current one
     odometry_max_age: float = 0.3   # s: older odometry is stale; the agent flies on its own prediction, flagged

@@ -192,7 +192,7 @@ class AgentNode(SwarmNode):
         return [j for j in self.agent.neighbour_ids if not self.book.has(j, k - 1)]
 
     def watch_neighbours(self) -> None:
-        """Drop the neighbours silent for run.neighbour_timeout; re-plan without them."""
+        """Drop the neighbours silent for the silence limit (core.liveness) or dead; re-plan without them."""
         k = self.next_tick
         silent = self.neighbours.newly_lost(time.monotonic(), self.missing_plans(k), k - 1)
         for j in silent:

@@ -58,7 +58,7 @@ class MetricsNode(SwarmNode):
         self.pending: dict[int, dict[int, tuple[Plan, Header]]] = {}   # tick -> {uav: (Plan, header)}
         self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1
-        # a tick is scored once every live UAV's plan is in; a UAV silent for neighbour_timeout is lost
+        # a tick is scored once every live UAV's plan is in; a UAV dead, or silent for the silence limit, is lost
         self.uavs = Liveness((0, *cfg.ids), silence_limit(cfg, self.rate))
         self.watch_exits(self.uavs, self.watch_uavs)
         self.create_timer(0.1, self.watch_uavs)

@@ -7,8 +7,8 @@ tick's time, its state on /uav{i}/odom (with the odometry noise) and /uav{i}/gro
 flies every vehicle from tick k-1 to k on its command of tick k-1, then publishes. At
 --rate max it waits for those commands (as the leader's barrier waits for the plans), so a
 run equals the in-process simulator; in real time a command that has not come is held from
-the tick before, as a vehicle holds its last setpoint. A vehicle silent for
-run.neighbour_timeout flies on at zero acceleration (constant velocity). The tracked UAV 0
+the tick before, as a vehicle holds its last setpoint. A vehicle whose agent died (bringup's
+/swarm/exits), or is silent for the silence limit (core.liveness), flies on at zero acceleration. The tracked UAV 0
 flies the leader's reference: no disturbance, no noise.
 
 With plant.model crazyflow the tracking UAVs are quadrotors (core.quadrotor) that fly from their
@@ -116,7 +116,7 @@ class WorldNode(SwarmNode):
         self.advance()
 
     def watch(self) -> None:
-        """A vehicle owes its command of the tick just published: silent for run.neighbour_timeout, it is lost."""
+        """A vehicle owes its command of the tick just published: silent for the silence limit, it is lost."""
         if self.stepped < 0:
             return
         missing = [i for i in self.agents.alive() if i not in self.commands.get(self.stepped, {})]

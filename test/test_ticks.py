@@ -21,7 +21,7 @@ class View:
     def take_back(self, tick):
         self.taken_back.append(tick)
 
-    def missing(self, tick):
+    def missing_plans(self, tick):
         return [j for j in self.neighbours if tick - 1 not in self.plans.get(j, set()) and tick > 0]
 
     def has_odometry(self, tick):

@@ -405,12 +405,11 @@ class Supervisor:
 
     def publish_claim(self, state: int, message: str) -> None:
         """This bringup's AgentStatus: its run (the id, stamped with bringup's start) is starting here."""
-        from builtin_interfaces.msg import Time
-
         from uav_dmpc_msgs.msg import AgentStatus
-        stamp = Time(sec=self.started_ns // 10**9, nanosec=self.started_ns % 10**9)
+
+        from .ros.conversions import time_of
         msg = AgentStatus(run_id=self.b.run_id, node_name='bringup', state=state, message=message)
-        msg.header.stamp = stamp
+        msg.header.stamp = time_of(self.started_ns)
         self.claim.publish(msg)
 
     def on_status(self, msg: Any) -> None:

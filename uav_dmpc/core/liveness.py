@@ -43,14 +43,16 @@ class Liveness:
         """A plan from ``uav``: it is making progress, its clock stops."""
         self.behind_since.pop(uav, None)
 
-    def died(self, uav: int, how: str) -> None:
+    def died(self, uav: int, how: str) -> bool:
         """``uav``'s process ended (``how``: 'exit code 3'): lost once it is behind, not after the silence limit.
 
         Its last plans may still arrive after the news (they travel on other topics): the UAV is
-        lost from the first tick it is behind on, not now.
+        lost from the first tick it is behind on, not now. False: not one this node waits for.
         """
-        if uav in self.ids and uav not in self.lost:
-            self.dead[uav] = how
+        if uav not in self.ids or uav in self.lost:
+            return False
+        self.dead[uav] = how
+        return True
 
     def why(self, uav: int) -> str:
         """Why ``uav`` was lost, for a log line: 'its process died (exit code 3)' or 'silent for more than 1 s'."""

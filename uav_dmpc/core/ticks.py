@@ -9,8 +9,9 @@ the deadline, the wait for the world's odometry) and answers ``steps``: what to 
   deadline passed, at --rate max the world's odometry is overdue) and goes with what it has.
 - ``Coast(to, why)``: ticks next..to-1 are past for the swarm (the leader or the world is ahead,
   or real time is ``run.catch_up`` ticks ahead of the agent): fly them on the previous plan.
-- ``Wait(deadline)``: in real time, the deadline to arm (a time on the given monotonic clock), the
-  first time a tick waits; the steps end there, or with nothing at all until the next event.
+- ``Wait(deadline)``: in real time, the deadline to arm (seconds on the run's clock, as the
+  leader plans' arrivals), the first time a tick waits; the steps end there, or with nothing at
+  all until the next event.
 
 It knows no ROS: the node passes each event in (``leader_plan``, ``solved``, ``coasted_to``) and
 walks ``steps`` with the clocks and a ``TickView`` of what it holds (neighbour plans, odometry, the
@@ -83,7 +84,7 @@ class LeaderPlan:
     """The leader's plan of a tick as an agent holds it: x_r(.|k), when it came, its stamp."""
 
     states: np.ndarray
-    arrived: float      # on the monotonic clock ``next`` is given
+    arrived: float      # s on the run's clock (the node's: ROS time with use_sim_time)
     stamp_ns: int
 
 
@@ -93,7 +94,7 @@ class TickView(Protocol):
     def take_back(self, tick: int) -> None:
         """Re-plan with the neighbours that rejoined and whose plans serve ``tick``."""
 
-    def missing(self, tick: int) -> list[int]:
+    def missing_plans(self, tick: int) -> list[int]:
         """The neighbours whose tick-1 plan has not come."""
 
     def has_odometry(self, tick: int) -> bool:
@@ -120,24 +121,21 @@ class AgentTicks:
         self.coasted: set[int] = set()          # ticks flown on the previous plan, unsolved
         self.armed: float | None = None         # the deadline armed for next_tick
         self.waiting_since: float | None = None  # --rate max: since when next_tick waits for the world's odometry
-
-    @property
-    def clock(self) -> TickClock | None:
-        """The run's clock, from the leader's stamps (None before its first plan)."""
-        if not self.leader:
-            return None
-        k, plan = next(iter(self.leader.items()))
-        return TickClock.from_stamp(self.dt, k, plan.stamp_ns)
+        self.clock: TickClock | None = None      # the run's, from the leader's first stamp
 
     def leader_plan(self, tick: int, plan: LeaderPlan) -> None:
+        if self.clock is None:
+            self.clock = TickClock.from_stamp(self.dt, tick, plan.stamp_ns)
         self.leader[tick] = plan
 
     def steps(self, now: Callable[[], float], now_ns: Callable[[], int], deadline_passed: bool,
               view: TickView) -> Iterator[Step]:
         """What to do now, step by step: the caller does each step (and reports it) before asking the next.
 
-        ``now`` is the monotonic clock (s), ``now_ns`` the run's time (ns, the leader's stamps' clock).
-        Ends after a ``Wait``, or when there is nothing to do until an event.
+        ``now_ns`` is the run's time (ns: the stamps', the arrivals' and the deadline's clock); ``now`` is
+        the monotonic clock (s) that times the wait for the world's odometry, as core.liveness times
+        silence: it measures a process, not the run. Ends after a ``Wait``, or when there is nothing
+        to do until an event.
         """
         while self.leader:
             if self.next_tick not in self.leader:
@@ -171,7 +169,7 @@ class AgentTicks:
                         return
             k = self.next_tick
             view.take_back(k)
-            missing = view.missing(k)
+            missing = view.missing_plans(k)
             has_state = view.has_odometry(k)
             give_up = deadline_passed or self._odometry_overdue(has_state, now())
             if (missing or (self.lockstep and not has_state and not give_up)) and not deadline_passed:

@@ -212,7 +212,7 @@ class AgentNode(SwarmNode):
                 return
             self.matching_until = None
         # the node's clock (use_sim_time: /clock) for the ticks' times and the deadline's timer alike
-        for step in self.ticks.steps(lambda: self.now_ns() / 1e9, self.now_ns, deadline_passed, self):
+        for step in self.ticks.steps(time.monotonic, self.now_ns, deadline_passed, self):
             if self.finished:
                 return
             if isinstance(step, Coast):
@@ -228,9 +228,6 @@ class AgentNode(SwarmNode):
     # the TickView of core.ticks
     def has_odometry(self, tick: int) -> bool:
         return self.odometry.exact(self.clock().stamp_ns(tick)) is not None
-
-    def missing(self, tick: int) -> list[int]:
-        return self.missing_plans(tick)
 
     def retry_once(self) -> None:
         if self.retry_timer is not None:     # one-shot

@@ -47,9 +47,8 @@ class LeaderNode(SwarmNode):
         self.subscribe(interface.STATUS, self.on_status)
         self.watch_exits(self.agents, self.watch_agents)
         self.next_tick = 0
-        self.t0: int | None = None          # ns on the node's clock: tick 0
-        self.last_publish = 0               # ns
-        self.epoch_ns = 0
+        self.clock: TickClock | None = None   # tick 0 at the node's clock's time when all were ready
+        self.last_publish = 0                 # ns on that clock
         # the configuration of the run, latched, so a bag holds what was flown
         self.config_pub = self.publisher(interface.CONFIG)
         self.config_pub.publish(config_to_msg(cfg))
@@ -61,7 +60,8 @@ class LeaderNode(SwarmNode):
 
     def track(self, k: int) -> None:
         """External target: x_r(k) from its odometry at the tick's time; the horizon is then eq. (1) at u = 0."""
-        guess = self.odometry.estimate(TickClock(self.cfg.dt, self.epoch_ns).stamp_ns(k), np.zeros(3))
+        assert self.clock is not None
+        guess = self.odometry.estimate(self.clock.stamp_ns(k), np.zeros(3))
         if guess is not None:
             self.leader.state = guess[0]
             return
@@ -87,7 +87,7 @@ class LeaderNode(SwarmNode):
         # and publishes first must not make the barrier wait for ticks it will never solve
         if msg.tick >= self.next_tick - 1 and self.agents.rejoin(uav_id, int(msg.tick)):
             self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick})')
-        if self.rate == 'max' and self.t0 is not None:
+        if self.rate == 'max' and self.clock is not None:
             self.maybe_publish()
         self.maybe_finish()
 
@@ -104,10 +104,9 @@ class LeaderNode(SwarmNode):
                                       f'the ticks go on without it')
 
     def on_timer(self) -> None:
-        if self.t0 is None:
+        if self.clock is None:
             if self.ready() and self.expected_nodes <= self.ready_nodes:
-                self.t0 = self.now_ns()      # the node's clock: ROS time with use_sim_time
-                self.epoch_ns = self.t0
+                self.clock = TickClock(self.cfg.dt, self.now_ns())   # the node's clock: ROS time with use_sim_time
                 self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
                 self.get_logger().info(f'all {len(self.expected_nodes)} nodes ready after '
                                        f'{time.monotonic() - self.started_at:.2f} s: tick 0')
@@ -119,30 +118,34 @@ class LeaderNode(SwarmNode):
 
     def maybe_publish(self) -> None:
         k = self.next_tick
-        if k > self.cfg.ticks or self.t0 is None:
+        if k > self.cfg.ticks or self.clock is None:
             return
         if self.rate == 'realtime':
-            if self.now_ns() < TickClock(self.cfg.dt, self.t0).stamp_ns(k):
+            if self.now_ns() < self.clock.stamp_ns(k):
                 return
         elif k > 0 and not self.all_in(k - 1):
             return
         if self.vehicles == 'external':
             self.track(k)
-        self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.epoch_ns, self.run_id))
+        self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.clock.epoch_ns, self.run_id))
         self.last_publish = self.now_ns()
         if k == self.cfg.ticks:
-            self.get_logger().info(f'tick {k} published {(self.last_publish - self.t0) / 1e9:.3f} s after tick 0')
+            self.get_logger().info(f'tick {k} published {self.span():.3f} s after tick 0')
         self.last_tick = k
         self.leader.advance()
         self.next_tick = k + 1
 
+    def span(self) -> float:
+        """Seconds from tick 0 to the last tick published, on the node's clock."""
+        assert self.clock is not None
+        return (self.last_publish - self.clock.epoch_ns) / 1e9
+
     def maybe_finish(self) -> None:
         k = self.cfg.ticks
-        if self.next_tick <= k or self.finished or self.t0 is None:
+        if self.next_tick <= k or self.finished or self.clock is None:
             return
-        late_limit = TickClock(self.cfg.dt, self.t0).stamp_ns(k + 2)
-        if self.all_in(k) or (self.rate == 'realtime' and self.now_ns() > late_limit):
-            span = (self.last_publish - self.t0) / 1e9
+        if self.all_in(k) or (self.rate == 'realtime' and self.now_ns() > self.clock.stamp_ns(k + 2)):
+            span = self.span()
             self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {span:.3f} s',
                                                 self.agents.summary()))), [self.pub],
                         RunCounts(lost=dict(self.agents.lost), span_seconds=span))

@@ -42,7 +42,7 @@ class MetricsNode(SwarmNode):
         self.use_truth = bool(self.get_parameter('ground_truth').value)
         self.truth: dict[int, dict[int, Any]] = {}     # tick -> {uav: true x(k)}
         self.early: list[tuple[int, Any]] = []         # truths that came before the leader's first plan
-        self.epoch_ns: int | None = None
+        self.clock: TickClock | None = None            # the run's, from the leader's first plan
         if self.use_truth:
             for uav in cfg.ids:
                 self.expect(self.subscribe(interface.ground_truth(uav), functools.partial(self.on_truth, uav)), 1)
@@ -72,8 +72,8 @@ class MetricsNode(SwarmNode):
         if not self.plan_ok(msg, uav_id, ticks, duplicate=taken):
             return
         self.taken.add((int(msg.tick), uav_id))
-        if uav_id == 0 and self.epoch_ns is None:
-            self.epoch_ns = TickClock.from_stamp(self.cfg.dt, int(msg.tick), stamp_ns(msg.header.stamp)).epoch_ns
+        if uav_id == 0 and self.clock is None:
+            self.clock = TickClock.from_stamp(self.cfg.dt, int(msg.tick), stamp_ns(msg.header.stamp))
             for held in self.early:
                 self.on_truth(*held)
             self.early.clear()
@@ -91,13 +91,13 @@ class MetricsNode(SwarmNode):
         self.score_ready()
 
     def on_truth(self, uav_id: int, msg: Any) -> None:
-        if self.epoch_ns is None:
+        if self.clock is None:
             self.early.append((uav_id, msg))
             return
         sender = self.resolve_topic_name(interface.ground_truth(uav_id).name)
-        offset = TickClock(self.cfg.dt, self.epoch_ns).offset(stamp_ns(msg.header.stamp))
-        tick = round(offset)
-        if abs(offset - tick) > 1e-6 or not 0 <= tick <= self.cfg.ticks:
+        tick = self.clock.tick_of(stamp_ns(msg.header.stamp))
+        if tick is None or not 0 <= tick <= self.cfg.ticks:
+            offset = self.clock.offset(stamp_ns(msg.header.stamp))
             self.drop(sender, Problem(DropKind.STAMP,
                                       f'a ground truth stamped at no tick of this run ({offset:.3f} ticks)'))
             return

@@ -32,7 +32,7 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
     plans_by_tick: dict[int, dict[int, Plan]] = {}
     recorded_metrics: dict[int, MetricsValue] = {}
     truths: list[tuple[int, int, np.ndarray]] = []   # (uav, stamp ns, x)
-    epoch_ns: int | None = None
+    clock: TickClock | None = None
     for topic, msgtype, _, raw in read_bag(path):
         if interface.is_topic(topic, interface.CONFIG):
             config = msg_to_config(deserialize(raw, msgtype), f'{path} {topic}')
@@ -40,8 +40,8 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
             m = deserialize(raw, msgtype)
             p = msg_to_plan(m)
             plans_by_tick.setdefault(p.tick, {})[p.uav_id] = p
-            if p.uav_id == 0 and epoch_ns is None:
-                epoch_ns = TickClock.from_stamp(m.dt, p.tick, stamp_ns(m.header.stamp)).epoch_ns
+            if p.uav_id == 0 and clock is None:
+                clock = TickClock.from_stamp(m.dt, p.tick, stamp_ns(m.header.stamp))
         elif msgtype == interface.ODOMETRY_TYPE and topic.endswith('/ground_truth'):
             m = deserialize(raw, msgtype)
             uav = int(topic.rsplit('/', 2)[-2][3:])
@@ -52,9 +52,9 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
     if config is None:
         raise BagError(f'{path}: the bag has no /swarm/config message (not a uav_dmpc run?)')
     truth: dict[tuple[int, int], np.ndarray] = {}
-    if epoch_ns is not None:
+    if clock is not None:
         for uav, stamp, x in truths:
-            truth[(round(TickClock(config.dt, epoch_ns).offset(stamp)), uav)] = x
+            truth[(round(clock.offset(stamp)), uav)] = x
     evaluator = SwarmEvaluator(config)
     record = RunRecord(config.dt)
     for tick in sorted(plans_by_tick):

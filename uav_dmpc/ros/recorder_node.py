@@ -47,7 +47,7 @@ class RecorderNode(SwarmNode):
             self.plan_topics = {full[interface.trajectory(i).name]: i for i in (0, *self.cfg.ids)}
             self.metrics_topic = full[interface.METRICS.name]
             self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
-            self.epoch_ns: int | None = None           # of this run's tick stamps, from the leader's first plan
+            self.clock: TickClock | None = None        # of this run's tick stamps, from the leader's first plan
             self.started_ns = self.now_ns()     # the stamps' clock (use_sim_time: /clock, 0 before the first)
             self.held: list[tuple[str, bytes]] = []    # markers that came before it: (topic, data)
             self.config_text = config_to_msg(self.cfg).data
@@ -79,8 +79,8 @@ class RecorderNode(SwarmNode):
         if cls is PredictedTrajectory:
             if not self.first_of_run(topic, self.plan_topics[topic], msg, self.taken):
                 return False
-            if topic == self.leader_topic and self.epoch_ns is None:
-                self.epoch_ns = TickClock.from_stamp(self.cfg.dt, int(msg.tick), _ns(msg.header.stamp)).epoch_ns
+            if topic == self.leader_topic and self.clock is None:
+                self.clock = TickClock.from_stamp(self.cfg.dt, int(msg.tick), _ns(msg.header.stamp))
             return True
         if cls is String:
             if msg.data != self.config_text or self.writer.counts[topic]:
@@ -89,26 +89,26 @@ class RecorderNode(SwarmNode):
                 return False
             return True
         if cls is MarkerArray or cls in (Odometry, AccelStamped):
-            if self.epoch_ns is None:      # they follow the leader's plan of their tick: held until it comes
+            if self.clock is None:      # they follow the leader's plan of their tick: held until it comes
                 self.held.append((topic, data))
                 return False
             if cls is MarkerArray:
-                return self.marker_of_this_run(topic, msg)
-            return self.in_this_run(topic, msg.header.stamp)
+                return self.marker_of_this_run(topic, msg, self.clock)
+            return self.in_this_run(topic, msg.header.stamp, self.clock)
         return self.of_this_run(msg, topic)
 
-    def marker_of_this_run(self, topic: str, msg: MarkerArray) -> bool:
+    def marker_of_this_run(self, topic: str, msg: MarkerArray, clock: TickClock) -> bool:
         if not msg.markers:
             return True
-        tick = TickClock(self.cfg.dt, self.epoch_ns or 0).offset(_ns(msg.markers[0].header.stamp))
-        if abs(tick - round(tick)) > 1e-6 or not 0 <= round(tick) <= self.cfg.ticks:
+        tick = clock.tick_of(_ns(msg.markers[0].header.stamp))
+        if tick is None or not 0 <= tick <= self.cfg.ticks:
             self.drop(topic, Problem(DropKind.STAMP, 'markers not stamped with a tick of this run'))
             return False
         return True
 
-    def in_this_run(self, topic: str, stamp: Any) -> bool:
+    def in_this_run(self, topic: str, stamp: Any, clock: TickClock) -> bool:
         """Odometry and commands have no run id: they must be stamped between this recorder's start and the end."""
-        end = TickClock(self.cfg.dt, self.epoch_ns or 0).stamp_ns(self.cfg.ticks + 5)
+        end = clock.stamp_ns(self.cfg.ticks + 5)
         if not self.started_ns - 1_000_000_000 <= _ns(stamp) <= end:
             self.drop(topic, Problem(DropKind.STAMP, 'odometry or command not stamped within this run'))
             return False
@@ -117,7 +117,7 @@ class RecorderNode(SwarmNode):
     def _callback(self, topic: str) -> Callable[[bytes], None]:
         def on_message(data: bytes) -> None:
             self.record(topic, data)
-            while self.held and self.epoch_ns is not None:
+            while self.held and self.clock is not None:
                 self.record(*self.held.pop(0))
         return on_message
 

@@ -166,10 +166,8 @@ class SwarmNode(Node):
         def on_exit_news(msg: AgentStatus) -> None:
             if not self.of_this_run(msg, topic) or msg.state != AgentStatus.STATE_ERROR:
                 return
-            uav = int(msg.uav_id)
-            if uav in liveness.ids and uav not in liveness.lost:
+            if liveness.died(int(msg.uav_id), msg.message):
                 self.get_logger().info(f'{msg.node_name}: {msg.message} (its supervisor)')
-                liveness.died(uav, msg.message)
                 then()
 
         self.subscribe(interface.EXITS, on_exit_news)

@@ -8,8 +8,8 @@ flies every vehicle from tick k-1 to k on its command of tick k-1, then publishe
 --rate max it waits for those commands (as the leader's barrier waits for the plans), so a
 run equals the in-process simulator; in real time a command that has not come is held from
 the tick before, as a vehicle holds its last setpoint. A vehicle whose agent died (bringup's
-/swarm/exits), or is silent for the silence limit (core.liveness), flies on at zero acceleration. The tracked UAV 0
-flies the leader's reference: no disturbance, no noise.
+/swarm/exits), or is silent for the silence limit (core.liveness), flies on at zero acceleration.
+The tracked UAV 0 flies the leader's reference: no disturbance, no noise.
 
 With plant.model crazyflow the tracking UAVs are quadrotors (core.quadrotor) that fly from their
 plan's x*(0|k) under the command, as a Crazyflie streams cmd_full_state: the world also takes
@@ -31,7 +31,7 @@ from ..core.liveness import Liveness, silence_limit
 from ..core.plant import Vehicle
 from ..core.ticks import TickClock
 from . import interface
-from .conversions import msg_to_command, msg_to_plan, report_to_odometry, stamp_ns, state_to_odometry, tick_stamp
+from .conversions import msg_to_command, msg_to_plan, report_to_odometry, stamp_ns, state_to_odometry, time_of
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
 
@@ -58,7 +58,7 @@ class WorldNode(SwarmNode):
         self.plans: dict[int, dict[int, np.ndarray]] = {}      # tick -> {uav: x*(0|k)} (crazyflow)
         self.late_plans = 0                                     # vehicle-ticks flown on without their plan
         self.held = {i: np.zeros(3) for i in cfg.ids}      # each vehicle's last command
-        self.epoch_ns: int | None = None
+        self.clock: TickClock | None = None                # the run's, from the leader's first plan
         self.stepped = -1                                   # the last tick published
         self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))
         self.watch_exits(self.agents, self.advance)
@@ -72,20 +72,20 @@ class WorldNode(SwarmNode):
         if not self.plan_ok(msg, 0, self.ticks_around(self.stepped + 1), duplicate=taken):
             return
         k = int(msg.tick)
-        if self.epoch_ns is None:
-            self.epoch_ns = TickClock.from_stamp(self.cfg.dt, k, stamp_ns(msg.header.stamp)).epoch_ns
+        if self.clock is None:
+            self.clock = TickClock.from_stamp(self.cfg.dt, k, stamp_ns(msg.header.stamp))
         self.leader_inputs[k] = msg_to_plan(msg).inputs[0]
         self.advance()
 
     def on_command(self, uav_id: int, msg: Any) -> None:
         """A command counts for the tick its stamp names; one stamped at no tick of this run is dropped."""
         sender = self.resolve_topic_name(interface.command(uav_id).name)
-        if self.epoch_ns is None:
+        if self.clock is None:
             self.drop(sender, Problem(DropKind.TICK, 'a command before tick 0'))
             return
-        offset = TickClock(self.cfg.dt, self.epoch_ns).offset(stamp_ns(msg.header.stamp))
-        k = round(offset)
-        if abs(offset - k) > 1e-6 or not self.stepped - 1 <= k <= self.cfg.ticks:
+        k = self.clock.tick_of(stamp_ns(msg.header.stamp))
+        if k is None or not self.stepped - 1 <= k <= self.cfg.ticks:
+            offset = self.clock.offset(stamp_ns(msg.header.stamp))
             self.drop(sender, Problem(DropKind.STAMP,
                                       f'a command stamped at no current tick of this run ({offset:.3f} ticks)'))
             return
@@ -161,7 +161,8 @@ class WorldNode(SwarmNode):
         return True
 
     def publish_tick(self, k: int) -> None:
-        stamp = tick_stamp(k, self.cfg.dt, self.epoch_ns or 0)
+        assert self.clock is not None      # a tick is flown on the leader's plan of it
+        stamp = time_of(self.clock.stamp_ns(k))
         self.truth_pubs[0].publish(state_to_odometry(0, self.reference.state, stamp))
         self.odom_pubs[0].publish(state_to_odometry(0, self.reference.odometry(), stamp))
         for i, state in self.fleet.state.items():

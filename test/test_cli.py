@@ -186,6 +186,27 @@ def test_sim_ctrl_c_exits_130(tmp_path):
     assert 'Traceback' not in stderr
 
 
+def test_a_stop_signal_whose_exception_c_code_lost_still_stops_the_tool_with_its_code(capsys):
+    # a clean clone saw sim print a TypeError after Ctrl-C: CasADi, interrupted in a numeric call,
+    # dropped the KeyboardInterrupt and tried its symbolic overload, whose result numpy refused
+    from uav_dmpc.cli import tool
+
+    def swallowed(_ns):
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except KeyboardInterrupt:
+            pass                                  # what the C code did with it
+        raise TypeError('Implicit conversion of symbolic CasADi type to numeric matrix not supported.')
+
+    def unrelated(_ns):
+        raise TypeError('a bug, with no signal')
+
+    assert tool('prog', None, lambda ap: None)(swallowed)([]) == 130
+    assert capsys.readouterr().err.strip() == 'prog: stopped by SIGINT'
+    with pytest.raises(TypeError, match='a bug'):
+        tool('prog', None, lambda ap: None)(unrelated)([])
+
+
 def test_tune_that_finds_no_safe_lambda_fails_with_1():
     proc = run_tool('tune', 'paper.yaml', '--low', 0, '--high', 1, '--ticks', 100, timeout=300)
     assert proc.returncode == 1, proc.stderr

@@ -194,7 +194,8 @@ def tool(prog: str, doc: str | None, build: Callable[[ArgumentParser], None]) ->
     """Turn ``run(ns) -> int`` into the tool's ``main(args=None) -> int``.
 
     ``build`` adds the tool's arguments to its parser. Every UavDmpcError becomes one line
-    ``prog: error: ...`` on stderr and its exit code; Ctrl-C and SIGTERM become 130 and 143.
+    ``prog: error: ...`` on stderr and its exit code; Ctrl-C and SIGTERM become 130 and 143, also
+    when the signal's exception was lost in C code and another error came out instead.
     """
     def wrap(run: Main) -> Callable[..., int]:
         @functools.wraps(run)
@@ -212,6 +213,13 @@ def tool(prog: str, doc: str | None, build: Callable[[ArgumentParser], None]) ->
                 code = signal_exit_code(exc)
                 print(f'{prog}: stopped by {signal.Signals(code - EXIT_SIGNAL_BASE).name}', file=sys.stderr)
                 return code
+            except Exception:
+                if not _received:
+                    raise
+                # the stop's exception was lost in C code and another error took its place (CasADi,
+                # interrupted in a numeric call, tried its symbolic overload): it is the stop
+                print(f'{prog}: stopped by {signal.Signals(_received[-1]).name}', file=sys.stderr)
+                return EXIT_SIGNAL_BASE + _received[-1]
             finally:
                 for s, handler in previous.items():
                     signal.signal(s, handler)

@@ -139,3 +139,51 @@ def test_any_bytes_as_a_config_file_are_a_config_error(tmp_path_factory, data):
         load_config(path)
     except ConfigError as exc:
         assert str(path.resolve()) in str(exc)
+
+
+def test_the_docs_key_table_is_the_declarations_table(repo):
+    from uav_dmpc.core.config import key_table
+    text = (repo / 'docs' / 'configuration.md').read_text()
+    table = text.split('<!-- keys:begin -->\n', 1)[1].split('<!-- keys:end -->', 1)[0]
+    assert table == key_table(), 'docs/configuration.md: re-run python -m uav_dmpc.sim --list-keys into it'
+
+
+def test_every_declared_key_is_read_checked_and_a_parameter(repo, tmp_path):
+    """The declarations alone give each key its reading, its range check and its ROS parameter."""
+    from uav_dmpc.core.config import KEYS
+    from uav_dmpc.core.parameters import SCHEMA, to_parameters
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    params = to_parameters(cfg)
+    names = [k.name for k in KEYS.values()]
+    assert len(names) == len(set(names)) and set(names) <= set(params) <= set(SCHEMA)
+    checked = 0
+    for k in KEYS.values():
+        if k.kind not in ('float', 'int') or k.low is None:
+            continue
+        bad = k.low if k.low_open else k.low - 1
+        *parents, leaf = k.path.split('.')
+        override: object = {leaf: bad}
+        for part in reversed(parents):
+            override = {part: override}
+        path = tmp_path / f'{k.path}.yaml'
+        path.write_text(f'include: {repo}/config/paper.yaml\n' + __import__('yaml').safe_dump(override))
+        with pytest.raises(ConfigError) as err:
+            load_config(path)
+        assert err.value.key == k.path and 'must be >' in str(err.value), k.path
+        checked += 1
+    assert checked >= 25
+
+
+def test_a_key_added_later_means_its_declared_value_in_an_older_recording(repo):
+    """Recorded parameters without a later key mean what its declaration says.
+
+    mpc.solver.rescue_start came after runs were recorded: their parameters lack it and mean 0.5;
+    mpc.constraints came later too, and its recorded meaning is the hard problem they flew.
+    """
+    from uav_dmpc.core.parameters import from_parameters, to_parameters
+    params = to_parameters(load_config(repo / 'config' / 'paper.yaml'))
+    old = {k: v for k, v in params.items() if k not in ('solver_rescue_start', 'constraints')}
+    cfg = from_parameters(old, 'an old bag')
+    assert cfg.solver.rescue_start == 0.5 and cfg.constraints.mode == 'hard'
+    with pytest.raises(ConfigError, match='deadline: parameter is not set'):
+        from_parameters({k: v for k, v in params.items() if k != 'deadline'}, 'an old bag')

@@ -10,7 +10,7 @@ import argparse
 import sys
 
 from .cli import Progress, add_config, add_engage, add_lambda, add_run_length, add_scheme, initial_states, tool
-from .core.config import load_config
+from .core.config import key_table, load_config
 from .core.simulator import Simulator
 from .core.summary import format_summary
 from .storage.records import write_record
@@ -28,6 +28,20 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_engage(ap)
     ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
+    ap.add_argument('--list-keys', action=_ListKeys,
+                    help='print every configuration key (the table of docs/configuration.md) and exit')
+
+
+class _ListKeys(argparse.Action):
+    """Like --version: prints and exits before CONFIG is asked for."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=str(kwargs.get('help', '')))
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
+                 option_string: str | None = None) -> None:
+        print(key_table(), end='')
+        parser.exit(0)
 
 
 @tool(PROG, __doc__, build)

@@ -12,7 +12,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any, NoReturn, cast
 
 import numpy as np
 import yaml
@@ -21,7 +21,8 @@ from . import formation
 from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
-from .scheme import scheme_problem
+from .keys import DEFAULT, REQUIRED, Key, all_keys, build_section, key, markdown_table, section
+from .scheme import SCHEMES
 
 BACKENDS = ('ipopt', 'sqp', 'sqp_lbfgs')   # sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)
 PLANT_MODELS = ('ideal', 'lag', 'crazyflow')
@@ -38,29 +39,59 @@ CONSTRAINT_MODES = ('soft', 'hard')
 SLACK_KINDS = ('speed', 'height', 'inter_uav', 'obstacle')
 
 
-@dataclass(frozen=True)
+@section
 class Limits:
-    speed_min: float      # V_min, eq. (2)
-    speed_max: float      # V_max
-    height_min: float     # Xi_min, eq. (3)
-    height_max: float     # Xi_max
-    input_min: float      # U_min, eq. (4)
-    input_max: float      # U_max
+    speed: tuple[float, float] = key('limits.speed', kind='interval', unit='m/s', param='speed_limits', low=0.0,
+                                     doc='[V_min, V_max], eq. (2)')
+    height: tuple[float, float] = key('limits.height', kind='interval', unit='m', param='height_limits',
+                                      doc='[Xi_min, Xi_max], eq. (3)')
+    input: tuple[float, float] = key('limits.input', kind='interval', unit='m/s^2', param='input_limits',
+                                     doc='[U_min, U_max], eq. (4); contains 0, which the leader and the fallback fly')
+
+    @property
+    def speed_min(self) -> float:   # V_min, eq. (2)
+        return self.speed[0]
+
+    @property
+    def speed_max(self) -> float:   # V_max
+        return self.speed[1]
+
+    @property
+    def height_min(self) -> float:  # Xi_min, eq. (3)
+        return self.height[0]
+
+    @property
+    def height_max(self) -> float:  # Xi_max
+        return self.height[1]
+
+    @property
+    def input_min(self) -> float:   # U_min, eq. (4)
+        return self.input[0]
+
+    @property
+    def input_max(self) -> float:   # U_max
+        return self.input[1]
 
 
-@dataclass(frozen=True)
+@section
 class Safety:
-    inter_uav_distance: float   # d_c,saf, eq. (5)
-    obstacle_distance: float    # d_o,saf, eq. (9)
-    detection_range: float      # d_i,det, eq. (9)
+    inter_uav_distance: float = key('safety.inter_uav_distance', kind='float', unit='m', low=0.0,
+                                    doc='d_c,saf, eq. (5)')
+    obstacle_distance: float = key('safety.obstacle_distance', kind='float', unit='m', low=0.0,
+                                   doc='d_o,saf, eqs. (9), (22)')
+    detection_range: float = key('safety.detection_range', kind='float', unit='m', low=0.0, low_open=True,
+                                 doc='d_i,det, eqs. (9), (22); exceeds d_o,saf (they divide by the difference)')
 
 
-@dataclass(frozen=True)
+@section
 class Communication:
-    transmit_power_dbm: float   # P
-    noise_power_dbm: float      # sigma_ij^2
-    channel_gain_db: float      # rho, at 1 m
-    bandwidth_hz: float         # B_ij
+    transmit_power_dbm: float = key('communication.transmit_power_dbm', kind='float', unit='dBm', doc='P, eq. (20)')
+    noise_power_dbm: float = key('communication.noise_power_dbm', kind='float', unit='dBm',
+                                 doc='sigma_ij^2, eq. (20)')
+    channel_gain_db: float = key('communication.channel_gain_db', kind='float', unit='dB',
+                                 doc='rho at 1 m, eq. (20)')
+    bandwidth_hz: float = key('communication.bandwidth_hz', kind='float', unit='Hz', low=0.0, low_open=True,
+                              doc='B_ij, eq. (20)')
 
     @property
     def snr_at_1m(self) -> float:
@@ -71,18 +102,31 @@ class Communication:
         return p_w * rho / noise_w
 
 
-@dataclass(frozen=True)
+@section
 class SolverOptions:
-    backend: str = 'ipopt'
-    qpsol: str = 'qpoases'       # the QP solver of the 'sqp' backend
-    rescue: str = ''             # a backend tried when the first fails ('' = none)
-    budget_rescue: str = ''      # under a time budget, a backend tried before ``rescue`` ('' = none)
-    tolerance: float = 1e-8
-    max_iterations: int = 200
-    time_budget: float = 0.05    # s: a solve stops here with its best iterate (real time; see LocalMPC.solve)
+    backend: str = key('mpc.solver.backend', default='ipopt', param='solver_backend', choices=BACKENDS,
+                       doc='the local NLP solver; sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)')
+    qpsol: str = key('mpc.solver.qpsol', default='qpoases', param='solver_qpsol', choices=QP_SOLVERS,
+                     doc='the QP solver of the sqp backends')
+    rescue: str = key('mpc.solver.rescue', default='', param='solver_rescue', choices=('', *BACKENDS),
+                      doc='a backend tried when the first fails, before the shifted-plan fallback')
+    budget_rescue: str = key('mpc.solver.budget_rescue', default='', param='solver_budget_rescue',
+                             choices=('', *BACKENDS), recorded=DEFAULT,
+                             doc='under a time budget (real time), a backend tried before rescue')
+    rescue_start: float = key('mpc.solver.rescue_start', default=0.5, param='solver_rescue_start', low=0.0, high=1.0,
+                              recorded=DEFAULT, doc='of the time budget: past it the rescue is not started and the '
+                                                    "shifted plan is flown (IPOPT's set-up alone takes ms)")
+    tolerance: float = key('mpc.solver.tolerance', default=1e-8, param='solver_tolerance', low=0.0, low_open=True,
+                           doc='the solver\'s convergence tolerance')
+    max_iterations: int = key('mpc.solver.max_iterations', default=200, param='solver_max_iterations', low=1,
+                              doc='the solver\'s iteration limit')
+    time_budget: float = key('mpc.solver.time_budget', default=0.05, param='solver_time_budget', unit='s',
+                             low=0.0, low_open=True, follows='dynamics.dt', scale=0.25, recorded=DEFAULT,
+                             doc='real time: a solve stops here with its best iterate, leaving the tick '
+                                 'time to send (see LocalMPC.solve)')
 
 
-@dataclass(frozen=True)
+@section
 class Constraints:
     """mpc.constraints: (14c), (14d), (14f) and d >= d_o,saf as hard bounds, or softened with slacks.
 
@@ -91,28 +135,46 @@ class Constraints:
     problem is feasible and l1 exceeds the constraints' multipliers, the optimum is the hard one.
     """
 
-    mode: str = 'soft'
-    l1_weight: float = 1.0e4     # per unit of slack (m or m/s): above every multiplier met (bench/soft_constraints.py)
-    l2_weight: float = 1.0e2     # per unit^2: conditioning only; zero at s = 0
+    mode: str = key('mpc.constraints', default='soft', choices=CONSTRAINT_MODES, recorded='hard',
+                    doc='the state and safety constraints: soft (exact penalties, always an answer) or hard')
+    l1_weight: float = key('mpc.slack.l1_weight', default=1.0e4, param='slack_l1_weight', unit='per m or m/s',
+                           low=0.0, low_open=True, recorded=DEFAULT,
+                           doc='exact-penalty weight of a slack: above every multiplier met '
+                               '(bench/soft_constraints.py)')
+    l2_weight: float = key('mpc.slack.l2_weight', default=1.0e2, param='slack_l2_weight', unit='per m^2',
+                           low=0.0, recorded=DEFAULT, doc='quadratic weight of a slack: conditioning only, '
+                                                          'zero at s = 0')
 
     @property
     def soft(self) -> bool:
         return self.mode == 'soft'
 
 
-@dataclass(frozen=True)
+@section
 class PlantModel:
     """The vehicles' true motion (core.plant), which the controllers do not know: they plan with eq. (1)."""
 
-    model: str = 'ideal'              # ideal: eq. (1) exactly | lag: first-order actuator lag | crazyflow: quadrotors
-    drone: str = 'cf2x_L250'          # crazyflow's quadrotor (core.quadrotor.DRONES): the Crazyflie 2.1 by default
-    actuator_lag: float = 0.0         # s, the lag's time constant
-    disturbance_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)   # m/s^2, a steady wind
-    disturbance_std: float = 0.0      # m/s^2, gusts: Ornstein-Uhlenbeck per axis
-    correlation_time: float = 2.0     # s, of the gusts
-    position_std: float = 0.0         # m, odometry noise
-    velocity_std: float = 0.0         # m/s
-    seed: int = 0
+    model: str = key('plant.model', default='ideal', param='plant_model', choices=PLANT_MODELS,
+                     doc='the vehicles: ideal (eq. (1) exactly) | lag (first-order actuator lag) | '
+                         'crazyflow (quadrotors, core.quadrotor)')
+    drone: str = key('plant.drone', default='cf2x_L250', param='plant_drone', choices=QUADROTORS, recorded=DEFAULT,
+                     doc="crazyflow's quadrotor: the Crazyflie 2.1 by default, hb_x500 the Holybro X500")
+    actuator_lag: float = key('plant.actuator_lag', default=0.0, param='plant_actuator_lag', unit='s', low=0.0,
+                              doc="the lag's time constant (> 0 with plant.model lag)")
+    disturbance_mean: tuple[float, float, float] = key(
+        'plant.disturbance.mean', default=(0.0, 0.0, 0.0), param='plant_disturbance_mean', unit='m/s^2',
+        doc='a steady wind [x, y, z]')
+    disturbance_std: float = key('plant.disturbance.std', default=0.0, param='plant_disturbance_std', unit='m/s^2',
+                                 low=0.0, doc='gusts: Ornstein-Uhlenbeck per axis')
+    correlation_time: float = key('plant.disturbance.correlation_time', default=2.0,
+                                  param='plant_correlation_time', unit='s', low=0.0, low_open=True,
+                                  doc='of the gusts')
+    position_std: float = key('plant.noise.position_std', default=0.0, param='plant_position_std', unit='m',
+                              low=0.0, doc='odometry noise')
+    velocity_std: float = key('plant.noise.velocity_std', default=0.0, param='plant_velocity_std', unit='m/s',
+                              low=0.0, doc='odometry noise')
+    seed: int = key('plant.seed', default=0, param='plant_seed', low=0,
+                    doc='seed of the gusts and the odometry noise')
 
     @property
     def exact(self) -> bool:
@@ -121,30 +183,42 @@ class PlantModel:
                 and not self.position_std and not self.velocity_std)
 
 
-@dataclass(frozen=True)
+@section
 class PredictionModel:
     """mpc.model: the vehicle the local MPCs plan with (core.model.Dynamics)."""
 
-    kind: str = 'double_integrator'   # eq. (1) | lag: eq. (1) behind a first-order actuator lag
-    actuator_lag: float = 0.0         # s, the lag's time constant (mpc.actuator_lag)
+    kind: str = key('mpc.model', default='double_integrator', param='mpc_model', choices=PREDICTION_MODELS,
+                    recorded=DEFAULT, doc='what the local MPCs predict with: eq. (1) | lag: eq. (1) behind a '
+                                          'first-order actuator lag')
+    actuator_lag: float = key('mpc.actuator_lag', default=0.0, param='mpc_actuator_lag', unit='s', low=0.0,
+                              recorded=DEFAULT, doc='the lag the prediction model assumes (> 0 with mpc.model lag)')
 
     @property
     def lag(self) -> float:
         return self.actuator_lag if self.kind == 'lag' else 0.0
 
 
-@dataclass(frozen=True)
+@section
 class Estimation:
     """estimation: what each agent makes of its odometry (core.estimation); off, it plans from it raw."""
 
-    filter: str = 'none'              # none: plan from the odometry | kalman: from its Kalman estimate
-    disturbance: bool = False         # estimate the unknown acceleration d (wind) and predict with it
-    position_std: float = 0.0         # m, the odometry noise the filter assumes (default plant.noise)
-    velocity_std: float = 0.0         # m/s
-    disturbance_walk: float = 0.1     # m/s^2 per tick: how fast d may change (a random walk)
-    # m/s per tick: the model's own error on v; small, for d (when estimated) takes the rest and 0.002
-    # keeps 0.1 m noise to E1,2 0.91 x ideal (0.02: 0.85; bench/vehicle_models.py)
-    velocity_walk: float = 0.002
+    filter: str = key('estimation.filter', default='none', param='estimation_filter', choices=FILTERS,
+                      recorded=DEFAULT, doc='the state planned from: none (the odometry) | kalman (its estimate)')
+    disturbance: bool = key('estimation.disturbance', default=False, param='estimation_disturbance',
+                            recorded=DEFAULT, doc='estimate the unknown acceleration d (wind) and predict with it')
+    position_std: float = key('estimation.position_std', default=0.0, param='estimation_position_std', unit='m',
+                              low=0.0, follows='plant.noise.position_std', recorded=DEFAULT,
+                              doc='the odometry noise the filter assumes')
+    velocity_std: float = key('estimation.velocity_std', default=0.0, param='estimation_velocity_std', unit='m/s',
+                              low=0.0, follows='plant.noise.velocity_std', recorded=DEFAULT,
+                              doc='the odometry noise the filter assumes')
+    disturbance_walk: float = key('estimation.disturbance_walk', default=0.1, param='estimation_disturbance_walk',
+                                  unit='m/s^2 per tick', low=0.0, low_open=True, recorded=DEFAULT,
+                                  doc='how fast d may change (a random walk)')
+    velocity_walk: float = key('estimation.velocity_walk', default=0.002, param='estimation_velocity_walk',
+                               unit='m/s per tick', low=0.0, low_open=True, recorded=DEFAULT,
+                               doc="the model's own error on v: small, for d (when estimated) takes the rest; "
+                                   '0.002 keeps 0.1 m noise to E1,2 0.91 x ideal (bench/vehicle_models.py)')
 
     @property
     def active(self) -> bool:
@@ -158,31 +232,44 @@ class Uav:
     offset: np.ndarray = field(compare=False)          # p_ir: x_ir = [p_ir, 0, 0, 0]
 
 
-@dataclass(frozen=True)
+@section
 class SwarmConfig:
     source: str
-    dt: float
-    horizon: int
-    obstacle_weight: float          # lambda_{i,1}, eq. (10)
-    terminal_weight: np.ndarray = field(compare=False)   # P_i (6x6), eq. (11)
+    dt: float = key('dynamics.dt', kind='float', unit='s', low=0.0, low_open=True, doc='Delta T, Table 2')
+    horizon: int = key('mpc.horizon', kind='int', low=1, doc='N_p, Table 2')
+    obstacle_weight: float = key('mpc.obstacle_weight', kind='float', low=0.0, doc='lambda_{i,1}, eq. (10)')
+    terminal_weight: np.ndarray = field(compare=False)   # P_i (6x6), eq. (11): CUSTOM_KEYS
     limits: Limits
     safety: Safety
     communication: Communication
     solver: SolverOptions
     constraints: Constraints
-    leader_initial_state: np.ndarray = field(compare=False)
-    uavs: tuple[Uav, ...]
+    leader_initial_state: np.ndarray = key('leader.initial_state', kind='vector', length=6, array=True,
+                                           param='leader_initial_state', compare=False,
+                                           doc='x_r(0) = [p, v] of the tracked UAV 0')
+    uavs: tuple[Uav, ...]                           # CUSTOM_KEYS
     graph: Graph
     obstacles: np.ndarray = field(compare=False)   # (No, 2)
-    ticks: int = 0                  # the run flies ticks 0..ticks
-    deadline: float = 0.5           # real time: a tick-k-1 plan is late after this fraction of dt
-    neighbour_timeout: float = 1.0  # s: real time: a UAV silent this long is lost; the others fly on without it
-    stall_timeout: float = 30.0     # s: --rate max: a UAV that did not die is waited for this long (core.liveness)
-    catch_up: int = 2               # real time: an agent this many ticks behind the clock coasts to the current one
-    odometry_max_age: float = 0.3   # s: older odometry is stale; the agent flies on its own prediction, flagged
+    ticks: int = key('run.ticks', kind='int', low=0, doc='the run flies ticks 0..ticks (or give run.duration)')
+    deadline: float = key('run.deadline', default=0.5, low=0.0, low_open=True, high=1.0, high_open=True,
+                          doc='real time: a neighbour plan later than this fraction of dt into a tick is '
+                              'extrapolated (eq. 8)')
+    neighbour_timeout: float = key('run.neighbour_timeout', default=1.0, unit='s', low=0.0, low_open=True,
+                                   doc='real time: a UAV silent this long is lost and flown without; long enough '
+                                       'for a slow solve, short enough to keep flying (>= dt)')
+    stall_timeout: float = key('run.stall_timeout', default=30.0, unit='s', low=0.0, low_open=True,
+                               recorded=DEFAULT,
+                               doc='--rate max: a UAV that did not die is waited for this long (core.liveness); '
+                                   'losing a live one would make a run other than the simulator\'s')
+    catch_up: int = key('run.catch_up', default=2, low=1, unit='ticks',
+                        doc='real time: an agent this many ticks behind the clock coasts to the current one')
+    odometry_max_age: float = key('run.odometry_max_age', default=0.3, unit='s', low=0.0, low_open=True,
+                                  doc='older odometry is stale: the agent flies its own prediction, flagged')
     plant: PlantModel = PlantModel()
-    scheme: str = 'paper'           # mpc.scheme (core.scheme): paper | relay
-    relay_weight: float = 1.0       # mpc.relay_weight: b~ of the relayed leader term in eq. (7), relay only
+    scheme: str = key('mpc.scheme', default='paper', choices=SCHEMES, recorded=DEFAULT,
+                      doc='the DMPC scheme (core.scheme): paper | relay (the leader relayed down long chains)')
+    relay_weight: float = key('mpc.relay_weight', default=1.0, low=0.0, low_open=True, recorded=DEFAULT,
+                              doc='b~ of the relayed leader term in eq. (7), relay scheme only')
     model: PredictionModel = PredictionModel()
     estimation: Estimation = Estimation()
 
@@ -207,9 +294,7 @@ class SwarmConfig:
         """A copy with the run-time overrides of the command-line tools."""
         out = self
         if constraints is not None:
-            if constraints not in CONSTRAINT_MODES:
-                raise ConfigError('--constraints', 'mpc.constraints',
-                                  f'must be one of {", ".join(CONSTRAINT_MODES)}, got {constraints!r}')
+            _check_override('--constraints', 'mpc.constraints', constraints)
             out = replace(out, constraints=replace(out.constraints, mode=constraints))
         for uav_id, state in (initial_states or {}).items():
             x = np.array(state, dtype=float)
@@ -221,22 +306,24 @@ class SwarmConfig:
                                   f'must be 6 finite numbers, got {list(state)}')
             out = replace(out, uavs=tuple(replace(u, initial_state=x) if u.id == uav_id else u for u in out.uavs))
         if scheme is not None:
-            problem = scheme_problem(scheme)
-            if problem:
-                raise ConfigError('--scheme', 'mpc.scheme', problem)
+            _check_override('--scheme', 'mpc.scheme', scheme)
             out = replace(out, scheme=scheme)
         if obstacle_weight is not None:
-            if not (math.isfinite(obstacle_weight) and obstacle_weight >= 0):
-                raise ConfigError('--lambda', 'mpc.obstacle_weight',
-                                  f'must be a finite number >= 0, got {obstacle_weight}')
+            _check_override('--lambda', 'mpc.obstacle_weight', obstacle_weight)
             out = replace(out, obstacle_weight=float(obstacle_weight))
         if ticks is not None:
-            if ticks < 0:
-                raise ConfigError('--ticks', 'run.ticks', f'must be >= 0, got {ticks}')
+            _check_override('--ticks', 'run.ticks', ticks)
             out = replace(out, ticks=int(ticks))
             for _, message in out.budget_problems():
                 raise ConfigError('--ticks', 'run.ticks', message)
         return out
+
+
+def _check_override(option: str, path: str, value: object) -> None:
+    """A command-line override is checked as the key it overrides."""
+    problem = KEYS[path].problem(value)
+    if problem:
+        raise ConfigError(option, path, problem)
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
@@ -263,12 +350,12 @@ def _read_yaml(path: Path) -> dict[str, Any]:
 def _merge(base: dict[str, Any], over: Mapping[str, Any], origins: dict[str, str], source: str,
            prefix: str = '') -> None:
     """Merge ``over`` into ``base`` in place; record which file set each key."""
-    for key, value in over.items():
-        dotted = f'{prefix}{key}'
-        if isinstance(value, dict) and isinstance(base.get(key), dict):
-            _merge(base[key], value, origins, source, dotted + '.')
+    for name, value in over.items():
+        dotted = f'{prefix}{name}'
+        if isinstance(value, dict) and isinstance(base.get(name), dict):
+            _merge(base[name], value, origins, source, dotted + '.')
         else:
-            base[key] = value
+            base[name] = value
             for k in [k for k in origins if k.startswith(dotted + '.')]:
                 del origins[k]
             _record(value, dotted, origins, source)
@@ -277,8 +364,8 @@ def _merge(base: dict[str, Any], over: Mapping[str, Any], origins: dict[str, str
 def _record(value: object, dotted: str, origins: dict[str, str], source: str) -> None:
     """Note ``source`` as the setter of every leaf under ``dotted`` (newest setters come last)."""
     if isinstance(value, dict) and value:
-        for key, child in value.items():
-            _record(child, f'{dotted}.{key}', origins, source)
+        for name, child in value.items():
+            _record(child, f'{dotted}.{name}', origins, source)
     else:
         origins.pop(dotted, None)
         origins[dotted] = source
@@ -307,11 +394,16 @@ def load_raw(path: str | Path, _stack: tuple[Path, ...] = ()) -> tuple[dict[str,
 
 
 def _drop_replaced(included: dict[str, Any], data: Mapping[str, Any]) -> None:
-    """A file giving the UAVs or the edges one way (listed, generated) replaces what its include gave the other."""
+    """A file giving the UAVs, the edges or the run length one way replaces what its include gave the other."""
     if 'formation' in data:
         included.pop('uavs', None)
     if 'uavs' in data:
         included.pop('formation', None)
+    mine, theirs = data.get('run'), included.get('run')
+    if isinstance(mine, dict) and isinstance(theirs, dict):
+        for given, other in (('ticks', 'duration'), ('duration', 'ticks')):
+            if given in mine:
+                theirs.pop(other, None)
     mine, theirs = data.get('topology'), included.get('topology')
     if isinstance(mine, dict) and isinstance(theirs, dict):
         if 'generate' in mine:
@@ -526,133 +618,119 @@ def _obstacles(r: _Reader) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, 2)
 
 
-def _lagged_model(r: _Reader, section: str, models: tuple[str, ...]) -> tuple[str, float]:
-    """SECTION.model (one of ``models``) and SECTION.actuator_lag (s, > 0 with the model lag)."""
-    model = r.get(f'{section}.model', models[0])
-    if model not in models:
-        r.fail(f'{section}.model', f'must be one of {", ".join(models)}, got {model!r}')
-    lag = r.number(f'{section}.actuator_lag', 0.0, minimum=0.0)
-    if model == 'lag' and lag <= 0:
-        r.fail(f'{section}.actuator_lag', f'must be > 0 s with {section}.model lag, got {lag}')
-    return str(model), float(lag)
+# The keys read by code of their own (a matrix, lists, generated lists), beside the keyed fields:
+# declared here so the key check and the docs' table know them.
+CUSTOM_KEYS: tuple[Key, ...] = (
+    Key('run.duration', 'instead of run.ticks: a whole number of sampling periods', 'float', unit='s', param='-',
+        default=None),
+    Key('mpc.terminal_weight', 'P_i, eq. (11): a number (times I6), 6 diagonal entries or a 6x6 matrix; '
+        'symmetric positive definite', 'matrix', default=1.0, param='terminal_weight'),
+    Key('uavs', 'the tracking UAVs: a list of {id, initial_state [p, v], offset p_ir} (Table 1), ids 1..M',
+        'list', param='uav_ids, uav_initial_states, uav_offsets'),
+    Key('formation.shape', 'instead of uavs: a generated formation (core.formation)', 'str',
+        choices=formation.SHAPES, param='-', default=None),
+    Key('formation.count', 'its number of UAVs', 'int', low=1, param='-', default=None),
+    Key('formation.spacing', 'between neighbouring slots', 'float', unit='m', low=0.0, low_open=True, param='-',
+        default=None),
+    Key('formation.initial_height', 'the UAVs start at this height', 'float', unit='m',
+        follows='leader.initial_state', param='-', default=None),
+    Key('formation.initial_velocity', "the UAVs' initial velocity", 'vector', length=3,
+        follows='leader.initial_state', param='-', default=None),
+    Key('topology.leader_links', 'the UAVs that hear the leader (b_i = 1)', 'list', param='leader_links'),
+    Key('topology.edges', 'the undirected graph as [i, j] pairs, each UAV with a path to a leader-linked one',
+        'list', param='edge_count, edges'),
+    Key('topology.generate', 'instead of edges: a generated graph', 'str', choices=formation.GRAPHS, param='-',
+        default=None),
+    Key('topology.k', 'k of topology.generate k_nearest', 'int', default=2, low=1, param='-'),
+    Key('obstacles', 'infinite vertical cylinders as [x, y] positions (eq. 9 uses the horizontal distance)',
+        'list', unit='m', default=(), param='obstacle_count, obstacles'),
+)
 
 
-def _plant(r: _Reader, dt: float) -> PlantModel:
-    model, lag = _lagged_model(r, 'plant', PLANT_MODELS)
-    steps = dt * QUADROTOR_CONTROL_RATE
-    if model == 'crazyflow' and (abs(steps - round(steps)) > 1e-9 or round(steps) < 1):
-        r.fail('dynamics.dt', f'must be a multiple of 1/{QUADROTOR_CONTROL_RATE} s with plant.model crazyflow '
-               f'(its position controller\'s rate), got {dt}')
-    mean = r.vector('plant.disturbance.mean', 3, r.get('plant.disturbance.mean', [0.0, 0.0, 0.0]))
-    drone = r.get('plant.drone', PlantModel.drone)
-    if drone not in QUADROTORS:
-        r.fail('plant.drone', f'must be one of {", ".join(QUADROTORS)}, got {drone!r}')
-    return PlantModel(model=model, drone=str(drone), actuator_lag=lag,
-                      disturbance_mean=(float(mean[0]), float(mean[1]), float(mean[2])),
-                      disturbance_std=r.number('plant.disturbance.std', 0.0, minimum=0.0),
-                      correlation_time=r.number('plant.disturbance.correlation_time', 2.0, positive=True),
-                      position_std=r.number('plant.noise.position_std', 0.0, minimum=0.0),
-                      velocity_std=r.number('plant.noise.velocity_std', 0.0, minimum=0.0),
-                      seed=r.number('plant.seed', 0, integer=True, minimum=0))
-
-
-def _model(r: _Reader) -> PredictionModel:
-    kind, lag = _lagged_model(r, 'mpc', PREDICTION_MODELS)
-    return PredictionModel(kind=kind, actuator_lag=lag)
-
-
-def _estimation(r: _Reader, plant: PlantModel) -> Estimation:
-    kind = r.get('estimation.filter', 'none')
-    if kind not in FILTERS:
-        r.fail('estimation.filter', f'must be one of {", ".join(FILTERS)}, got {kind!r}')
-    disturbance = r.get('estimation.disturbance', False)
-    if not isinstance(disturbance, bool):
-        r.fail('estimation.disturbance', f'must be true or false, got {disturbance!r}')
-    default = Estimation()
-    return Estimation(filter=str(kind), disturbance=disturbance,
-                      position_std=r.number('estimation.position_std', plant.position_std, minimum=0.0),
-                      velocity_std=r.number('estimation.velocity_std', plant.velocity_std, minimum=0.0),
-                      disturbance_walk=r.number('estimation.disturbance_walk', default.disturbance_walk, positive=True),
-                      velocity_walk=r.number('estimation.velocity_walk', default.velocity_walk, positive=True))
-
-
-def _scheme(r: _Reader) -> str:
-    scheme = r.get('mpc.scheme', 'paper')
-    problem = scheme_problem(scheme)
+def _read_key(r: _Reader, k: Key, default: object) -> object:
+    """The value of key ``k`` in the configuration, checked against its declaration."""
+    if k.follows:
+        followed = KEYS[k.follows]
+        default = float(_read_key(r, followed, followed.default)) * k.scale   # type: ignore[arg-type]
+    raw = r.get(k.path, ... if default is REQUIRED else default)
+    if k.kind in ('float', 'int'):
+        value = _yaml11_float(raw)
+        problem = k.problem(value)
+        if problem:
+            r.fail(k.path, problem)
+        number = cast(float, value)
+        return int(number) if k.kind == 'int' else float(number)
+    if k.kind in ('vector', 'interval'):
+        length = 2 if k.kind == 'interval' else k.length
+        vec = r.vector(k.path, length, list(raw) if isinstance(raw, tuple) else raw)
+        if k.kind == 'interval':
+            if vec[0] > vec[1]:
+                r.fail(k.path, f'must be [min, max] with min <= max, got {vec.tolist()}')
+            if k.low is not None and vec[0] < k.low:
+                r.fail(k.path, f'min must be >= {k.low:g}, got {vec.tolist()}')
+        return vec if k.array else tuple(float(x) for x in vec)
+    if raw is None and '' in k.choices:
+        raw = ''
+    problem = k.problem(raw)
     if problem:
-        r.fail('mpc.scheme', problem)
-    return str(scheme)
+        r.fail(k.path, problem)
+    return raw
 
 
-def _solver(r: _Reader, dt: float) -> SolverOptions:
-    backend = r.get('mpc.solver.backend', 'ipopt')
-    if backend not in BACKENDS:
-        r.fail('mpc.solver.backend', f'must be one of {", ".join(BACKENDS)}, got {backend!r}')
-    rescue = r.get('mpc.solver.rescue', '') or ''
-    if rescue and rescue not in BACKENDS:
-        r.fail('mpc.solver.rescue', f'must be one of {", ".join(BACKENDS)} or empty, got {rescue!r}')
-    budget_rescue = r.get('mpc.solver.budget_rescue', '') or ''
-    if budget_rescue and budget_rescue not in BACKENDS:
-        r.fail('mpc.solver.budget_rescue', f'must be one of {", ".join(BACKENDS)} or empty, got {budget_rescue!r}')
-    qpsol = r.get('mpc.solver.qpsol', 'qpoases')
-    if qpsol not in QP_SOLVERS:
-        r.fail('mpc.solver.qpsol', f'must be one of {", ".join(QP_SOLVERS)}, got {qpsol!r}')
-    return SolverOptions(backend=backend, qpsol=qpsol, rescue=rescue, budget_rescue=budget_rescue,
-                         tolerance=r.number('mpc.solver.tolerance', 1e-8, positive=True),
-                         max_iterations=r.number('mpc.solver.max_iterations', 200, integer=True, minimum=1),
-                         time_budget=r.number('mpc.solver.time_budget', dt / 4, positive=True))
+def _duration(r: _Reader, dt: float) -> None:
+    """run.duration, if given, becomes run.ticks."""
+    duration = r.get('run.duration', None)
+    if duration is None:
+        return
+    if r.get('run.ticks', None) is not None:
+        r.fail('run.duration', 'give either run.duration or run.ticks, not both')
+    duration = r.number('run.duration', positive=True)
+    ticks = round(duration / dt)
+    if abs(ticks * dt - duration) > 1e-9 * max(1.0, duration):
+        r.fail('run.duration', f'must be a whole number of sampling periods ({dt} s)')
+    run = dict(r.data.get('run') or {})
+    run['ticks'] = ticks
+    r.data = {**r.data, 'run': run}
+    r.origins = {**r.origins, 'run.ticks': r.source('run.duration')}
 
 
-def _constraints(r: _Reader) -> Constraints:
-    mode = r.get('mpc.constraints', 'soft')
-    if mode not in CONSTRAINT_MODES:
-        r.fail('mpc.constraints', f'must be one of {", ".join(CONSTRAINT_MODES)}, got {mode!r}')
-    default = Constraints()
-    return Constraints(mode=str(mode), l1_weight=r.number('mpc.slack.l1_weight', default.l1_weight, positive=True),
-                       l2_weight=r.number('mpc.slack.l2_weight', default.l2_weight, minimum=0.0))
-
-
-# Every key a configuration may hold; a mapping's value lists its own keys, None is a leaf.
-SCHEMA: dict[str, Any] = {
-    'run': {'duration': None, 'ticks': None, 'deadline': None, 'neighbour_timeout': None, 'stall_timeout': None,
-            'catch_up': None, 'odometry_max_age': None},
-    'plant': {'model': None, 'drone': None, 'actuator_lag': None, 'seed': None,
-              'disturbance': {'mean': None, 'std': None, 'correlation_time': None},
-              'noise': {'position_std': None, 'velocity_std': None}},
-    'dynamics': {'dt': None},
-    'mpc': {'horizon': None, 'obstacle_weight': None, 'terminal_weight': None, 'scheme': None, 'relay_weight': None,
-            'constraints': None, 'slack': {'l1_weight': None, 'l2_weight': None}, 'model': None, 'actuator_lag': None,
-            'solver': {'backend': None, 'qpsol': None, 'rescue': None, 'budget_rescue': None, 'tolerance': None,
-                       'max_iterations': None, 'time_budget': None}},
-    'limits': {'speed': None, 'height': None, 'input': None},
-    'safety': {'inter_uav_distance': None, 'obstacle_distance': None, 'detection_range': None},
-    'communication': {'transmit_power_dbm': None, 'noise_power_dbm': None, 'channel_gain_db': None,
-                      'bandwidth_hz': None},
-    'leader': {'initial_state': None},
-    'uavs': None,        # a list, checked entry by entry in _uavs
-    'topology': {'leader_links': None, 'edges': None, 'generate': None, 'k': None},
-    'formation': {'shape': None, 'count': None, 'spacing': None, 'initial_height': None, 'initial_velocity': None},
-    'obstacles': None,
-    'estimation': {'filter': None, 'disturbance': None, 'position_std': None, 'velocity_std': None,
-                   'disturbance_walk': None, 'velocity_walk': None},
-}
+def _check_between(r: _Reader, cfg: SwarmConfig) -> None:
+    """The checks that involve more than one key."""
+    if cfg.limits.input_min > 0 or cfg.limits.input_max < 0:
+        r.fail('limits.input', 'must contain 0 (the leader and the fallback fly u = 0)')
+    if cfg.safety.detection_range <= cfg.safety.obstacle_distance:
+        r.fail('safety.detection_range', 'd_i,det must exceed d_o,saf (eqs. 9, 22 divide by their difference)')
+    if cfg.neighbour_timeout < cfg.dt:
+        r.fail('run.neighbour_timeout', f'must be at least one sampling period ({cfg.dt} s), '
+                                        f'got {cfg.neighbour_timeout}')
+    if cfg.stall_timeout < cfg.neighbour_timeout:
+        r.fail('run.stall_timeout', f'must be at least run.neighbour_timeout ({cfg.neighbour_timeout} s), '
+                                    f'got {cfg.stall_timeout}')
+    for part, model, lag in (('plant', cfg.plant.model, cfg.plant.actuator_lag),
+                             ('mpc', cfg.model.kind, cfg.model.actuator_lag)):
+        if model == 'lag' and lag <= 0:
+            r.fail(f'{part}.actuator_lag', f'must be > 0 s with {part}.model lag, got {lag}')
+    steps = cfg.dt * QUADROTOR_CONTROL_RATE
+    if cfg.plant.model == 'crazyflow' and (abs(steps - round(steps)) > 1e-9 or round(steps) < 1):
+        r.fail('dynamics.dt', f'must be a multiple of 1/{QUADROTOR_CONTROL_RATE} s with plant.model crazyflow '
+               f'(its position controller\'s rate), got {cfg.dt}')
 
 
 def _check_keys(r: _Reader, data: Mapping[str, Any], schema: Mapping[str, Any], prefix: str = '') -> None:
     """Fail on the first key no schema entry names, with the closest known key (a typo is an error)."""
-    for key, value in data.items():
-        dotted = f'{prefix}{key}'
-        if key not in schema:
-            close = difflib.get_close_matches(str(key), list(schema), n=1, cutoff=0.5)
+    for name, value in data.items():
+        dotted = f'{prefix}{name}'
+        if name not in schema:
+            close = difflib.get_close_matches(str(name), list(schema), n=1, cutoff=0.5)
             hint = f"did you mean '{prefix}{close[0]}'?" if close else f'expected one of {", ".join(sorted(schema))}'
             r.fail(dotted, f'unknown key ({hint})')
-        if isinstance(schema[key], dict) and isinstance(value, dict):
-            _check_keys(r, value, schema[key], dotted + '.')
+        if isinstance(schema[name], dict) and isinstance(value, dict):
+            _check_keys(r, value, schema[name], dotted + '.')
 
 
 def _check_budget(r: _Reader, cfg: SwarmConfig) -> None:
-    for key, message in cfg.budget_problems():
-        r.fail(key, message)
+    for path, message in cfg.budget_problems():
+        r.fail(path, message)
 
 
 def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: str) -> SwarmConfig:
@@ -660,61 +738,14 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     r = _Reader(data, origins, source)
     _check_keys(r, data, SCHEMA)
     _generate(r)
-    dt = r.number('dynamics.dt', positive=True)
-    horizon = r.number('mpc.horizon', integer=True, minimum=1)
-    speed = r.interval('limits.speed')
-    height = r.interval('limits.height')
-    inputs = r.interval('limits.input')
-    if speed[0] < 0:
-        r.fail('limits.speed', 'V_min must be >= 0')
-    if inputs[0] > 0 or inputs[1] < 0:
-        r.fail('limits.input', 'must contain 0 (the leader and the fallback fly u = 0)')
-    safety = Safety(r.number('safety.inter_uav_distance', minimum=0.0),
-                    r.number('safety.obstacle_distance', minimum=0.0),
-                    r.number('safety.detection_range', positive=True))
-    if safety.detection_range <= safety.obstacle_distance:
-        r.fail('safety.detection_range', 'd_i,det must exceed d_o,saf (eqs. 9, 22 divide by their difference)')
-    comm = Communication(r.number('communication.transmit_power_dbm'),
-                         r.number('communication.noise_power_dbm'),
-                         r.number('communication.channel_gain_db'),
-                         r.number('communication.bandwidth_hz', positive=True))
-    uavs = _uavs(r)
-    graph = _graph(r, [u.id for u in uavs])
-    duration = r.get('run.duration', None)
-    if duration is not None:
-        duration = r.number('run.duration', positive=True)
-        ticks = round(duration / dt)
-        if abs(ticks * dt - duration) > 1e-9 * max(1.0, duration):
-            r.fail('run.duration', f'must be a whole number of sampling periods ({dt} s)')
-    else:
-        ticks = r.number('run.ticks', integer=True, minimum=0)
-    deadline = r.number('run.deadline', 0.5, positive=True)
-    if deadline >= 1.0:
-        r.fail('run.deadline', 'must be a fraction of dt in (0, 1)')
-    neighbour_timeout = r.number('run.neighbour_timeout', 1.0, positive=True)
-    if neighbour_timeout < dt:
-        r.fail('run.neighbour_timeout', f'must be at least one sampling period ({dt} s), got {neighbour_timeout}')
-    stall_timeout = r.number('run.stall_timeout', 30.0, positive=True)
-    if stall_timeout < neighbour_timeout:
-        r.fail('run.stall_timeout', f'must be at least run.neighbour_timeout ({neighbour_timeout} s), '
-                                    f'got {stall_timeout}')
-    catch_up = r.number('run.catch_up', 2, integer=True, minimum=1)
-    odometry_max_age = r.number('run.odometry_max_age', 0.3, positive=True)
-    plant = _plant(r, dt)
+    _duration(r, float(_read_key(r, KEYS['dynamics.dt'], REQUIRED)))   # type: ignore[arg-type]
     # The initial states are what the vehicles report at tick 0 (hovering below the speed band, too
     # low, too close to an obstacle or to each other): the swarm engages from them (mpc.constraints: soft).
-    cfg = SwarmConfig(
-        source=str(source), dt=dt, horizon=horizon,
-        obstacle_weight=r.number('mpc.obstacle_weight', minimum=0.0),
-        terminal_weight=_terminal_weight(r),
-        limits=Limits(*speed, *height, *inputs), safety=safety, communication=comm,
-        solver=_solver(r, dt), constraints=_constraints(r),
-        leader_initial_state=r.vector('leader.initial_state', 6),
-        uavs=uavs, graph=graph, obstacles=_obstacles(r), ticks=ticks, deadline=deadline,
-        neighbour_timeout=neighbour_timeout, stall_timeout=stall_timeout, catch_up=catch_up,
-        odometry_max_age=odometry_max_age,
-        plant=plant, scheme=_scheme(r), relay_weight=r.number('mpc.relay_weight', 1.0, positive=True),
-        model=_model(r), estimation=_estimation(r, plant))
+    cfg = build_section(SwarmConfig, lambda k, default: _read_key(r, k, default),
+                        source=lambda _: str(source), terminal_weight=lambda _: _terminal_weight(r),
+                        uavs=lambda _: _uavs(r), obstacles=lambda _: _obstacles(r),
+                        graph=lambda got: _graph(r, [u.id for u in got['uavs']]))   # type: ignore[attr-defined]
+    _check_between(r, cfg)
     _check_budget(r, cfg)
     return cfg
 
@@ -723,3 +754,36 @@ def load_config(path: str | Path) -> SwarmConfig:
     """Load, merge the includes of, and validate ``path``; raises ConfigError."""
     data, origins = load_raw(path)
     return build_config(data, origins, str(Path(path).resolve()))
+
+
+# every keyed field's Key by its path, and every key a configuration may hold as nested mappings
+# (a mapping's value lists its own keys, None is a leaf), both derived from the declarations
+KEYS: dict[str, Key] = {k.path: k for k in all_keys(SwarmConfig)}
+
+
+def _schema(paths: Sequence[str]) -> dict[str, Any]:
+    tree: dict[str, Any] = {}
+    for path in paths:
+        *parents, leaf = path.split('.')
+        node = tree
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = None
+    return tree
+
+
+SCHEMA: dict[str, Any] = _schema([*KEYS, *(k.path for k in CUSTOM_KEYS)])
+
+
+
+# the order of the sections in config/paper.yaml, for the docs' table
+_SECTIONS = ('run', 'dynamics', 'plant', 'mpc', 'estimation', 'limits', 'safety', 'communication', 'leader',
+             'uavs', 'formation', 'topology', 'obstacles')
+
+
+def key_table() -> str:
+    """Every configuration key as a Markdown table (docs/configuration.md; ``sim --list-keys``)."""
+    def rank(k: Key) -> int:
+        head = k.path.split('.', 1)[0]
+        return _SECTIONS.index(head) if head in _SECTIONS else len(_SECTIONS)
+    return markdown_table(sorted([*KEYS.values(), *CUSTOM_KEYS], key=rank))

@@ -108,7 +108,6 @@ def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | N
 
 NO_SLACK = (0.0, 0.0, 0.0, 0.0)
 BUDGET_STATUS = 'time budget'   # how a solve stopped at mpc.solver.time_budget begins its status
-RESCUE_START = 0.5              # of the budget: past it the rescue backend is not started (the shifted plan is flown)
 
 
 @dataclass(frozen=True)
@@ -479,7 +478,7 @@ class LocalMPC:
         is flown if it lies within (14e) and beats the shifted previous plan in the soft objective,
         otherwise the solve failed and the agent flies the shifted plan. Under a budget a failed solve
         is first tried again by the budget rescue backend (mpc.solver.budget_rescue, cheap); the rescue
-        backend is not started once RESCUE_START of the budget is gone.
+        backend is not started once mpc.solver.rescue_start of the budget is gone.
         """
         n = self._n
         p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance)
@@ -501,7 +500,7 @@ class LocalMPC:
             rescue = self.problem.solver.rescue
             used = time.perf_counter() - start
             # a rescue started with little of the budget left would only overrun it (IPOPT's set-up alone takes ms)
-            if budget is not None and used > RESCUE_START * budget:
+            if budget is not None and used > self.problem.solver.rescue_start * budget:
                 status = f'{status}; rescue {rescue} not started ({used * 1e3:.1f} ms of the time budget gone)'
             else:
                 first = status

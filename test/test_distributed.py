@@ -255,6 +255,16 @@ def test_start_up_that_does_not_complete_is_reported_not_waited_on(repo, tmp_pat
     assert len(logs) == 14 and not [p.name for p in logs if 'Traceback' in p.read_text()]
 
 
+def test_a_start_up_waiting_for_a_node_that_never_came_names_it_and_the_topic(repo, tmp_path, domain_factory):
+    """READY waits for named peers: with uav10 never started, its neighbour says whom it waits for."""
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '5',
+                              '--no-record', '--only', 'uav1-9,leader,metrics,world', '--run-id', '0x77',
+                              '--startup-timeout', '25')
+    assert code == 1, stderr
+    assert 'not READY' in stderr and 'uav10' in stderr
+    assert 'uav8 waits for uav10' in stderr, stderr
+
+
 def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo, tmp_path, domain_factory):
     # what a Fast DDS participant-destruction deadlock looks like from outside
     code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '10',

@@ -243,10 +243,14 @@ class Bringup:
         return extra
 
     def start(self) -> None:
-        # the recorder, the live view and, to respawn agents from their last plans, bringup itself take every topic
-        extra = ('recorder' in self.nodes) + ('foxglove' in self.nodes) + (self.ns.on_agent_exit == 'respawn')
-        common = {'rate': self.ns.rate, 'extra_subscribers': extra, 'run_id': self.run_id,
-                  'vehicles': self.ns.vehicles}
+        # READY waits for these by name: the recorder and the live view take every topic, bringup the plans
+        # (to respawn an agent from its last one)
+        observers = ','.join(n for n in ('recorder', 'foxglove') if n in self.nodes)
+        common: dict[str, Any] = {'rate': self.ns.rate, 'run_id': self.run_id, 'vehicles': self.ns.vehicles}
+        if observers:   # a name list, never empty here: '-p name:=' would not be a string
+            common['observers'] = observers
+        if self.ns.on_agent_exit == 'respawn':
+            common['plan_observers'] = 'bringup'
         if self.ns.use_sim_time:
             common['use_sim_time'] = True
         params_file = self.write_parameters()
@@ -355,6 +359,7 @@ class Supervisor:
         self.progress = RunProgress(bringup.cfg.ticks, not bringup.ns.no_progress, bringup.run_id)
         self.timing = Timing()
         self.ready: set[str] = set()
+        self.waits: dict[str, str] = {}   # node -> what it waits for, from its STARTING status
         self.done: dict[str, float] = {}      # node name -> when it reported DONE
         self.reports: dict[str, Any] = {}     # node name -> its DONE AgentStatus (typed counts, drops, lost)
         self.lost: dict[str, str] = {}        # agent -> what happened to it (the swarm flew on without it)
@@ -423,6 +428,8 @@ class Supervisor:
             self.reports[msg.node_name] = msg
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING, AgentStatus.STATE_DONE):
             self.ready.add(msg.node_name)
+        elif msg.state == AgentStatus.STATE_STARTING and msg.message:
+            self.waits[msg.node_name] = msg.message
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_RUNNING and self.timing.tick0 is None:
             self.timing.tick0 = time.monotonic()
         if msg.node_name == 'leader' and msg.state == AgentStatus.STATE_DONE:
@@ -586,9 +593,10 @@ class Supervisor:
         if self.startup_timed_out():
             self.progress.end()
             waiting = sorted(n for c in self.b.children for n in c.nodes if n != 'leader' and n not in self.ready)
+            why = [f'{n} {self.waits[n]}' for n in waiting if n in self.waits]
             print(f'uav_dmpc.bringup: tick 0 did not start within {self.b.ns.startup_timeout:g} s; not READY '
-                  f'(publishers and subscriptions unmatched): {", ".join(waiting) or "none; the leader"}; '
-                  f'logs in {self.b.log_dir}', file=sys.stderr)
+                  f'(publishers and subscriptions unmatched): {", ".join(waiting) or "none; the leader"}'
+                  f'{" (" + "; ".join(why[:3]) + ")" if why else ""}; logs in {self.b.log_dir}', file=sys.stderr)
             return RunFailed.exit_code
         return None
 
@@ -614,16 +622,11 @@ class Supervisor:
                                            interface.STATUS.profile())
         from uav_dmpc_msgs.msg import AgentStatus
         self.publish_claim(AgentStatus.STATE_STARTING, f'starting run {self.b.run_id:#x}')
-        if self.b.ns.on_agent_exit == 'respawn':   # every topic but status, as counted in extra_subscribers
+        if self.b.ns.on_agent_exit == 'respawn':   # the agents' plans, awaited by name (plan_observers)
             for uav in self.b.cfg.ids:
                 topic = interface.trajectory(uav)
                 node.create_subscription(topic.msg_class, topic.name, functools.partial(self.on_plan, f'uav{uav}'),
                                          topic.profile())
-            counted = {interface.STATUS, interface.EXITS, interface.METRICS, interface.CONFIG,
-                       *(interface.trajectory(uav) for uav in self.b.cfg.ids)}
-            for topic in interface.run_topics(self.b.cfg.ids):
-                if topic not in counted:
-                    node.create_subscription(topic.msg_class, topic.name, lambda _: None, topic.profile(), raw=True)
         code = None
         try:
             if self.b.only is None:   # with --only the other hosts' nodes of this run are expected there

@@ -63,13 +63,14 @@ class AgentNode(SwarmNode):
         self.pub = self.publisher(interface.trajectory(self.uav_id))
         self.cmd_pub = self.publisher(interface.command(self.uav_id))
         if self.vehicles == 'world':
-            self.expect(self.cmd_pub, 1 + self.extra_subscribers)        # the world (and the recorder)
-        self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), 1)
+            self.expect(self.cmd_pub, interface.command(self.uav_id))
+        self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), interface.odometry(self.uav_id))
         self.stale_count = 0
-        self.expect(self.pub, len(nbrs) + 2 + self.extra_subscribers)   # neighbours, leader, metrics
-        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
+        self.expect(self.pub, interface.trajectory(self.uav_id))
+        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), interface.trajectory(0))
         for j in nbrs:
-            self.expect(self.subscribe(interface.trajectory(j), functools.partial(self.on_neighbour, j)), 1)
+            topic = interface.trajectory(j)
+            self.expect(self.subscribe(topic, functools.partial(self.on_neighbour, j)), topic)
         self.neighbours = Liveness(nbrs, silence_limit(cfg, self.rate))
         # the tick rules (core.ticks): the leader's plans by tick, the deadline, the wait for odometry
         self.ticks = AgentTicks(cfg.dt, cfg.ticks, self.rate, self.vehicles == 'world', cfg.deadline, cfg.catch_up,

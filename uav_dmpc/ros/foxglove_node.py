@@ -42,7 +42,7 @@ class FoxgloveNode(SwarmNode):
             self.relay.channel(name, topic.type_name)      # advertised now: a viewer sees every topic at once
             sub = self.subscribe(topic, self._callback(name, topic.type_name), raw=True)
             if topic not in interface.UNAWAITED and topic not in vehicle:
-                self.expect(sub, 1)
+                self.expect(sub, topic)
         self.start_heartbeat()
 
     def shows(self, topic: str, data: bytes) -> bool:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import functools
 import importlib
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -143,6 +143,60 @@ def run_topics(uav_ids: Iterable[int]) -> list[Topic]:
     """Every topic of a run of the tracking UAVs ``uav_ids`` (the leader's trajectory first)."""
     ids = tuple(uav_ids)
     return [trajectory(0), *(trajectory(i) for i in ids), *SWARM_TOPICS, *vehicle_topics(ids)]
+
+
+_UAV_TOPIC = re.compile(r'^uav(\d+)/(predicted_trajectory|odom|cmd_accel|ground_truth)$')
+
+
+@dataclass(frozen=True)
+class RunNodes:
+    """Who takes and who gives each topic of a run, by node name: what READY waits for.
+
+    A node is READY once every endpoint it needs has matched the named nodes of its run (and as
+    many of them), not a number of subscribers: a stray or hostile node on the topic counts for
+    nothing. bringup says which observers it started; the rest follows from the configuration.
+    """
+
+    uav_ids: tuple[int, ...]
+    neighbours: Mapping[int, tuple[int, ...]]   # N_i: whose plans agent i takes (the graph is undirected)
+    world: bool                 # the built-in world flies the vehicles (else they fly themselves)
+    world_reads_plans: bool     # the world flies x*(0|k) too (plant.model crazyflow)
+    observers: tuple[str, ...] = ()        # nodes that take every awaited topic (the recorder, the live view)
+    plan_observers: tuple[str, ...] = ()   # nodes that take the plans only (bringup, to respawn an agent)
+
+    def readers(self, topic: Topic) -> frozenset[str]:
+        """The nodes of the run that subscribe to ``topic`` (the subscriptions a publisher waits for)."""
+        match = _UAV_TOPIC.match(topic.name)
+        if match is None:   # the swarm topics: /swarm/metrics and /swarm/markers, taken by the observers
+            return frozenset(self.observers) if topic in (METRICS, MARKERS) else frozenset()
+        uav, kind = int(match[1]), match[2]
+        names = set(self.observers)
+        if kind == 'predicted_trajectory':
+            names |= {'metrics', *self.plan_observers}
+            if uav == 0:
+                names |= {f'uav{i}' for i in self.uav_ids} | ({'world'} if self.world else set())
+            else:
+                names |= {'leader', *(f'uav{j}' for j in self.neighbours.get(uav, ()))}
+                names |= {'world'} if self.world and self.world_reads_plans else set()
+        elif kind == 'cmd_accel':
+            names |= {'world'} if self.world else set()
+        elif kind == 'odom':
+            names |= {f'uav{uav}' if uav else 'leader'} if uav or not self.world else set()
+        elif kind == 'ground_truth':
+            names |= {'metrics'} if self.world else set()
+        return frozenset(names)
+
+    def writer(self, topic: Topic) -> str | None:
+        """The node of the run that publishes ``topic`` (None: a vehicle of its own, whose name is not known)."""
+        match = _UAV_TOPIC.match(topic.name)
+        if match is None:
+            return {METRICS.name: 'metrics', MARKERS.name: 'metrics', CONFIG.name: 'leader'}.get(topic.name)
+        uav, kind = int(match[1]), match[2]
+        if kind == 'predicted_trajectory':
+            return f'uav{uav}' if uav else 'leader'
+        if kind == 'cmd_accel':
+            return f'uav{uav}'
+        return 'world' if self.world else None
 
 
 def is_topic(name: str, topic: Topic) -> bool:

@@ -33,15 +33,16 @@ class LeaderNode(SwarmNode):
         cfg = self.cfg
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
         self.pub = self.publisher(interface.trajectory(0))
-        self.expect(self.pub, len(cfg.uavs) + 1 + (self.vehicles == 'world') + self.extra_subscribers)
+        self.expect(self.pub, interface.trajectory(0))
         self.stale_count = 0
         if self.vehicles == 'external':      # the tracked UAV flies itself: its horizon is predicted from odometry
-            self.expect(self.subscribe(interface.odometry(0), self.on_odometry), 1)
+            self.expect(self.subscribe(interface.odometry(0), self.on_odometry), interface.odometry(0))
         self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
         self.newest = -1                           # the newest tick any agent sent a plan of
         self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))   # the tick barrier stops waiting for lost ones
         for u in cfg.uavs:
-            self.expect(self.subscribe(interface.trajectory(u.id), functools.partial(self.on_plan, u.id)), 1)
+            topic = interface.trajectory(u.id)
+            self.expect(self.subscribe(topic, functools.partial(self.on_plan, u.id)), topic)
         self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
         self.ready_nodes: set[str] = set()
         self.subscribe(interface.STATUS, self.on_status)

@@ -45,16 +45,18 @@ class MetricsNode(SwarmNode):
         self.clock: TickClock | None = None            # the run's, from the leader's first plan
         if self.use_truth:
             for uav in cfg.ids:
-                self.expect(self.subscribe(interface.ground_truth(uav), functools.partial(self.on_truth, uav)), 1)
+                topic = interface.ground_truth(uav)
+                self.expect(self.subscribe(topic, functools.partial(self.on_truth, uav)), topic)
         self.out_dir = self.get_parameter('out_dir').value
         self.evaluator = SwarmEvaluator(cfg)
         self.record = RunRecord(cfg.dt)
         self.pub = self.publisher(interface.METRICS)
         self.marker_pub = self.publisher(interface.MARKERS)
-        self.expect(self.pub, self.extra_subscribers)
-        self.expect(self.marker_pub, self.extra_subscribers)
+        self.expect(self.pub, interface.METRICS)
+        self.expect(self.marker_pub, interface.MARKERS)
         for uav in (0, *cfg.ids):
-            self.expect(self.subscribe(interface.trajectory(uav), functools.partial(self.on_plan, uav)), 1)
+            topic = interface.trajectory(uav)
+            self.expect(self.subscribe(topic, functools.partial(self.on_plan, uav)), topic)
         self.pending: dict[int, dict[int, tuple[Plan, Header]]] = {}   # tick -> {uav: (Plan, header)}
         self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1

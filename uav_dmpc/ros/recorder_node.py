@@ -62,7 +62,7 @@ class RecorderNode(SwarmNode):
                 sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
                 # the vehicles may be external and start at any time: their topics are recorded, not waited for
                 if topic not in interface.UNAWAITED and topic not in vehicle_topics:
-                    self.expect(sub, 1)
+                    self.expect(sub, topic)
             self.start_heartbeat()
         except BaseException:
             self.writer.close()      # stopped while starting: the bag begun is still a valid (empty) bag

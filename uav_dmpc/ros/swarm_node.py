@@ -30,7 +30,7 @@ from ..core.config import load_config
 from ..core.errors import ConfigError, UavDmpcError
 from ..core.liveness import Liveness
 from ..core.odometry import OdometryBuffer
-from ..core.parameters import SCHEMA, from_parameters
+from ..core.parameters import RANGES, SCHEMA, from_parameters
 from ..storage.share import find_config
 from . import interface
 from .conversions import header, odometry_to_state, stamp_ns
@@ -72,10 +72,13 @@ class SwarmNode(Node):
         self._declare('vehicles', 'world', "'world': the built-in world node flies the vehicles, in lockstep with "
                       "the ticks; 'external': they fly themselves and report odometry at their own rate")
         self._declare('run_id', 0, "the run's identity: messages of any other run id are dropped (bringup draws one)")
-        self._declare('extra_subscribers', 0,
-                      'subscribers besides the swarm expected on every topic (recorder, bringup)')
+        self._declare('observers', '', "the run's nodes, comma-separated, that take every topic (recorder, "
+                      'foxglove): READY waits for them by name')
+        self._declare('plan_observers', '', "the run's nodes, comma-separated, that take the plans only "
+                      '(bringup, to respawn an agent)')
         for name, (kind, description) in SCHEMA.items():
-            self.declare_parameter(name, _PARAM_TYPES[kind], ParameterDescriptor(description=description))
+            self.declare_parameter(name, _PARAM_TYPES[kind], ParameterDescriptor(
+                description=description, additional_constraints=RANGES.get(name, '')))
         path = self.get_parameter('config_file').value
         if path:
             self.cfg = load_config(find_config(path))
@@ -91,17 +94,22 @@ class SwarmNode(Node):
         self.rate = self.get_parameter('rate').value
         if self.rate not in RATES:
             raise ConfigError('parameter rate', 'rate', f'must be one of {RATES}, got {self.rate!r}')
-        self.extra_subscribers = int(self.get_parameter('extra_subscribers').value)
         self.vehicles = self.get_parameter('vehicles').value
         if self.vehicles not in VEHICLES:
             raise ConfigError('parameter vehicles', 'vehicles', f'must be one of {VEHICLES}, got {self.vehicles!r}')
         self.run_id = int(self.get_parameter('run_id').value)
         if not 0 <= self.run_id < 2 ** 63:
             raise ConfigError('parameter run_id', 'run_id', f'must be in [0, 2**63), got {self.run_id}')
+        world = self.vehicles == 'world'
+        self.run_nodes = interface.RunNodes(
+            self.cfg.ids, {i: self.cfg.graph.neighbours(i) for i in self.cfg.ids}, world,
+            world and self.cfg.plant.model == 'crazyflow', _names(self.get_parameter('observers').value),
+            _names(self.get_parameter('plan_observers').value))
         self._status_pub = self.publisher(interface.STATUS)
         self.state = AgentStatus.STATE_STARTING
         self.last_tick = 0
-        self._expected: list[tuple[Any, int]] = []   # (entity, count) pairs that must match before READY
+        self._expected: list[tuple[Publisher | Subscription, interface.Topic]] = []   # must match before READY
+        self.waiting_for = ''   # what the first unmatched endpoint waits for
         self.finished = False
         self._unflushed: list[Publisher] = []   # what finish() published last, flushed after spinning
         self.exit_code: int | None = None       # set by crash(): the process ends with it, now
@@ -188,17 +196,44 @@ class SwarmNode(Node):
     def on_exit(self) -> None:
         """Called once before DDS shuts down, however the node ends: write what it owes to disk."""
 
-    def expect(self, entity: Any, count: int) -> None:
-        """``entity`` (a publisher or subscription) must match ``count`` peers before tick 0."""
-        self._expected.append((entity, count))
+    def expect(self, entity: Publisher | Subscription, topic: interface.Topic) -> None:
+        """``entity``, of ``topic``, must match its peers of this run, by name (interface.RunNodes), before READY."""
+        self._expected.append((entity, topic))
 
     def matched(self) -> bool:
-        for entity, count in self._expected:
-            have = entity.get_subscription_count() if hasattr(entity, 'get_subscription_count') \
-                else entity.get_publisher_count()
-            if have < count:
-                return False
-        return True
+        """Every expected endpoint matched the named nodes of this run it needs (and at least as many peers).
+
+        A publisher waits for the run's subscribers of its topic, a subscription for its publisher
+        (any one, for a vehicle of its own). Names come from the graph, the count of matched peers
+        from DDS: a name alone may be seen a moment before its endpoint is matched.
+        """
+        still: list[tuple[Publisher | Subscription, interface.Topic]] = []
+        for entity, topic in self._expected:
+            if isinstance(entity, Publisher):
+                need = self.run_nodes.readers(topic)
+                have = entity.get_subscription_count()
+                if have < len(need) or not need <= self._peers(self.get_subscriptions_info_by_topic, topic):
+                    still.append((entity, topic))
+            else:
+                writer = self.run_nodes.writer(topic)
+                if entity.get_publisher_count() < 1 or (
+                        writer is not None and writer not in self._peers(self.get_publishers_info_by_topic, topic)):
+                    still.append((entity, topic))
+        self._expected = still   # matched stays matched until tick 0: a peer lost later is the liveness' business
+        self.waiting_for = self._waiting_text(still[0]) if still else ''
+        return not still
+
+    def _waiting_text(self, item: tuple[Publisher | Subscription, interface.Topic]) -> str:
+        """What an unmatched endpoint waits for, as STARTING says it (bringup names it when start-up times out)."""
+        entity, topic = item
+        if isinstance(entity, Publisher):
+            missing = sorted(self.run_nodes.readers(topic) - self._peers(self.get_subscriptions_info_by_topic, topic))
+            return f'waits for {", ".join(missing) or "a match"} to take {topic.name}'
+        return f'waits for {self.run_nodes.writer(topic) or "a publisher"} on {topic.name}'
+
+    def _peers(self, info: Callable[[str], list[Any]], topic: interface.Topic) -> set[str]:
+        namespace = self.get_namespace()
+        return {e.node_name for e in info(self.resolve_topic_name(topic.name)) if e.node_namespace == namespace}
 
     def ready(self) -> bool:
         """Whether this node can fly tick 0: everything it needs has matched.
@@ -245,7 +280,7 @@ class SwarmNode(Node):
             if self.state == AgentStatus.STATE_STARTING and self.ready():
                 self.state = AgentStatus.STATE_READY
             if self.state in (AgentStatus.STATE_STARTING, AgentStatus.STATE_READY):
-                self.publish_status()
+                self.publish_status(message=self.waiting_for if self.state == AgentStatus.STATE_STARTING else '')
         self.create_timer(period, beat)
 
     def finish(self, message: str, publishers: Sequence[Publisher], counts: RunCounts | None = None) -> None:
@@ -375,3 +410,8 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
             node.on_exit()
         shutdown_rclpy(nodes, executor)
     return code
+
+
+def _names(text: str) -> tuple[str, ...]:
+    """Node names of a comma-separated parameter."""
+    return tuple(n.strip() for n in str(text).split(',') if n.strip())

@@ -47,12 +47,14 @@ class WorldNode(SwarmNode):
         self.odom_pubs = {i: self.publisher(interface.odometry(i)) for i in (0, *cfg.ids)}
         self.truth_pubs = {i: self.publisher(interface.ground_truth(i)) for i in (0, *cfg.ids)}
         for i in cfg.ids:
-            self.expect(self.odom_pubs[i], 1)         # the UAV's agent
-            self.expect(self.truth_pubs[i], 1 + self.extra_subscribers)   # the metrics (and recorder)
-            self.expect(self.subscribe(interface.command(i), functools.partial(self.on_command, i)), 1)
+            self.expect(self.odom_pubs[i], interface.odometry(i))
+            self.expect(self.truth_pubs[i], interface.ground_truth(i))
+            self.expect(self.subscribe(interface.command(i), functools.partial(self.on_command, i)),
+                        interface.command(i))
             if self.tracks_plans:
-                self.expect(self.subscribe(interface.trajectory(i), functools.partial(self.on_plan, i)), 1)
-        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), 1)
+                self.expect(self.subscribe(interface.trajectory(i), functools.partial(self.on_plan, i)),
+                            interface.trajectory(i))
+        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), interface.trajectory(0))
         self.leader_inputs: dict[int, np.ndarray] = {}     # tick -> the reference's u(0|k) for UAV 0
         self.commands: dict[int, dict[int, np.ndarray]] = {}   # tick -> {uav: u*(0|k)}
         self.plans: dict[int, dict[int, np.ndarray]] = {}      # tick -> {uav: x*(0|k)} (crazyflow)

@@ -38,7 +38,7 @@ $(VENV)/.stamp-msgs: $(VENV)/.stamp-requirements $(MSG_SRC)
 	  || { echo "make setup: uav_dmpc_msgs was built but does not import" >&2; exit 1; }
 	touch $@
 
-$(VENV)/.stamp-uav_dmpc: $(VENV)/.stamp-msgs setup.py setup.cfg package.xml
+$(VENV)/.stamp-uav_dmpc: $(VENV)/.stamp-msgs setup.py setup.cfg package.xml uav_dmpc/tools.py
 	$(PIP) install --no-deps --no-build-isolation -e .
 	touch $@
 

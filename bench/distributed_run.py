@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from proc_tree import watch  # noqa: E402
 
-from uav_dmpc.cli import Progress  # noqa: E402
+from uav_dmpc.cli.common import Progress  # noqa: E402
 from uav_dmpc.storage.records import read_node_counts, read_timing  # noqa: E402
 
 

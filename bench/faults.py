@@ -26,7 +26,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from uav_dmpc.cli import Progress  # noqa: E402
+from uav_dmpc.cli.common import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.storage.records import read_csv, read_node_counts, read_record  # noqa: E402

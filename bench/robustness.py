@@ -29,7 +29,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from uav_dmpc.cli import Progress  # noqa: E402
+from uav_dmpc.cli.common import Progress  # noqa: E402
 from uav_dmpc.core.checks import check_rows, ticks_outside  # noqa: E402
 from uav_dmpc.core.config import SLACK_KINDS, PlantModel, load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402

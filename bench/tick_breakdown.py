@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from proc_tree import watch  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
-from uav_dmpc.cli import Progress  # noqa: E402
+from uav_dmpc.cli.common import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
 from uav_dmpc.ros.conversions import (  # noqa: E402

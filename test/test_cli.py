@@ -110,7 +110,7 @@ def test_bringup_argument_errors(paths, tmp_path):
 
 def test_sim_and_tune_argument_errors():
     assert_bad_input(run_tool('sim', 'paper.yaml', '--ticks', -3), 'sim', 'run.ticks: must be >= 0')
-    assert_bad_input(run_tool('sim', 'paper.yaml', '--lambda', 'nan'), 'sim', 'finite number')
+    assert_bad_input(run_tool('sim', 'paper.yaml', '--lambda', 'nan'), 'sim', 'mpc.obstacle_weight: must be finite')
     assert_bad_input(run_tool('tune', 'paper.yaml', '--low', 5, '--high', 1), 'tune', '--low < --high')
 
 
@@ -189,7 +189,7 @@ def test_sim_ctrl_c_exits_130(tmp_path):
 def test_a_stop_signal_whose_exception_c_code_lost_still_stops_the_tool_with_its_code(capsys):
     # a clean clone saw sim print a TypeError after Ctrl-C: CasADi, interrupted in a numeric call,
     # dropped the KeyboardInterrupt and tried its symbolic overload, whose result numpy refused
-    from uav_dmpc.cli import tool
+    from uav_dmpc.cli.common import tool
 
     def swallowed(_ns):
         try:

@@ -1,12 +1,14 @@
-"""The package's imports point one way: core <- storage <- ros <- tool libraries <- command-line tools.
+"""The package's imports point one way: core <- storage <- ros <- libraries <- tools <- their names.
 
 - ``core`` (model, controller, metrics, simulator ...) knows nothing else of the package, and no ROS.
 - ``storage`` (CSV, rosbag2 through rosbags, run folders, share files) knows the core.
 - ``ros`` (interface, conversions, nodes) knows storage and core.
-- the tool libraries (cli, supervisor, figures, reproduction) know all of those; the
-  command-line modules sit on top and nothing imports them.
+- the libraries (``analysis/``, ``launch/``, ``cli/common.py``) know all of those;
+- the command-line tools (``cli/<tool>.py``) sit on them, and only their ``python -m`` names
+  (``uav_dmpc/<tool>.py``) import them.
 """
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -15,19 +17,24 @@ from uav_dmpc.tools import TOOLS  # the one list of the tools
 
 PACKAGE = Path(__file__).resolve().parent.parent / 'uav_dmpc'
 
-LIBRARIES = {'cli', 'supervisor', 'selection', 'figures', 'reproduction', 'evaluation', 'reporting', 'tools',
-             '__init__'}
-RANK = {'core': 0, 'storage': 1, 'ros': 2, 'library': 3, 'tool': 4}
+RANK = {'core': 0, 'storage': 1, 'ros': 2, 'library': 3, 'tool': 4, 'entry': 5}
 
 
 def layer(module: str) -> str:
-    """'uav_dmpc.ros.interface' -> 'ros'."""
+    """'uav_dmpc.ros.interface' -> 'ros'; 'uav_dmpc.cli.sim' -> 'tool'; 'uav_dmpc.sim' -> 'entry'."""
     parts = module.split('.')
-    if len(parts) > 2 or parts[1] in RANK:
+    if parts[1] in ('core', 'storage', 'ros'):
         return parts[1]
-    if parts[1] in TOOLS:
+    if parts[1] in ('analysis', 'launch'):
+        return 'library'
+    if parts[1] == 'cli':
+        if len(parts) == 2 or parts[2] in ('common', '__init__'):
+            return 'library'
+        assert parts[2] in TOOLS, f'{module}: a module of cli/ is a tool of uav_dmpc/tools.py or common'
         return 'tool'
-    assert parts[1] in LIBRARIES, f'{module} is in no layer: add it to test_layers.py and README'
+    if parts[1] in TOOLS:
+        return 'entry'
+    assert parts[1] in ('tools', '__init__'), f'{module} is in no layer: add it to test_layers.py and README'
     return 'library'
 
 
@@ -76,7 +83,16 @@ def test_imports_point_down(module, path):
             continue
         target = layer(name)
         assert RANK[target] <= own, f'{path}:{line} imports {name} ({target}) from the {layer(module)} layer'
-        assert target != 'tool', f'{path}:{line} imports the command-line module {name}'
+        if target == 'tool':   # a tool is imported by its python -m name only
+            assert module == f'uav_dmpc.{name.split(".")[2]}', f'{path}:{line} imports the tool {name}'
+
+
+@pytest.mark.parametrize('name', sorted(TOOLS))
+def test_a_tools_python_m_name_only_runs_it(name):
+    tree = ast.parse((PACKAGE / f'{name}.py').read_text())
+    imports = [n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    assert [(n.module, n.level, [a.name for a in n.names]) for n in imports] == [(f'cli.{name}', 1, ['main'])]
+    assert (PACKAGE / 'cli' / f'{name}.py').exists()
 
 
 def test_core_and_storage_import_no_rclpy():
@@ -93,7 +109,8 @@ def test_core_and_storage_import_no_rclpy():
     assert checked > 15
 
 
-ROS_TOOLS = {'bringup', 'supervisor', 'replay', 'topic'}   # the tools that are ROS nodes or talk to a live graph
+# the tools that are ROS nodes or talk to a live graph, and bringup's supervisor
+ROS_TOOLS = {'uav_dmpc.cli.bringup', 'uav_dmpc.launch.supervisor', 'uav_dmpc.cli.replay', 'uav_dmpc.cli.topic'}
 
 
 def rclpy_uses(path: Path):
@@ -117,8 +134,7 @@ def test_no_module_outside_ros_and_the_ros_tools_imports_rclpy():
     # issue 18: the offline tools (sim, plot, report, export, evaluate, ...) and the libraries under them
     # never load the ROS runtime, however they would import it
     for module, path in ALL:
-        parts = module.split('.')
-        if parts[1] == 'ros' or parts[1] in ROS_TOOLS:
+        if module.split('.')[1] == 'ros' or module in ROS_TOOLS:
             continue
         lines = list(rclpy_uses(path))
         assert not lines, f'{path}:{lines[0]} imports rclpy outside ros/ and the ROS tools {sorted(ROS_TOOLS)}'
@@ -169,13 +185,15 @@ def test_no_import_cycle():
 
 
 def test_readme_layout_names_every_module():
-    import re
     readme = (PACKAGE.parent / 'README.md').read_text()
     layout = readme[readme.index('## Layout'):]
     layout = layout[:layout.index('\n## ', 1)]
+    # `cli/{sim,tune}.py` lists cli/sim.py and cli/tune.py
+    layout += ' '.join(f'{m[1]}{name}{m[3]}' for m in re.finditer(r'([\w/]*)\{([\w,]+)\}([\w.]*)', layout)
+                       for name in m[2].split(','))
     for module, path in ALL:
         parts = module.split('.')[1:]
-        if parts[-1] == '__init__':
+        if parts[-1] == '__init__' or (len(parts) == 1 and parts[0] in TOOLS):   # the tools' names: cli/ lists them
             continue
         if len(parts) == 2:
             assert f'{parts[0]}/{parts[1]}.py' in layout, f'README layout does not list {path}'
@@ -192,4 +210,4 @@ def test_the_installed_console_scripts_are_the_one_tool_list():
     assert installed == dict(line.split(' = ') for line in console_scripts())
     assert set(installed) == set(TOOLS) | set(NODES)
     for name in TOOLS:
-        assert (PACKAGE / f'{name}.py').exists(), name
+        assert (PACKAGE / f'{name}.py').exists() and (PACKAGE / 'cli' / f'{name}.py').exists(), name

@@ -161,3 +161,28 @@ def test_the_offline_tools_run_without_loading_rclpy(repo, recorded, tmp_path, t
     done = subprocess.run([sys.executable, '-c', code], cwd=repo, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == 'rclpy modules: []', done.stdout
+
+
+def test_the_offline_tools_run_on_a_real_bag_with_rclpy_unimportable(recorded, tmp_path):
+    # issue 18 item 6: sys.modules['rclpy'] = None makes any import of rclpy, however spelt, an ImportError;
+    # the four tools run one after the other in one interpreter
+    bag, run = recorded / 'bag', recorded / 'run'
+    calls = {'export': [bag, '--out', tmp_path / 'export'], 'plot': [bag, '--out', tmp_path / 'plot'],
+             'report': [bag, '--out', tmp_path / 'report' / 'report.html'],
+             'evaluate': [bag, '--config', run / 'config.yaml', '--out', tmp_path / 'evaluate']}
+    (tmp_path / 'report').mkdir()
+    code = textwrap.dedent(f"""
+        import runpy, sys
+        sys.modules['rclpy'] = None
+        for tool, args in {({t: [str(a) for a in args] for t, args in calls.items()})!r}.items():
+            sys.argv = ['uav_dmpc.' + tool, *args]
+            try:
+                runpy.run_module('uav_dmpc.' + tool, run_name='__main__')
+            except SystemExit as stop:
+                assert not stop.code, (tool, stop.code)
+        assert sys.modules['rclpy'] is None
+    """)
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    for tool in calls:
+        assert any((tmp_path / tool).iterdir()), (tool, proc.stdout)

@@ -120,9 +120,9 @@ def test_tune_finds_the_smallest_safe_lambda(repo):
 
 def test_the_reproductions_verdict_on_the_scenarios_follows_the_data(repo):
     # issue 18, item 9: the sentence is computed; flip the data and it changes
+    from uav_dmpc.analysis.reproduction import scenario_verdict
     from uav_dmpc.core.config import load_config
     from uav_dmpc.core.simulator import Simulator
-    from uav_dmpc.reproduction import scenario_verdict
     from uav_dmpc.storage.runs import Run
     cfg = load_config(repo / 'config' / 'paper.yaml').with_overrides(ticks=5)
     runs = [Run(f'scenario {n}', cfg, Simulator(cfg).run().record) for n in (1, 2)]

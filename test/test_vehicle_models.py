@@ -130,7 +130,7 @@ def test_the_disturbance_estimate_is_in_the_record_the_summary_and_the_report(re
     import subprocess
     import sys
 
-    from uav_dmpc.reporting import disturbance_figure
+    from uav_dmpc.analysis.report import disturbance_figure
     from uav_dmpc.storage.runs import load_folder
     runs = {}
     for name in ('windy', 'gusty'):

@@ -1,49 +1,7 @@
-"""python -m uav_dmpc.report SOURCE [SOURCE ...] --out report.html [--labels L ...] [--title T]
-
-Writes one self-contained HTML file (plotly, opens offline in any browser) of runs (bags or
-run folders, like plot): trajectories in 3D and from above with the obstacles and a time
-slider over every UAV and its predicted horizon, the metrics and comparison metrics over time
-with the obstacle-avoidance windows shaded, the margins of (14c)-(14f), fallback and late-plan
-events, and each run's summary and configuration. Several sources overlay (e.g. lambda 43 vs 100).
-"""
-# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
-from __future__ import annotations
-
-import argparse
+"""``python -m uav_dmpc.report``: the tool of uav_dmpc/cli/report.py (the console script is ``report``)."""
 import sys
-from pathlib import Path
 
-from .cli import say, tool
-from .core.errors import InputError
-from .reporting import with_plans, write_report
-from .ros.recorded import load_run
-
-PROG = 'python -m uav_dmpc.report'
-
-
-def build(ap: argparse.ArgumentParser) -> None:
-    ap.add_argument('sources', nargs='+', help='bags or run folders (sim --out, bringup --out, export --out)')
-    ap.add_argument('--out', required=True, help='the HTML file to write')
-    ap.add_argument('--labels', nargs='+', default=None, help='one legend label per source')
-    ap.add_argument('--title', default=None)
-
-
-@tool(PROG, __doc__, build)
-def main(ns: argparse.Namespace) -> int:
-    if ns.labels and len(ns.labels) != len(ns.sources):
-        raise InputError('give one --labels entry per source')
-    out = Path(ns.out)
-    if out.is_dir():
-        raise InputError(f'--out {out} is a folder; give the HTML file to write (e.g. {out}/report.html)')
-    if not out.parent.is_dir():
-        raise InputError(f'--out {out}: the folder {out.parent} does not exist')
-    labels = ns.labels or [None] * len(ns.sources)
-    # a run folder of bringup holds its bag in OUT/bag: the plans (horizons, late plans) come from there
-    runs = [with_plans(load_run(s, label), Path(s) / 'bag') for s, label in zip(ns.sources, labels, strict=True)]
-    path = write_report(runs, out, ns.title)
-    say(f'{path} ({path.stat().st_size / 1e6:.1f} MB): {", ".join(r.label for r in runs)}')
-    return 0
-
+from .cli.report import main
 
 if __name__ == '__main__':
     sys.exit(main())

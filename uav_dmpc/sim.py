@@ -1,71 +1,7 @@
-"""python -m uav_dmpc.sim CONFIG [--ticks K] [--lambda L] [--scheme S] [--initial-state ID=X..] [--out DIR]
-
-Runs Algorithm 1 for the whole swarm in this one process and writes trajectories.csv,
-metrics.csv and config.yaml in DIR. Ctrl-C or SIGTERM writes the ticks flown so far, then exits 130 / 143.
-"""
-# ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
-from __future__ import annotations
-
-import argparse
+"""``python -m uav_dmpc.sim``: the tool of uav_dmpc/cli/sim.py (the console script is ``sim``)."""
 import sys
 
-from .cli import Progress, add_config, add_engage, add_lambda, add_run_length, add_scheme, initial_states, tool
-from .core.config import key_table, load_config
-from .core.simulator import Simulator
-from .core.summary import format_summary
-from .storage.records import write_record
-from .storage.runs import ensure_output_dir, new_run_dir, write_config
-from .storage.share import find_config
-
-PROG = 'python -m uav_dmpc.sim'
-
-
-def build(ap: argparse.ArgumentParser) -> None:
-    add_config(ap)
-    add_run_length(ap)
-    add_lambda(ap)
-    add_scheme(ap)
-    add_engage(ap)
-    ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
-    ap.add_argument('--quiet', action='store_true', help='no progress line')
-    ap.add_argument('--list-keys', action=_ListKeys,
-                    help='print every configuration key (the table of docs/configuration.md) and exit')
-
-
-class _ListKeys(argparse.Action):
-    """Like --version: prints and exits before CONFIG is asked for."""
-
-    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
-        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=str(kwargs.get('help', '')))
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
-                 option_string: str | None = None) -> None:
-        print(key_table(), end='')
-        parser.exit(0)
-
-
-@tool(PROG, __doc__, build)
-def main(ns: argparse.Namespace) -> int:
-    cfg = load_config(find_config(ns.config)).with_overrides(
-        obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme, constraints=ns.constraints,
-        initial_states=initial_states(ns.initial_state))
-    out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
-    sim = Simulator(cfg)
-    progress = Progress(enabled=None if not ns.quiet else False)   # it checks for a swallowed stop signal, too
-    try:
-        sim.run(on_tick=progress.sim_ticks(cfg.ticks))
-    except KeyboardInterrupt:
-        progress.end()
-        print(f'{PROG}: stopped, writing the ticks flown so far', file=sys.stderr)
-        raise
-    finally:
-        progress.end()
-        write_record(sim.partial_record, out)
-        write_config(cfg, out)
-        print(format_summary(cfg, sim.partial_record, 'simulation', sim.wall_time))
-        print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv, {out}/config.yaml')
-    return 0
-
+from .cli.sim import main
 
 if __name__ == '__main__':
     sys.exit(main())

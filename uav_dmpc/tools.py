@@ -1,7 +1,7 @@
 """The package's command-line tools and ROS node executables, named once.
 
 setup.py's console_scripts, the layer test and the command-line tests read these tables (setup.py
-reads this file without importing the package). A tool NAME is the module uav_dmpc.NAME with
+reads this file without importing the package). A tool NAME is the module uav_dmpc.cli.NAME with
 ``main()``, so ``python -m uav_dmpc.NAME`` and the console script ``NAME`` are the same program.
 """
 
@@ -33,4 +33,4 @@ NODES: dict[str, str] = {
 def console_scripts() -> list[str]:
     """setup.py's entry points: every node, then every tool."""
     return [f'{name} = {target}' for name, target in NODES.items()] + \
-        [f'{name} = uav_dmpc.{name}:main' for name in TOOLS]
+        [f'{name} = uav_dmpc.cli.{name}:main' for name in TOOLS]

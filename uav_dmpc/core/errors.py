@@ -1,6 +1,6 @@
 """Every exception of uav_dmpc that a user can cause and fix, and the exit code each maps to.
 
-The command-line tools (``uav_dmpc.cli.tool``) and the nodes (``ros.swarm_node.run_node``)
+The command-line tools (``uav_dmpc.cli.common.tool``) and the nodes (``ros.swarm_node.run_node``)
 print one of these as a single ``prog: error: ...`` line and exit with its ``exit_code``:
 
 - 0: success

@@ -25,17 +25,17 @@ from typing import IO, Any, NoReturn
 
 import yaml
 
-from .cli import Progress, initial_states
-from .core.config import load_config
-from .core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
-from .core.parameters import to_parameters
-from .core.records import DropRow, NodeCounts
-from .ros.environment import SUPERVISOR_PID, dds_environment
-from .ros.interface import check_namespace
-from .ros.validation import DropKind, drops_summary
+from ..cli.common import Progress, initial_states
+from ..core.config import load_config
+from ..core.errors import EXIT_DEGRADED, BagError, InputError, RunFailed
+from ..core.parameters import to_parameters
+from ..core.records import DropRow, NodeCounts
+from ..ros.environment import SUPERVISOR_PID, dds_environment
+from ..ros.interface import check_namespace
+from ..ros.validation import DropKind, drops_summary
+from ..storage.runs import ensure_output_dir, new_run_dir, write_config
+from ..storage.share import find_config
 from .selection import parse_selection, run_node_names
-from .storage.runs import ensure_output_dir, new_run_dir, write_config
-from .storage.share import find_config
 
 EXIT_GRACE = 10.0  # s a child that reported DONE gets to exit before it is killed (DDS shutdown hang)
 # s to look for another run in the same domain and namespace before starting: discovery of a live
@@ -381,7 +381,7 @@ class Supervisor:
         """
         import rclpy
 
-        from .ros import interface
+        from ..ros import interface
         end = time.monotonic() + DISCOVERY_WINDOW
         while time.monotonic() < end:
             if node.count_publishers(interface.CONFIG.name):
@@ -393,7 +393,7 @@ class Supervisor:
         """InputError if another run's node is up, or another bringup started before this one (its claim)."""
         from uav_dmpc_msgs.msg import AgentStatus
 
-        from .ros.conversions import stamp_ns
+        from ..ros.conversions import stamp_ns
         for msg in self.others.values():
             if msg.node_name != 'bringup' or (msg.state != AgentStatus.STATE_ERROR and
                                               (stamp_ns(msg.header.stamp), msg.run_id) < (self.started_ns,
@@ -412,7 +412,7 @@ class Supervisor:
         """This bringup's AgentStatus: its run (the id, stamped with bringup's start) is starting here."""
         from uav_dmpc_msgs.msg import AgentStatus
 
-        from .ros.conversions import time_of
+        from ..ros.conversions import time_of
         msg = AgentStatus(run_id=self.b.run_id, node_name='bringup', state=state, message=message)
         msg.header.stamp = time_of(self.started_ns)
         self.claim.publish(msg)
@@ -487,7 +487,7 @@ class Supervisor:
         """With --on-agent-exit respawn, a dead agent is started again from its last plan; the rest as continue."""
         if self.b.ns.on_agent_exit != 'respawn' or not dead:
             return dead
-        from .ros.conversions import msg_to_plan
+        from ..ros.conversions import msg_to_plan
         self.drain()          # its last plans may still be on their way: the process ended just after sending
         left = []
         for c in dead:
@@ -605,9 +605,9 @@ class Supervisor:
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 
-        from .ros import interface
-        from .ros.shm import clean_after_exit, clean_zombies
-        from .ros.swarm_node import shutdown_rclpy
+        from ..ros import interface
+        from ..ros.shm import clean_after_exit, clean_zombies
+        from ..ros.swarm_node import shutdown_rclpy
 
         os.environ.update(self.b.env)
         clean_zombies()   # what an earlier run left when it was killed (files in use are kept)

@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from .core.config import SwarmConfig, load_config
-from .core.errors import RunFailed
-from .core.records import METRICS_COLUMNS
-from .core.simulator import Simulator, TickCallback
-from .core.summary import solve_time_stats
-from .core.tuning import bisect
+from ..core.config import SwarmConfig, load_config
+from ..core.errors import RunFailed
+from ..core.records import METRICS_COLUMNS
+from ..core.simulator import Simulator, TickCallback
+from ..core.summary import solve_time_stats
+from ..core.tuning import bisect
+from ..storage.records import read_record
+from ..storage.runs import Run
+from ..storage.share import SOURCE_TREE
 from .figures import plot_comparison, plot_metrics, plot_speeds, plot_trajectories_2d, plot_trajectories_3d
-from .storage.records import read_record
-from .storage.runs import Run
-from .storage.share import SOURCE_TREE
 
 REPO = SOURCE_TREE
 SCEN = REPO / 'config' / 'scenarios'
@@ -303,7 +303,7 @@ def distributed_section(st: Study) -> list[str]:
 
 def reports_section(st: Study, out: Path, log: Log = print) -> list[str]:
     """One interactive report (uav_dmpc.report) per scenario, in OUT/reports/, linked from the text."""
-    from .reporting import write_report as write_html
+    from .report import write_report as write_html
     (out / 'reports').mkdir(exist_ok=True)
     pages = [('no_obstacles', [st.free]), *((run.label.replace(' ', ''), [run]) for run in st.scenarios),
              ('lambda', st.lambdas)]

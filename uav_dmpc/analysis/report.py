@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .core.checks import CONSTRAINTS, tick_margins
-from .core.config import SLACK_KINDS
-from .core.parameters import config_text
-from .core.records import TrajectoryRow
-from .core.summary import SLACK_UNITS, format_summary
-from .storage.bag import is_bag
-from .storage.runs import Run
+from ..core.checks import CONSTRAINTS, tick_margins
+from ..core.config import SLACK_KINDS
+from ..core.parameters import config_text
+from ..core.records import TrajectoryRow
+from ..core.summary import SLACK_UNITS, format_summary
+from ..storage.bag import is_bag
+from ..storage.runs import Run
 
 MAX_FRAMES = 200          # slider positions: a long run is sampled (the file stays small and opens fast)
 CIRCLE_POINTS = 48
@@ -303,7 +303,7 @@ def with_plans(run: Run, bag: str | Path | None) -> Run:
     """The run with the plans (predicted horizons, late neighbours) of ``bag``, if it has none and that is a bag."""
     if run.plans or bag is None or not is_bag(bag):
         return run
-    from .ros.recorded import load_bag
+    from ..ros.recorded import load_bag
     run.plans.update(load_bag(bag).plans)
     return run
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Sequence
 
-from .core.errors import InputError
+from ..core.errors import InputError
 
 _RANGE = re.compile(r'uav(\d+)(?:-(?:uav)?(\d+))?$')
 

@@ -16,14 +16,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .core.config import SwarmConfig
-from .core.errors import BagError, InputError
-from .core.metrics import SwarmEvaluator
-from .core.records import RunRecord, TrajectoryRow
-from .ros.conversions import odometry_to_state, stamp_ns
-from .ros.interface import ODOMETRY_TYPE
-from .storage.bag import deserialize, read_bag
-from .storage.runs import Run
+from ..core.config import SwarmConfig
+from ..core.errors import BagError, InputError
+from ..core.metrics import SwarmEvaluator
+from ..core.records import RunRecord, TrajectoryRow
+from ..ros.conversions import odometry_to_state, stamp_ns
+from ..ros.interface import ODOMETRY_TYPE
+from ..storage.bag import deserialize, read_bag
+from ..storage.runs import Run
 
 DEFAULT_PATTERN = '/uav{i}/odom'
 

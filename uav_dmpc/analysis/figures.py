@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .storage.runs import Run
+from ..storage.runs import Run
 
 METRIC_TITLES = [('velocity_consistency', 'velocity consistency $E_{1,1}$ (15)'),
                  ('position_matching', 'position matching $E_{1,2}$ (17)'),

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from types import FrameType
 from typing import Any, NoReturn
 
-from .core.errors import EXIT_SIGNAL_BASE, InputError, UavDmpcError
+from ..core.errors import EXIT_SIGNAL_BASE, InputError, UavDmpcError
 
 Main = Callable[[argparse.Namespace], int]
 

@@ -1,0 +1,1 @@
+"""bringup's library: which nodes a run has (``selection``), starting and supervising them (``supervisor``)."""

@@ -24,8 +24,8 @@ def run_nodes(cfg, **options):
 def test_each_topic_names_the_nodes_that_take_it_and_the_node_that_gives_it(cfg):
     nodes = run_nodes(cfg, observers=('recorder',), plan_observers=('bringup',))
     assert nodes.readers(interface.trajectory(3)) == {'uav1', 'uav5', 'leader', 'metrics', 'recorder', 'bringup'}
-    assert nodes.readers(interface.trajectory(0)) == {*(f'uav{i}' for i in cfg.ids), 'world', 'metrics',
-                                                      'recorder', 'bringup'}
+    # bringup takes the agents' plans (to respawn one), not the leader's
+    assert nodes.readers(interface.trajectory(0)) == {*(f'uav{i}' for i in cfg.ids), 'world', 'metrics', 'recorder'}
     assert nodes.readers(interface.command(3)) == {'world', 'recorder'}
     assert nodes.readers(interface.odometry(3)) == {'uav3', 'recorder'}
     assert nodes.readers(interface.ground_truth(3)) == {'metrics', 'recorder'}

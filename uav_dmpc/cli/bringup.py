@@ -15,7 +15,10 @@ import sys
 from ..core.errors import EXIT_DEGRADED
 from ..core.records import RunTiming
 from ..core.summary import format_summary
-from ..launch.supervisor import Bringup, Supervisor
+from ..launch.children import Children
+from ..launch.folder import RunFolder
+from ..launch.plan import RunPlan, plan_run
+from ..launch.supervisor import Supervisor
 from ..storage.records import read_record, write_node_counts, write_timing
 from .common import add_config, add_engage, add_lambda, add_run_length, add_scheme, tool
 
@@ -82,16 +85,17 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--drop-seed', type=int, default=0, metavar='S', help='testing: the seed of --drop-rate')
 
 
-def report(b: Bringup, supervisor: Supervisor) -> None:
+def report(plan: RunPlan, folder: RunFolder, supervisor: Supervisor) -> None:
     """What a finished run prints: start-up and tick times, the summary, where its files are."""
     t = supervisor.timing
     print(f'start-up (processes + discovery) {t.startup():.2f} s, ticks {t.ticking():.2f} s '
           f'with shut-down ({t.leader})')
-    if not b.runs('metrics'):
-        print(f'  this host ran {", ".join(c.name for c in b.children)}; the run\'s CSVs are written on '
-              f'the host that runs metrics')
+    if not plan.runs('metrics'):
+        print(f'  this host ran {", ".join(c.name for c in supervisor.children.all)}; the run\'s CSVs are written '
+              f'on the host that runs metrics')
         return
-    print(format_summary(b.cfg, read_record(b.out, b.cfg.dt), 'distributed run'))
+    out = folder.out
+    print(format_summary(plan.cfg, read_record(out, plan.cfg.dt), 'distributed run'))
     dropped = supervisor.dropped()
     print(f'  invalid messages dropped: {"none" if not dropped else f"by {len(dropped)} nodes"}')
     for line in dropped:
@@ -101,42 +105,43 @@ def report(b: Bringup, supervisor: Supervisor) -> None:
         print('  DEGRADED: the swarm flew on without lost UAVs')
         for line in degraded:
             print(f'    {line}')
-    print(f'  wrote {b.out}/trajectories.csv, {b.out}/metrics.csv, {b.out}/config.yaml, {b.out}/nodes.csv')
+    print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv, {out}/config.yaml, {out}/nodes.csv')
 
 
 @tool(PROG, __doc__, build)
 def main(ns: argparse.Namespace) -> int:
-    b = Bringup(ns)
+    plan = plan_run(ns)               # every check first: a bad argument leaves nothing behind
+    folder = RunFolder.create(plan)
+    supervisor = Supervisor(plan, folder, Children(plan, folder))
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, b.on_signal)
-    print(f'uav_dmpc.bringup: {b.process_count} processes, ticks 0..{b.cfg.ticks}, rate {ns.rate}, '
-          f'ROS_DOMAIN_ID={b.env.get("ROS_DOMAIN_ID", "0 (default)")}, run id {b.run_id:#x}, logs in {b.log_dir}',
-          flush=True)
-    supervisor = Supervisor(b)
+        signal.signal(sig, supervisor.on_signal)
+    print(f'uav_dmpc.bringup: {plan.process_count} processes, ticks 0..{plan.cfg.ticks}, rate {ns.rate}, '
+          f'ROS_DOMAIN_ID={plan.env.get("ROS_DOMAIN_ID", "0 (default)")}, run id {plan.run_id:#x}, '
+          f'logs in {folder.log_dir}', flush=True)
     code = supervisor.run()
     if supervisor.reports:     # what the nodes counted, typed, for the benches and for whoever looks
-        write_node_counts(*supervisor.node_counts(), b.out)
+        write_node_counts(*supervisor.node_counts(), folder.out)
         t = supervisor.timing
         leader = supervisor.reports.get('leader')
-        write_timing(RunTiming(b.process_count, t.startup(), t.ticking(),
-                               float(leader.span_seconds) if leader is not None else float('nan')), b.out)
+        write_timing(RunTiming(plan.process_count, t.startup(), t.ticking(),
+                               float(leader.span_seconds) if leader is not None else float('nan')), folder.out)
     if code in (0, EXIT_DEGRADED):
-        report(b, supervisor)
-    if b.bag is not None and (b.bag / 'metadata.yaml').exists():
-        print(f'  bag: {b.bag}')
-    if code in (0, EXIT_DEGRADED) and not ns.no_report and b.runs('metrics'):
-        write_run_report(b)
+        report(plan, folder, supervisor)
+    if folder.bag is not None and (folder.bag / 'metadata.yaml').exists():
+        print(f'  bag: {folder.bag}')
+    if code in (0, EXIT_DEGRADED) and not ns.no_report and plan.runs('metrics'):
+        write_run_report(folder)
     return code
 
 
-def write_run_report(b: Bringup) -> None:
+def write_run_report(folder: RunFolder) -> None:
     """OUT/report.html; a run that flew is not failed by its report (a warning says why there is none)."""
     from ..analysis.report import with_plans, write_report
     from ..core.errors import UavDmpcError
     from ..storage.runs import load_folder
     try:
-        run = with_plans(load_folder(b.out, b.out.name), b.bag)
-        path = write_report([run], b.out / 'report.html', f'uav_dmpc run {b.out.name}')
+        run = with_plans(load_folder(folder.out, folder.out.name), folder.bag)
+        path = write_report([run], folder.out / 'report.html', f'uav_dmpc run {folder.out.name}')
         print(f'  report: {path}')
     except (UavDmpcError, OSError, ImportError) as exc:
         print(f'uav_dmpc.bringup: warning: no report.html ({exc})', file=sys.stderr)

@@ -162,7 +162,7 @@ class RunNodes:
     world: bool                 # the built-in world flies the vehicles (else they fly themselves)
     world_reads_plans: bool     # the world flies x*(0|k) too (plant.model crazyflow)
     observers: tuple[str, ...] = ()        # nodes that take every awaited topic (the recorder, the live view)
-    plan_observers: tuple[str, ...] = ()   # nodes that take the plans only (bringup, to respawn an agent)
+    plan_observers: tuple[str, ...] = ()   # nodes that take the agents' plans only (bringup, to respawn one)
 
     def readers(self, topic: Topic) -> frozenset[str]:
         """The nodes of the run that subscribe to ``topic`` (the subscriptions a publisher waits for)."""
@@ -172,11 +172,11 @@ class RunNodes:
         uav, kind = int(match[1]), match[2]
         names = set(self.observers)
         if kind == 'predicted_trajectory':
-            names |= {'metrics', *self.plan_observers}
+            names.add('metrics')
             if uav == 0:
                 names |= {f'uav{i}' for i in self.uav_ids} | ({'world'} if self.world else set())
             else:
-                names |= {'leader', *(f'uav{j}' for j in self.neighbours.get(uav, ()))}
+                names |= {'leader', *self.plan_observers, *(f'uav{j}' for j in self.neighbours.get(uav, ()))}
                 names |= {'world'} if self.world and self.world_reads_plans else set()
         elif kind == 'cmd_accel':
             names |= {'world'} if self.world else set()

@@ -1,0 +1,40 @@
+"""bringup's exit policy on given facts and times: no processes, no sleeps (launch.policy)."""
+import pytest
+
+from uav_dmpc.launch.policy import ExitPolicy, Verdict
+
+TICKS = 200
+
+
+def judge(option, code=1, finished=False, agents=True, single=True, respawns=0, last=50):
+    return ExitPolicy(option, TICKS).judge(code, finished, agents, single, respawns, last)
+
+
+@pytest.mark.parametrize('option', ['continue', 'respawn', 'stop'])
+def test_a_clean_exit_is_finished_and_a_failure_after_done_is_excused_whatever_the_option(option):
+    assert judge(option, code=0) is Verdict.FINISHED
+    assert judge(option, code=-9, finished=True) is Verdict.EXCUSED       # hung in DDS shutdown, results complete
+    assert judge(option, code=1, finished=True, agents=False) is Verdict.EXCUSED
+
+
+def test_a_dead_agent_is_lost_respawned_or_fatal_by_the_option():
+    assert judge('continue') is Verdict.LOST
+    assert judge('respawn') is Verdict.RESPAWN
+    assert judge('stop') is Verdict.FATAL
+    assert judge('continue', agents=False, single=False) is Verdict.FATAL   # the leader, the metrics, the world
+
+
+def test_respawn_needs_a_single_agent_with_a_plan_before_the_last_tick_and_respawns_left():
+    assert judge('respawn', single=False) is Verdict.LOST        # an agent group: its agents are lost
+    assert judge('respawn', last=None) is Verdict.LOST           # no plan heard: nothing to go on from
+    assert judge('respawn', last=TICKS) is Verdict.LOST          # its run was over
+    assert judge('respawn', respawns=2) is Verdict.RESPAWN
+    assert judge('respawn', respawns=3) is Verdict.LOST          # MAX_RESPAWNS: one that keeps dying is lost
+
+
+def test_a_hang_and_stragglers_are_judged_on_the_given_clock():
+    policy = ExitPolicy('continue', TICKS, grace=10.0)
+    assert not policy.hung(None, 1e9)                   # not done: not a shutdown hang
+    assert not policy.hung(100.0, 110.0) and policy.hung(100.0, 110.1)
+    assert not policy.stragglers_due(100.0, None, 1e9)
+    assert not policy.stragglers_due(100.0, 105.0, 114.9) and policy.stragglers_due(100.0, 105.0, 115.0)

@@ -111,6 +111,7 @@ def test_bringup_argument_errors(paths, tmp_path):
 def test_sim_and_tune_argument_errors():
     assert_bad_input(run_tool('sim', 'paper.yaml', '--ticks', -3), 'sim', 'run.ticks: must be >= 0')
     assert_bad_input(run_tool('sim', 'paper.yaml', '--lambda', 'nan'), 'sim', 'mpc.obstacle_weight: must be finite')
+    assert_bad_input(run_tool('sim', 'paper.yaml', '--inject-crash', '11:3'), 'sim', 'no tracking UAV 11')
     assert_bad_input(run_tool('tune', 'paper.yaml', '--low', 5, '--high', 1), 'tune', '--low < --high')
 
 

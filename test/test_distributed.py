@@ -413,6 +413,10 @@ def test_a_lost_agent_does_not_ground_the_swarm_at_max_rate(repo, tmp_path, doma
         assert 'neighbour uav4 its process died (exit code 3): lost' in (tmp_path / 'run' / 'logs' /
                                                                          f'uav{neighbour}.log').read_text()
     assert not live_children(str(tmp_path))
+    # issue 18 item 1: the simulator flies the same death by the nodes' rule (core.liveness), to 0 m
+    subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', 'paper.yaml', '--ticks', '60', '--inject-crash', '4:20',
+                    '--out', str(tmp_path / 'sim'), '--quiet'], cwd=repo, check=True, capture_output=True, timeout=300)
+    assert_same_run(tmp_path / 'sim', tmp_path / 'run')
 
 
 def test_a_uav_or_the_world_stopped_at_max_rate_is_waited_for_and_the_run_is_the_simulators(repo, tmp_path, sim60,

@@ -132,3 +132,23 @@ def test_the_reproductions_verdict_on_the_scenarios_follows_the_data(repo):
     record.trajectories[20] = record.trajectories[20]._replace(status='fallback')
     assert scenario_verdict(runs) == ('E3 = 1 with no fallback in 1 of 2; not in scenario 2 (min E3 0.5000, '
                                       '1 fallbacks).')
+
+
+def test_a_uav_that_dies_is_lost_by_the_nodes_rule_its_neighbours_re_plan_without_it(repo):
+    """Simulator(deaths=): UAV 4 dies at tick 5; N_4 = {2, 6} lose it at tick 6, the metrics at tick 5."""
+    from uav_dmpc.core.simulator import Simulator
+    cfg = load_config(repo / 'config' / 'paper.yaml').with_overrides(ticks=10)
+    sim = Simulator(cfg, deaths={4: 5})
+    result = sim.run()
+    assert [k for k, plans in result.plans.items() if 4 in plans] == [0, 1, 2, 3, 4]
+    assert [result.metrics[k].num_uavs for k in (4, 5, 10)] == [10, 9, 9]
+    for i in (2, 6):
+        assert 4 not in sim.agents[i].neighbour_ids
+        assert sim.neighbours[i].events[0][:3] == (5, 4, 'lost')      # lost from its first missing plan
+    assert sim.agents[8].neighbour_ids == cfg.graph.neighbours(8)    # the others keep theirs
+    calm = Simulator(cfg).run()
+    far = max(abs(result.plans[k][2].state - calm.plans[k][2].state).max() for k in range(6, 11))
+    near = max(abs(result.plans[k][2].state - calm.plans[k][2].state).max() for k in range(0, 6))
+    assert near == 0.0 and far > 1e-6       # uav2 flew as before until it re-planned without uav4
+    with pytest.raises(ValueError, match='no such UAV or tick'):
+        Simulator(cfg, deaths={11: 3})

@@ -184,6 +184,18 @@ def initial_states(values: Sequence[str]) -> dict[int, list[float]]:
     return out
 
 
+def uav_values(items: list[str], option: str, cast: type) -> dict[int, Any]:
+    """``['3:0.06', ...]`` of a testing option as {uav: value}."""
+    out = {}
+    for item in items:
+        try:
+            uav, value = item.split(':')
+            out[int(uav)] = cast(value)
+        except ValueError:
+            raise InputError(f'{option} takes UAV:VALUE, got {item!r}') from None
+    return out
+
+
 def positive(name: str, value: float) -> float:
     if not value > 0:
         raise InputError(f'{name} must be > 0, got {value:g}')

@@ -10,12 +10,23 @@ import argparse
 import sys
 
 from ..core.config import key_table, load_config
+from ..core.errors import InputError
 from ..core.simulator import Simulator
 from ..core.summary import format_summary
 from ..storage.records import write_record
 from ..storage.runs import ensure_output_dir, new_run_dir, write_config
 from ..storage.share import find_config
-from .common import Progress, add_config, add_engage, add_lambda, add_run_length, add_scheme, initial_states, tool
+from .common import (
+    Progress,
+    add_config,
+    add_engage,
+    add_lambda,
+    add_run_length,
+    add_scheme,
+    initial_states,
+    tool,
+    uav_values,
+)
 
 PROG = 'python -m uav_dmpc.sim'
 
@@ -28,6 +39,9 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_engage(ap)
     ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
+    ap.add_argument('--inject-crash', action='append', default=[], metavar='UAV:TICK',
+                    help="testing: UAV's agent dies at TICK, as with bringup --inject-crash: the others fly on "
+                         'without it, as the nodes do')
     ap.add_argument('--list-keys', action=_ListKeys,
                     help='print every configuration key (the table of docs/configuration.md) and exit')
 
@@ -50,7 +64,12 @@ def main(ns: argparse.Namespace) -> int:
         obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme, constraints=ns.constraints,
         initial_states=initial_states(ns.initial_state))
     out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
-    sim = Simulator(cfg)
+    deaths = uav_values(ns.inject_crash, '--inject-crash', int)
+    for uav, tick in deaths.items():
+        if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
+            raise InputError(f'--inject-crash {uav}:{tick}: no tracking UAV {uav} or tick {tick} in this run '
+                             f'(UAVs 1..{len(cfg.ids)}, ticks 0..{cfg.ticks})')
+    sim = Simulator(cfg, deaths)
     progress = Progress(enabled=None if not ns.quiet else False)   # it checks for a swallowed stop signal, too
     try:
         sim.run(on_tick=progress.sim_ticks(cfg.ticks))

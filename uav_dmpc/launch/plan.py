@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..cli.common import initial_states
+from ..cli.common import initial_states, uav_values
 from ..core.config import SwarmConfig, load_config
 from ..core.errors import BagError, InputError
 from ..ros.environment import SUPERVISOR_PID, dds_environment
@@ -154,15 +154,3 @@ def parse_run_id(text: str) -> int:
     if not 0 < value < 2 ** 63:
         raise InputError(f'--run-id must be in 1..2**63-1, got {text}')
     return value
-
-
-def uav_values(items: list[str], option: str, cast: type) -> dict[int, Any]:
-    """``['3:0.06', ...]`` of a testing option as {uav: value}."""
-    out = {}
-    for item in items:
-        try:
-            uav, value = item.split(':')
-            out[int(uav)] = cast(value)
-        except ValueError:
-            raise InputError(f'{option} takes UAV:VALUE, got {item!r}') from None
-    return out

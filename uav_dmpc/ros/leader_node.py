@@ -16,6 +16,7 @@ import numpy as np
 
 from uav_dmpc_msgs.msg import AgentStatus
 
+from ..core.barrier import TickBarrier
 from ..core.leader import Leader
 from ..core.liveness import Liveness, silence_limit
 from ..core.ticks import TickClock
@@ -37,9 +38,8 @@ class LeaderNode(SwarmNode):
         self.stale_count = 0
         if self.vehicles == 'external':      # the tracked UAV flies itself: its horizon is predicted from odometry
             self.expect(self.subscribe(interface.odometry(0), self.on_odometry), interface.odometry(0))
-        self.received: dict[int, set[int]] = {}   # tick -> agent ids whose plan arrived
-        self.newest = -1                           # the newest tick any agent sent a plan of
         self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))   # the tick barrier stops waiting for lost ones
+        self.barrier: TickBarrier[None] = TickBarrier(self.agents)       # which agents' plan of each tick arrived
         for u in cfg.uavs:
             topic = interface.trajectory(u.id)
             self.expect(self.subscribe(topic, functools.partial(self.on_plan, u.id)), topic)
@@ -78,12 +78,10 @@ class LeaderNode(SwarmNode):
             self.ready_nodes.add(msg.node_name)
 
     def on_plan(self, uav_id: int, msg: Any) -> None:
-        taken = uav_id in self.received.get(msg.tick, ())
+        taken = self.barrier.has(int(msg.tick), uav_id)
         if not self.plan_ok(msg, uav_id, self.ticks_around(self.next_tick - 1), duplicate=taken):
             return
-        self.received.setdefault(msg.tick, set()).add(uav_id)
-        self.newest = max(self.newest, int(msg.tick))
-        self.agents.heard(uav_id)
+        self.barrier.add(int(msg.tick), uav_id, None)
         # back only with a plan of the current tick: the old ticks a respawned agent coasts through
         # and publishes first must not make the barrier wait for ticks it will never solve
         if msg.tick >= self.next_tick - 1 and self.agents.rejoin(uav_id, int(msg.tick)):
@@ -94,13 +92,13 @@ class LeaderNode(SwarmNode):
 
     def all_in(self, tick: int) -> bool:
         """Every live agent's tick plan arrived."""
-        return set(self.agents.alive()) <= self.received.get(tick, set())
+        return self.barrier.complete(tick)
 
     def watch_agents(self) -> None:
-        if self.newest < 0:
+        newest = self.barrier.newest
+        if newest < 0:
             return
-        behind = [i for i in self.agents.alive() if i not in self.received[self.newest]]   # who has not sent it
-        for i in self.agents.newly_lost(time.monotonic(), behind, self.newest):
+        for i in self.barrier.lose_behind(time.monotonic(), newest):   # who has not sent the newest tick's plan
             self.get_logger().warning(f'tick {self.next_tick - 1}: uav{i} {self.agents.why(i)}: lost, '
                                       f'the ticks go on without it')
 

@@ -20,6 +20,7 @@ from std_msgs.msg import Header
 
 from uav_dmpc_msgs.msg import AgentStatus
 
+from ..core.barrier import TickBarrier
 from ..core.liveness import Liveness, silence_limit
 from ..core.metrics import SwarmEvaluator
 from ..core.plan import Plan
@@ -57,11 +58,11 @@ class MetricsNode(SwarmNode):
         for uav in (0, *cfg.ids):
             topic = interface.trajectory(uav)
             self.expect(self.subscribe(topic, functools.partial(self.on_plan, uav)), topic)
-        self.pending: dict[int, dict[int, tuple[Plan, Header]]] = {}   # tick -> {uav: (Plan, header)}
         self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1
         # a tick is scored once every live UAV's plan is in; a UAV dead, or silent for the silence limit, is lost
         self.uavs = Liveness((0, *cfg.ids), silence_limit(cfg, self.rate))
+        self.pending: TickBarrier[tuple[Plan, Header]] = TickBarrier(self.uavs)   # tick -> {uav: (Plan, header)}
         self.watch_exits(self.uavs, self.watch_uavs)
         self.create_timer(0.1, self.watch_uavs)
         self.start_heartbeat()
@@ -89,7 +90,7 @@ class MetricsNode(SwarmNode):
             return
         if self.state != AgentStatus.STATE_RUNNING:
             self.publish_status(AgentStatus.STATE_RUNNING)
-        self.pending.setdefault(msg.tick, {})[uav_id] = (msg_to_plan(msg), msg.header)
+        self.pending.add(int(msg.tick), uav_id, (msg_to_plan(msg), msg.header))
         self.score_ready()
 
     def on_truth(self, uav_id: int, msg: Any) -> None:
@@ -111,32 +112,31 @@ class MetricsNode(SwarmNode):
         self.score_ready()
 
     def truth_in(self, tick: int) -> bool:
-        return not self.use_truth or all(u in self.truth.get(tick, {}) for u in self.pending[tick] if u)
+        return not self.use_truth or all(u in self.truth.get(tick, {}) for u in self.pending.items[tick] if u)
 
     def watch_uavs(self) -> None:
-        if not self.pending:
+        ticks = self.pending.pending()
+        if not ticks:
             return
-        oldest = min(self.pending)                    # the tick to score next: who has not sent it is behind
-        behind = [i for i in self.uavs.alive() if i not in self.pending[oldest]]
-        for i in self.uavs.newly_lost(time.monotonic(), behind, oldest):
+        # the tick to score next: who has not sent it is behind
+        for i in self.pending.lose_behind(time.monotonic(), ticks[0]):
             self.get_logger().warning(f'tick {self.scored + 1}: uav{i} {self.uavs.why(i)}: lost, '
                                       f'scoring the UAVs alive')
             self.score_ready()
 
     def score_ready(self) -> None:
         """Score, in order, the ticks every live UAV has sent (in real time also those two ticks overdue)."""
-        alive = set(self.uavs.alive())
-        for tick in sorted(self.pending):
-            complete = alive <= set(self.pending[tick]) and self.truth_in(tick)
-            overdue = self.rate == 'realtime' and 0 in self.pending[tick] and \
-                any(t >= tick + 2 for t in self.pending)
+        ticks = self.pending.pending()
+        for tick in ticks:
+            complete = self.pending.complete(tick) and self.truth_in(tick)
+            overdue = self.rate == 'realtime' and self.pending.has(tick, 0) and ticks[-1] >= tick + 2
             if complete or overdue:
                 self.score(tick)
             else:
                 break
 
     def score(self, tick: int) -> None:
-        got = self.pending.pop(tick)
+        got = self.pending.take(tick)
         plans = {uav: p for uav, (p, _) in got.items()}
         hdr = got[0][1] if 0 in got else next(iter(got.values()))[1]
         truth = self.truth.get(tick, {})

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from ..core.barrier import TickBarrier
 from ..core.config import PlantModel
 from ..core.fleet import fleet
 from ..core.liveness import Liveness, silence_limit
@@ -56,13 +57,13 @@ class WorldNode(SwarmNode):
                             interface.trajectory(i))
         self.expect(self.subscribe(interface.trajectory(0), self.on_leader), interface.trajectory(0))
         self.leader_inputs: dict[int, np.ndarray] = {}     # tick -> the reference's u(0|k) for UAV 0
-        self.commands: dict[int, dict[int, np.ndarray]] = {}   # tick -> {uav: u*(0|k)}
         self.plans: dict[int, dict[int, np.ndarray]] = {}      # tick -> {uav: x*(0|k)} (crazyflow)
         self.late_plans = 0                                     # vehicle-ticks flown on without their plan
         self.held = {i: np.zeros(3) for i in cfg.ids}      # each vehicle's last command
         self.clock: TickClock | None = None                # the run's, from the leader's first plan
         self.stepped = -1                                   # the last tick published
         self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))
+        self.commands: TickBarrier[np.ndarray] = TickBarrier(self.agents)   # tick -> {uav: u*(0|k)}
         self.watch_exits(self.agents, self.advance)
         self.held_ticks = 0                                 # vehicle-ticks flown on a held command
         self.late_commands = 0                              # of those, commands that came after their tick
@@ -101,10 +102,9 @@ class WorldNode(SwarmNode):
         except ValueError as exc:
             self.drop(sender, Problem(DropKind.NOT_FINITE, str(exc)))
             return
-        if uav_id in self.commands.get(k, {}):
+        if not self.commands.add(k, uav_id, u):
             self.drop(sender, Problem(DropKind.DUPLICATE, 'duplicate of a command already taken'))
             return
-        self.commands.setdefault(k, {})[uav_id] = u
         self.advance()
 
     def on_plan(self, uav_id: int, msg: Any) -> None:
@@ -121,8 +121,7 @@ class WorldNode(SwarmNode):
         """A vehicle owes its command of the tick just published: silent for the silence limit, it is lost."""
         if self.stepped < 0:
             return
-        missing = [i for i in self.agents.alive() if i not in self.commands.get(self.stepped, {})]
-        for i in self.agents.newly_lost(time.monotonic(), missing, self.stepped):
+        for i in self.commands.lose_behind(time.monotonic(), self.stepped):
             self.get_logger().warning(f'tick {self.stepped}: uav{i} sent no command, {self.agents.why(i)}: '
                                       f'it flies on at zero acceleration')
 
@@ -137,9 +136,10 @@ class WorldNode(SwarmNode):
 
     def fly(self, k: int) -> bool:
         """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
-        got = self.commands.get(k - 1, {})
+        got = self.commands.items.get(k - 1, {})
         planned = self.plans.get(k - 1, {})
-        missing = [i for i in self.agents.alive() if i not in got or (self.tracks_plans and i not in planned)]
+        missing = self.commands.behind(k - 1) + [i for i in self.agents.alive()
+                                                 if self.tracks_plans and i in got and i not in planned]
         if self.rate == 'max' and missing:
             return False
         starts: dict[int, np.ndarray | None] = {}   # x*(0|k) of a tracking vehicle's new plan
@@ -157,7 +157,7 @@ class WorldNode(SwarmNode):
                 self.late_plans += 1
         self.fleet.step(self.held, starts)
         self.reference.step(self.leader_inputs[k - 1])
-        self.commands.pop(k - 1, None)
+        self.commands.take(k - 1)
         self.plans.pop(k - 1, None)
         self.leader_inputs.pop(k - 1, None)
         return True

@@ -152,3 +152,21 @@ def test_a_uav_that_dies_is_lost_by_the_nodes_rule_its_neighbours_re_plan_withou
     assert near == 0.0 and far > 1e-6       # uav2 flew as before until it re-planned without uav4
     with pytest.raises(ValueError, match='no such UAV or tick'):
         Simulator(cfg, deaths={11: 3})
+
+
+def test_lost_plans_are_extrapolated_a_silent_link_loses_the_neighbour_and_its_next_plan_brings_it_back(repo):
+    """Simulator(drop_rate=): the agents' rules for lossy links (bringup --drop-rate), seeded."""
+    from uav_dmpc.core.simulator import Simulator
+    cfg = load_config(repo / 'config' / 'paper.yaml').with_overrides(ticks=30)
+    a, b = Simulator(cfg, drop_rate=0.7, drop_seed=3), Simulator(cfg, drop_rate=0.7, drop_seed=3)
+    ra, rb = a.run(), b.run()
+    assert all((ra.plans[k][i].state == rb.plans[k][i].state).all() for k in ra.plans for i in ra.plans[k])
+    receipts = 31 * sum(len(cfg.graph.neighbours(i)) for i in cfg.ids)
+    assert 0.6 < a.injected_drops / receipts < 0.8
+    events = [e for live in a.neighbours.values() for e in live.events]
+    assert any(e[2] == 'lost' for e in events) and any(e[2] == 'rejoined' for e in events)
+    assert 'neighbours lost' in a.link_summary()
+    # every UAV planned every tick: links lose plans, never a UAV
+    assert all(len(ra.plans[k]) == 11 for k in ra.plans)
+    calm = Simulator(cfg).run()
+    assert max(abs(ra.plans[30][i].state - calm.plans[30][i].state).max() for i in cfg.ids) > 1e-3

@@ -39,6 +39,10 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_engage(ap)
     ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
+    ap.add_argument('--drop-rate', type=float, default=0.0, metavar='P',
+                    help="testing: every agent loses this fraction of its neighbours' plans, at random, as with "
+                         'bringup --drop-rate (real time): extrapolated with eq. (8), a silent link loses it')
+    ap.add_argument('--drop-seed', type=int, default=0, metavar='S', help='testing: the seed of --drop-rate')
     ap.add_argument('--inject-crash', action='append', default=[], metavar='UAV:TICK',
                     help="testing: UAV's agent dies at TICK, as with bringup --inject-crash: the others fly on "
                          'without it, as the nodes do')
@@ -69,7 +73,9 @@ def main(ns: argparse.Namespace) -> int:
         if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
             raise InputError(f'--inject-crash {uav}:{tick}: no tracking UAV {uav} or tick {tick} in this run '
                              f'(UAVs 1..{len(cfg.ids)}, ticks 0..{cfg.ticks})')
-    sim = Simulator(cfg, deaths)
+    if not 0.0 <= ns.drop_rate < 1.0:
+        raise InputError(f'--drop-rate must be in [0, 1), got {ns.drop_rate:g}')
+    sim = Simulator(cfg, deaths, ns.drop_rate, ns.drop_seed)
     progress = Progress(enabled=None if not ns.quiet else False)   # it checks for a swallowed stop signal, too
     try:
         sim.run(on_tick=progress.sim_ticks(cfg.ticks))
@@ -82,6 +88,8 @@ def main(ns: argparse.Namespace) -> int:
         write_record(sim.partial_record, out)
         write_config(cfg, out)
         print(format_summary(cfg, sim.partial_record, 'simulation', sim.wall_time))
+        if sim.link_summary():
+            print(f'  links: {sim.link_summary()}')
         print(f'  wrote {out}/trajectories.csv, {out}/metrics.csv, {out}/config.yaml')
     return 0
 

@@ -10,9 +10,15 @@ reproduce. The record and the metrics hold the vehicles' true states.
 nodes' own rule (core.liveness: a dead UAV is lost once it is behind): its neighbours re-plan
 without it from the tick that needs its missing plan, the metrics score the others from its
 tick, and its vehicle flies u = 0 (the world's command for a lost UAV).
+
+``drop_rate`` loses that fraction of the plans between UAVs (seeded), as bringup --drop-rate does
+in real time, by the agents' rules: a missing plan is replaced by eq. (8)'s extrapolation of the
+last one (flagged late), a neighbour silent for run.neighbour_timeout of the run's time is lost
+(core.liveness) and is flown with again from the tick after its next plan comes (it rejoins).
 """
 from __future__ import annotations
 
+import random
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -42,8 +48,11 @@ class SimResult:
 
 
 class Simulator:
-    def __init__(self, cfg: SwarmConfig, deaths: Mapping[int, int] | None = None) -> None:
+    def __init__(self, cfg: SwarmConfig, deaths: Mapping[int, int] | None = None, drop_rate: float = 0.0,
+                 drop_seed: int = 0) -> None:
         self.cfg = cfg
+        if not 0.0 <= drop_rate < 1.0:
+            raise ValueError(f'a drop rate must be in [0, 1), got {drop_rate}')
         self.deaths = dict(deaths or {})   # uav -> the tick at which its process dies, before planning it
         for uav, tick in self.deaths.items():
             if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
@@ -54,10 +63,16 @@ class Simulator:
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
                       for i, a in self.agents.items()}
         self.evaluator = SwarmEvaluator(cfg)
-        # who each node still waits for, as the nodes decide it (the time is the tick: only the dead are lost)
-        limit = silence_limit(cfg, 'max') / cfg.dt
+        # who each node still waits for, as the nodes decide it, on the run's time (k dt): at --rate max
+        # only the dead are lost; with lost plans (real time) also a neighbour silent for its timeout
+        limit = silence_limit(cfg, 'realtime' if drop_rate else 'max')
         self.neighbours = {i: Liveness(a.neighbour_ids, limit) for i, a in self.agents.items()}
+        self.rejoining: dict[int, set[int]] = {i: set() for i in self.agents}   # back, not yet flown with
         self.scored = Liveness(cfg.ids, limit)
+        self.drop_rate = drop_rate
+        # the agents' own generators (ros.agent_node): seeded by the seed and the receiving UAV
+        self.drop_rngs = {i: random.Random(drop_seed * 1000 + i) for i in self.agents} if drop_rate else {}
+        self.injected_drops = 0
         self.partial_record = RunRecord(cfg.dt)   # the ticks completed so far, even if interrupted
         self.wall_time: float | None = None      # s, of the last run()
 
@@ -89,14 +104,15 @@ class Simulator:
                 agent.observe(self.vehicles.odometry(i))
                 book = self.books[i]
                 self.lose_neighbours(i, k)
+                self.take_back(i, k)
                 assumed = {j: book.assumed(j, k)[0] for j in agent.neighbour_ids}
                 heard = [book.leader_estimate(j, k) for j in agent.neighbour_ids]
                 plans[i] = agent.plan(k, leader_plan.states, assumed, heard=heard)
-            for i, agent in flying.items():                # step (1) of the next tick: exchange plans
-                for j in agent.neighbour_ids:
+            for i in flying:                               # step (1) of the next tick: exchange plans
+                for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
                     if j in plans:
-                        self.books[i].receive(j, k, plans[j].states, plans[j].leader_estimate)
-            self.scored.newly_lost(k, [i for i in self.scored.alive() if i not in plans], k)
+                        self.receive(i, plans[j])
+            self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
             value = self.evaluator.evaluate(leader_plan.state, {i: truth[i] for i in self.scored.alive()})
             for i, p in plans.items():
                 result.record.add_plan(p, truth.get(i))
@@ -121,9 +137,42 @@ class Simulator:
                 for liveness in (*self.neighbours.values(), self.scored):
                     liveness.died(uav, f'died at tick {k}')
 
+    def receive(self, i: int, plan: Plan) -> None:
+        """Agent i receives neighbour j's plan (or its link loses it): ros.agent_node.on_neighbour's rules."""
+        rng, j = self.drop_rngs.get(i), plan.uav_id
+        if rng is not None and rng.random() < self.drop_rate:
+            self.injected_drops += 1
+            return
+        liveness, book = self.neighbours[i], self.books[i]
+        liveness.heard(j)
+        if j in liveness.lost:
+            liveness.rejoin(j, plan.tick)
+            book.follow(j, plan.tick, plan.states, plan.leader_estimate)
+            self.rejoining[i].add(j)
+        else:
+            book.receive(j, plan.tick, plan.states, plan.leader_estimate)
+
     def lose_neighbours(self, i: int, k: int) -> None:
         """Agent i re-plans without the neighbours whose tick k-1 plan it waits for and that are lost."""
-        missing = [j for j in self.agents[i].neighbour_ids if self.deaths.get(j, k) <= k - 1]
-        for j in self.neighbours[i].newly_lost(k, missing, k - 1):
+        book = self.books[i]
+        missing = [j for j in self.agents[i].neighbour_ids if not book.has(j, k - 1)]
+        for j in self.neighbours[i].newly_lost(k * self.cfg.dt, missing, k - 1):
             self.agents[i].drop_neighbour(j)
-            self.books[i].forget(j)
+            book.forget(j)
+
+    def take_back(self, i: int, k: int) -> None:
+        """Agent i flies again with the rejoined neighbours whose plans serve tick k."""
+        for j in sorted(self.rejoining[i]):
+            if self.books[i].serves(j, k):
+                self.rejoining[i].discard(j)
+                self.agents[i].add_neighbour(j)
+
+    def link_summary(self) -> str:
+        """'N neighbour plans lost to the drop rate; neighbours lost 3 times, rejoined 2' (or '')."""
+        events = [e for live in self.neighbours.values() for e in live.events]
+        lost = sum(1 for e in events if e[2] == 'lost')
+        back = sum(1 for e in events if e[2] == 'rejoined')
+        parts = [f'{self.injected_drops} neighbour plans lost to the drop rate'] if self.drop_rate else []
+        if lost:
+            parts.append(f'neighbours lost {lost} times, rejoined {back}')
+        return '; '.join(parts)

@@ -78,7 +78,7 @@ def test_unknown_option_is_one_line(tool):
             'bringup': ('paper.yaml', '--nope'), 'replay': ('bag', '--nope'), 'export': ('bag', '--out', 'x', '--nope'),
             'plot': ('run', '--out', 'x', '--nope'), 'reproduce': ('--nope',),
             'evaluate': ('bag', '--config', 'paper.yaml', '--nope'), 'stability': ('paper.yaml', '--nope'),
-            'report': ('run', '--out', 'x.html', '--nope')}[tool]
+            'report': ('run', '--out', 'x.html', '--nope'), 'command': ('stop', '--nope')}[tool]
     assert_bad_input(run_tool(tool, *args), tool, '--nope', '--help')
 
 
@@ -94,6 +94,12 @@ def test_out_that_is_a_file_or_read_only(tool, paths, read_only_dir):
     assert_bad_input(run_tool(tool, 'paper.yaml', '--ticks', 1, '--out', paths['file']), tool, 'not a directory')
     assert_bad_input(run_tool(tool, 'paper.yaml', '--ticks', 1, '--out', f'{read_only_dir}/run'), tool,
                      'cannot write there')
+
+
+def test_command_argument_errors():
+    assert_bad_input(run_tool('command', 'path', '1,2'), 'command', 'a pose is X,Y,Z')
+    assert_bad_input(run_tool('command', 'path', '1,2,nan'), 'command', 'three finite numbers')
+    assert_bad_input(run_tool('command', 'stop', '--timeout', 0), 'command', '--timeout must be > 0')
 
 
 def test_bringup_argument_errors(paths, tmp_path):

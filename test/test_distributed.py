@@ -785,3 +785,79 @@ def test_a_run_folder_re_flies_from_its_config_yaml(repo, tmp_path, sim60, domai
     assert len(rows) == len(flown) == 13 * 26
     assert max(abs(a[c] - b[c]) for a, b in zip(rows, flown, strict=True) for c in STATE_COLUMNS) == 0.0
     assert next(r for r in rows if r['tick'] == 0 and r['uav'] == 4)['pz'] == 2.9   # the override, kept
+
+
+def test_a_scripted_mission_at_max_rate_is_the_simulators(repo, tmp_path, domain_factory):
+    """Issue 19: UAV 0 commanded by the configuration (a path turning 90 degrees, a stop, a resume)."""
+    config = 'config/scenarios/mission.yaml'
+    simulate(repo, tmp_path / 'sim', 60, config=config)
+    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
+                                   config=config, record=None)
+    assert code == 0, stderr
+    assert_same_run(tmp_path / 'sim', tmp_path / 'run')
+    leader = (tmp_path / 'run' / 'logs' / 'leader.log').read_text()
+    assert 'commands applied: path at tick 10, stop at tick 45, resume at tick 52' in leader
+
+
+PLAIN_PATH_PUBLISHER = '''
+import sys, time
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+rclpy.init()
+node = rclpy.create_node('operator')
+pub = node.create_publisher(Path, '/swarm/path', 10)
+end = time.monotonic() + 30
+while pub.get_subscription_count() < 1 and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+for z in (9.0, 2.0):     # a pose above the height band (refused), then a good path
+    msg = Path()
+    msg.header.frame_id = 'world'
+    for x, y in ((40.0, -10.0), (40.0, -40.0)):
+        pose = PoseStamped()
+        pose.header.frame_id = 'world'
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = x, y, z
+        msg.poses.append(pose)
+    pub.publish(msg)
+    time.sleep(0.3)
+print('sent', flush=True)
+node.destroy_node()
+rclpy.shutdown()
+'''
+
+
+def test_commands_sent_live_apply_at_the_next_tick_and_a_bad_one_is_refused_and_counted(repo, tmp_path,
+                                                                                         domain_factory):
+    """Issue 19: a plain rclpy publisher (no uav_dmpc) sends paths, the command tool a stop, in real time."""
+    domain = domain_factory()
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain, '--ticks', '60', '--no-record', wait=False)
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+    try:
+        wait_for_tick0(tag, proc)
+        sent = subprocess.run([sys.executable, '-c', PLAIN_PATH_PUBLISHER], env=env, capture_output=True, text=True,
+                              timeout=60, cwd='/')
+        assert sent.returncode == 0 and 'sent' in sent.stdout, sent.stderr
+        stopped = subprocess.run([sys.executable, '-m', 'uav_dmpc.command', 'stop', '--timeout', '30'], env=env,
+                                 capture_output=True, text=True, timeout=60)
+        assert stopped.returncode == 0 and 'stop from tick' in stopped.stdout, stopped.stderr
+        proc.communicate(timeout=300)
+    finally:
+        stop(proc)
+    assert proc.returncode == 0
+    leader = (tmp_path / 'run' / 'logs' / 'leader.log').read_text()
+    assert 'dropped a message on /swarm/path: pose 0 of the path is at z = 9 m, outside the height band' in leader
+    path_tick = int(re.search(r'a path of 2 poses: flown from tick (\d+)', leader)[1])
+    stop_tick = int(re.search(r'stop: from tick (\d+)', leader)[1])
+    assert 0 < path_tick < stop_tick < 60
+    rows = sorted((r for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['uav'] == 0),
+                  key=lambda r: r['tick'])
+    speed = [float(np.hypot(r['vx'], r['vy'])) for r in rows]
+    assert abs(speed[stop_tick] - 3.0) < 0.05 and speed[stop_tick + 1] < speed[stop_tick] - 0.1   # braking from it
+    assert abs(speed[-1] - 1.0) < 1e-6                                     # V_min: stopped, as the band allows
+    assert rows[path_tick]['vy'] == 0 and rows[stop_tick]['vy'] < -0.1     # it turned to the path's first pose
+    heading = [np.arctan2(r['vy'], r['vx']) for r in rows]
+    assert abs(heading[-1] - heading[stop_tick + 1]) < 1e-6                # and the stop holds its heading
+    from uav_dmpc.storage.records import read_node_counts
+    nodes, _ = read_node_counts(tmp_path / 'run')
+    assert nodes['leader'].dropped == 1

@@ -110,7 +110,8 @@ def test_core_and_storage_import_no_rclpy():
 
 
 # the tools that are ROS nodes or talk to a live graph, and bringup's supervisor
-ROS_TOOLS = {'uav_dmpc.cli.bringup', 'uav_dmpc.launch.supervisor', 'uav_dmpc.cli.replay', 'uav_dmpc.cli.topic'}
+ROS_TOOLS = {'uav_dmpc.cli.bringup', 'uav_dmpc.launch.supervisor', 'uav_dmpc.cli.replay', 'uav_dmpc.cli.topic',
+             'uav_dmpc.cli.command'}
 
 
 def rclpy_uses(path: Path):

@@ -18,6 +18,7 @@ TOOLS: dict[str, str] = {
     'evaluate': 'score a swarm this package did not fly, from its bag',
     'stability': 'the spectral radius of Algorithm 1 around the formation',
     'report': 'the interactive HTML report of runs',
+    'command': 'command a flying swarm: a path for UAV 0, stop, resume',
 }
 
 # node executable -> module:function (ros2 run uav_dmpc NAME under colcon)

@@ -14,6 +14,7 @@ uint8 KIND_SLACK=10        # a negative slack
 uint8 KIND_TICK=11         # a tick outside the receiver's window
 uint8 KIND_DUPLICATE=12    # a second message for the same (topic, tick)
 uint8 KIND_TYPE=13         # bytes that are not of the topic's type
+uint8 KIND_COMMAND=14      # a command to the swarm that may not be applied (a path outside the height band, ...)
 
 string sender              # the topic it came on
 uint8 kind

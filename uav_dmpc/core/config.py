@@ -22,6 +22,7 @@ from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
 from .keys import DEFAULT, REQUIRED, Key, all_keys, build_section, key, markdown_table, section
+from .mission import Command, Guidance, command_problem
 from .scheme import SCHEMES
 
 BACKENDS = ('ipopt', 'sqp', 'sqp_lbfgs')   # sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)
@@ -272,6 +273,17 @@ class SwarmConfig:
                               doc='b~ of the relayed leader term in eq. (7), relay scheme only')
     model: PredictionModel = PredictionModel()
     estimation: Estimation = Estimation()
+    cruise_speed: float = key('leader.cruise_speed', default=3.0, unit='m/s', low=0.0, low_open=True,
+                              recorded=DEFAULT, doc="UAV 0's speed along a path (core.mission), within the speed "
+                                                    "band: the paper's leader flies 3 m/s")
+    waypoint_radius: float = key('leader.waypoint_radius', default=2.0, unit='m', low=0.0, low_open=True,
+                                 recorded=DEFAULT, doc='UAV 0 has passed a waypoint once this close to it '
+                                                       '(horizontally) and flies to the next')
+    commands: tuple[Command, ...] = ()   # scripted commands to UAV 0 (core.mission): CUSTOM_KEYS
+
+    def guidance(self) -> Guidance:
+        """UAV 0's flight law under this configuration (core.mission)."""
+        return Guidance(self.dt, self.limits.speed, self.limits.input, self.cruise_speed, self.waypoint_radius)
 
     @property
     def ids(self) -> tuple[int, ...]:
@@ -644,6 +656,9 @@ CUSTOM_KEYS: tuple[Key, ...] = (
     Key('topology.k', 'k of topology.generate k_nearest', 'int', default=2, low=1, param='-'),
     Key('obstacles', 'infinite vertical cylinders as [x, y] positions (eq. 9 uses the horizontal distance)',
         'list', unit='m', default=(), param='obstacle_count, obstacles'),
+    Key('commands', 'scripted commands to UAV 0, each {tick, command: path | stop | resume, path: [[x, y, z], '
+        '...]}: applied at their tick in the simulator and in bringup alike (core.mission)', 'list', default=(),
+        param='commands'),
 )
 
 
@@ -694,8 +709,34 @@ def _duration(r: _Reader, dt: float) -> None:
     r.origins = {**r.origins, 'run.ticks': r.source('run.duration')}
 
 
+def _commands(r: _Reader, ticks: int, height: tuple[float, float]) -> tuple[Command, ...]:
+    items = r.get('commands', []) or []
+    if not isinstance(items, list):
+        r.fail('commands', 'must be a list of {tick, command, path} entries')
+    out = []
+    for n, item in enumerate(items):
+        at = f'commands[{n}]'
+        if not isinstance(item, dict) or set(item) - {'tick', 'command', 'path'} or 'tick' not in item:
+            r.fail(at, f'must be a mapping of tick, command (path, stop or resume) and path, got {item!r}')
+        tick = item['tick']
+        if isinstance(tick, bool) or not isinstance(tick, int) or not 0 <= tick <= ticks:
+            r.fail(f'{at}.tick', f'must be a tick of the run (0..{ticks}), got {tick!r}')
+        kind = item.get('command', 'path' if 'path' in item else None)
+        waypoints = item.get('path', [])
+        if not isinstance(waypoints, list) or not all(isinstance(w, list) for w in waypoints):
+            r.fail(f'{at}.path', f'must be a list of [x, y, z] poses, got {waypoints!r}')
+        waypoints = [[_yaml11_float(x) for x in w] for w in waypoints]
+        problem = command_problem(str(kind), waypoints, height)
+        if problem:
+            r.fail(at, problem)
+        out.append(Command(tick, str(kind), tuple((float(w[0]), float(w[1]), float(w[2])) for w in waypoints)))
+    return tuple(sorted(out, key=lambda c: c.tick))
+
+
 def _check_between(r: _Reader, cfg: SwarmConfig) -> None:
     """The checks that involve more than one key."""
+    if not cfg.limits.speed_min <= cfg.cruise_speed <= cfg.limits.speed_max:
+        r.fail('leader.cruise_speed', f'must be within the speed band {list(cfg.limits.speed)}, got {cfg.cruise_speed}')
     if cfg.limits.input_min > 0 or cfg.limits.input_max < 0:
         r.fail('limits.input', 'must contain 0 (the leader and the fallback fly u = 0)')
     if cfg.safety.detection_range <= cfg.safety.obstacle_distance:
@@ -744,7 +785,8 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
     cfg = build_section(SwarmConfig, lambda k, default: _read_key(r, k, default),
                         source=lambda _: str(source), terminal_weight=lambda _: _terminal_weight(r),
                         uavs=lambda _: _uavs(r), obstacles=lambda _: _obstacles(r),
-                        graph=lambda got: _graph(r, [u.id for u in got['uavs']]))   # type: ignore[attr-defined]
+                        graph=lambda got: _graph(r, [u.id for u in got['uavs']]),   # type: ignore[attr-defined]
+                        commands=lambda got: _commands(r, cast(int, got['ticks']), cast(Limits, got['limits']).height))
     _check_between(r, cfg)
     _check_budget(r, cfg)
     return cfg
@@ -778,7 +820,7 @@ SCHEMA: dict[str, Any] = _schema([*KEYS, *(k.path for k in CUSTOM_KEYS)])
 
 # the order of the sections in config/paper.yaml, for the docs' table
 _SECTIONS = ('run', 'dynamics', 'plant', 'mpc', 'estimation', 'limits', 'safety', 'communication', 'leader',
-             'uavs', 'formation', 'topology', 'obstacles')
+             'uavs', 'formation', 'topology', 'obstacles', 'commands')
 
 
 def key_table() -> str:

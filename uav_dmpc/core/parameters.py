@@ -7,6 +7,7 @@ YAML file, so a node started with hand-written parameters gets the same clear er
 """
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -28,6 +29,7 @@ _CUSTOM = {
     'edges': ('int[]', 'edges as i1, j1, i2, j2, ... (unset when edge_count = 0)'),
     'obstacle_count': ('int', 'number of obstacles'),
     'obstacles': ('float[]', 'obstacles as x1, y1, x2, y2, ... (unset when obstacle_count = 0)'),
+    'commands': ('str', 'scripted commands to UAV 0 as JSON: [{"tick": 40, "command": "path", "path": [[x, y, z]]}]'),
 }
 _BY_NAME: dict[str, Key] = {k.name: k for k in KEYS.values()}
 
@@ -55,6 +57,8 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'leader_links': [int(x) for x in cfg.graph.leader_links],
         'edge_count': len(cfg.graph.edges), 'edges': [int(x) for e in cfg.graph.edges for x in e],
         'obstacle_count': len(cfg.obstacles), 'obstacles': _floats(cfg.obstacles),
+        'commands': json.dumps([{'tick': c.tick, 'command': c.kind, 'path': [list(w) for w in c.waypoints]}
+                                for c in cfg.commands]),
     })
     return {k: _plain(v) for k, v in out.items() if not (k in EMPTYABLE and not v)}
 
@@ -85,7 +89,7 @@ def _chunks(values: Iterable[Any], n: int, name: str, source: str) -> list[list[
 
 def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
     """The configuration file's nested mapping (as a YAML input has it) of flat parameters, not yet validated."""
-    missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE
+    missing = [k for k in SCHEMA if k not in params and k not in EMPTYABLE and k != 'commands'
                and (k not in _BY_NAME or _BY_NAME[k].recorded is REQUIRED)]
     if missing:
         raise ConfigError(source, missing[0], 'parameter is not set')
@@ -113,6 +117,10 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
     data['topology'] = {'leader_links': list(p['leader_links']),
                         'edges': _chunks(p.get('edges', []), 2, 'edges', source)}
     data['obstacles'] = _chunks(p.get('obstacles', []), 2, 'obstacles', source)
+    try:   # a run recorded before commands existed had none
+        data['commands'] = json.loads(p.get('commands', '[]'))
+    except (TypeError, ValueError):
+        raise ConfigError(source, 'commands', f'not a JSON list of commands: {p.get("commands")!r}') from None
     return data
 
 

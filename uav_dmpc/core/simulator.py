@@ -57,7 +57,7 @@ class Simulator:
         for uav, tick in self.deaths.items():
             if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
                 raise ValueError(f'a death of UAV {uav} at tick {tick}: no such UAV or tick in {cfg.source}')
-        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
+        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, cfg.guidance(), cfg.commands)
         self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
         self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)

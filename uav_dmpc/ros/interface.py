@@ -17,6 +17,8 @@ the default namespace / gives the names below).
 | /uav{i}/odom                  | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
 | /uav{i}/cmd_accel (i >= 1)    | geometry_msgs/msg/AccelStamped        | reliable, volatile, depth 100 |
 | /uav{i}/ground_truth          | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
+| /swarm/path (command)         | nav_msgs/msg/Path                     | reliable, volatile, depth 10  |
+| /swarm/stop, /swarm/resume    | std_srvs/srv/Trigger (services)       |                               |
 
 The vehicle topics follow ROS' vehicle stacks: whatever is the vehicle (the built-in world
 node, a simulator, a driver) publishes its odometry; the agent publishes its u*(0|k) as an
@@ -107,6 +109,15 @@ EXITS = Topic('swarm/exits', STATUS_TYPE, EXITS_QOS, per_tick=False)
 SWARM_TOPICS = (METRICS, MARKERS, STATUS, CONFIG, EXITS)
 # published by whoever is up (each node its status, a supervisor the exits): nothing to wait for before tick 0
 UNAWAITED = (STATUS, EXITS)
+
+# Commands to a flying swarm (core.mission), taken by the leader node: a nav_msgs/Path for UAV 0 (a
+# reliable publisher, latched or not: the subscription is volatile), and two std_srvs/Trigger
+# services. Not recorded and not replayed: a bag's commands must not command a live swarm.
+PATH_TYPE = 'nav_msgs/msg/Path'
+COMMAND_QOS = TopicQos(depth=10, latched=False)
+PATH = Topic('swarm/path', PATH_TYPE, COMMAND_QOS, per_tick=False)
+STOP_SERVICE = 'swarm/stop'
+RESUME_SERVICE = 'swarm/resume'
 
 
 def trajectory(uav_id: int) -> Topic:

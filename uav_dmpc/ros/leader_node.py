@@ -19,10 +19,12 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.barrier import TickBarrier
 from ..core.leader import Leader
 from ..core.liveness import Liveness, silence_limit
+from ..core.mission import Command, command_problem
 from ..core.ticks import TickClock
 from . import interface
 from .conversions import config_to_msg, plan_to_msg
 from .swarm_node import RunCounts, SwarmNode, run_node
+from .validation import DropKind, Problem
 
 
 class LeaderNode(SwarmNode):
@@ -32,7 +34,17 @@ class LeaderNode(SwarmNode):
         super().__init__('leader', 0)
         self._declare('expected_nodes', ['metrics'], 'nodes besides the agents that must be READY before tick 0')
         cfg = self.cfg
-        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon)
+        external = self.vehicles == 'external'
+        if external and cfg.commands:
+            self.get_logger().warning('the tracked UAV 0 flies itself (--vehicles external): the scripted commands '
+                                      'are ignored')
+        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, None if external else cfg.guidance(),
+                             () if external else cfg.commands)
+        self.refused_commands = 0
+        self.subscribe(interface.PATH, self.on_path)
+        from std_srvs.srv import Trigger
+        self.create_service(Trigger, interface.STOP_SERVICE, functools.partial(self.on_trigger, 'stop'))
+        self.create_service(Trigger, interface.RESUME_SERVICE, functools.partial(self.on_trigger, 'resume'))
         self.pub = self.publisher(interface.trajectory(0))
         self.expect(self.pub, interface.trajectory(0))
         self.stale_count = 0
@@ -55,6 +67,35 @@ class LeaderNode(SwarmNode):
         self.config_pub.publish(config_to_msg(cfg))
         self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
         self.started_at = time.monotonic()
+
+    def on_path(self, msg: Any) -> None:
+        """A path for UAV 0 (nav_msgs/Path in the world frame): flown from the next tick, or refused and counted."""
+        sender = self.resolve_topic_name(interface.PATH.name)
+        waypoints = [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
+        frames = {msg.header.frame_id, *(p.header.frame_id for p in msg.poses)} - {'', 'world'}
+        problem = (f'a path in frame {sorted(frames)[0]!r}, not world' if frames else
+                   command_problem('path', waypoints, self.cfg.limits.height))
+        if problem is None and self.leader.guidance is None:
+            problem = 'the tracked UAV 0 flies itself (--vehicles external): it takes no path'
+        if problem is not None:
+            self.refused_commands += 1
+            self.drop(sender, Problem(DropKind.COMMAND, problem))
+            return
+        self.leader.command(Command(self.next_tick, 'path', tuple(waypoints)))
+        self.get_logger().info(f'a path of {len(waypoints)} poses: flown from tick {self.next_tick}')
+
+    def on_trigger(self, kind: str, _request: Any, response: Any) -> Any:
+        """/swarm/stop and /swarm/resume (std_srvs/Trigger): applied from the next tick."""
+        if self.leader.guidance is None:
+            response.success, response.message = False, 'the tracked UAV 0 flies itself (--vehicles external)'
+            self.refused_commands += 1
+            service = interface.STOP_SERVICE if kind == 'stop' else interface.RESUME_SERVICE
+            self.drop(self.resolve_service_name(service), Problem(DropKind.COMMAND, response.message))
+            return response
+        self.leader.command(Command(self.next_tick, kind))
+        response.success, response.message = True, f'{kind} from tick {self.next_tick}'
+        self.get_logger().info(f'{kind}: from tick {self.next_tick}')
+        return response
 
     def on_odometry(self, msg: Any) -> None:
         self.take_odometry(0, msg)
@@ -145,7 +186,9 @@ class LeaderNode(SwarmNode):
             return
         if self.all_in(k) or (self.rate == 'realtime' and self.now_ns() > self.clock.stamp_ns(k + 2)):
             span = self.span()
+            applied = ', '.join(f'{c.kind} at tick {c.tick}' for c in self.leader.applied)
             self.finish('; '.join(filter(None, (f'ticks 0..{k} published over {span:.3f} s',
+                                                f'commands applied: {applied}' if applied else '',
                                                 self.agents.summary()))), [self.pub],
                         RunCounts(lost=dict(self.agents.lost), span_seconds=span))
 

@@ -41,6 +41,7 @@ class DropKind(IntEnum):
     TICK = 11
     DUPLICATE = 12
     TYPE = 13
+    COMMAND = 14
 
     @property
     def label(self) -> str:

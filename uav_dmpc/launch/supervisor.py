@@ -30,6 +30,8 @@ from .policy import ExitPolicy, Verdict
 # run takes ~0.17 s here (fast-discovery profile: a new participant is answered at once); 0.5 s is 3x that,
 # and only a start with nothing else there waits it all (the run id still keeps two runs apart)
 DISCOVERY_WINDOW = 0.5
+STATUS_READER_DEPTH = 1000   # statuses bringup's reader may hold: 14 nodes at 10 Hz for over 7 s of a stall
+DRAIN_PER_LOOK = 50          # queued callbacks taken between two looks at the children
 
 
 class RunProgress(Progress):
@@ -326,8 +328,10 @@ class Supervisor:
         clean_zombies()   # what an earlier run left when it was killed (files in use are kept)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = self.node = rclpy.create_node('bringup', namespace=self.plan.namespace)
+        # every node's status comes here, ~10 a second each while they start: a 20-deep queue lost the leader's
+        # RUNNING once in a clean clone (tick 0 unseen); the writers keep 20, the reader may keep more
         node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,
-                                 interface.STATUS.profile())
+                                 interface.STATUS.reader_profile(STATUS_READER_DEPTH))
         node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,
                                  interface.METRICS.profile())
         self.exits = node.create_publisher(interface.EXITS.msg_class, interface.EXITS.name, interface.EXITS.profile())
@@ -347,6 +351,8 @@ class Supervisor:
             self.children.start()
             while code is None:
                 rclpy.spin_once(node, timeout_sec=0.05)
+                for _ in range(DRAIN_PER_LOOK):   # the callbacks already queued, before the next look
+                    rclpy.spin_once(node, timeout_sec=0.0)
                 code = self.check()
         finally:
             self.timing.end = time.monotonic()

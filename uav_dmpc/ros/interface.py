@@ -92,6 +92,10 @@ class Topic:
     def profile(self) -> QoSProfile:
         return self.qos.profile()
 
+    def reader_profile(self, depth: int) -> QoSProfile:
+        """The topic's profile with a deeper reader queue: a reader of every node's status must not lose one."""
+        return _profile(max(depth, self.qos.depth), self.qos.latched)
+
 
 TRAJECTORY_TYPE = 'uav_dmpc_msgs/msg/PredictedTrajectory'
 METRICS_TYPE = 'uav_dmpc_msgs/msg/SwarmMetrics'

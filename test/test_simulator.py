@@ -150,7 +150,7 @@ def test_a_uav_that_dies_is_lost_by_the_nodes_rule_its_neighbours_re_plan_withou
     far = max(abs(result.plans[k][2].state - calm.plans[k][2].state).max() for k in range(6, 11))
     near = max(abs(result.plans[k][2].state - calm.plans[k][2].state).max() for k in range(0, 6))
     assert near == 0.0 and far > 1e-6       # uav2 flew as before until it re-planned without uav4
-    with pytest.raises(ValueError, match='no such UAV or tick'):
+    with pytest.raises(ValueError, match='no tracking UAV 11 or tick 3'):
         Simulator(cfg, deaths={11: 3})
 
 

@@ -11,7 +11,7 @@ import sys
 
 from ..core.config import key_table, load_config
 from ..core.errors import InputError
-from ..core.simulator import Simulator
+from ..core.simulator import Simulator, death_problem
 from ..core.summary import format_summary
 from ..storage.records import write_record
 from ..storage.runs import ensure_output_dir, new_run_dir, write_config
@@ -67,14 +67,14 @@ def main(ns: argparse.Namespace) -> int:
     cfg = load_config(find_config(ns.config)).with_overrides(
         obstacle_weight=ns.weight, ticks=ns.ticks, scheme=ns.scheme, constraints=ns.constraints,
         initial_states=initial_states(ns.initial_state))
-    out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')
     deaths = uav_values(ns.inject_crash, '--inject-crash', int)
     for uav, tick in deaths.items():
-        if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
-            raise InputError(f'--inject-crash {uav}:{tick}: no tracking UAV {uav} or tick {tick} in this run '
-                             f'(UAVs 1..{len(cfg.ids)}, ticks 0..{cfg.ticks})')
+        problem = death_problem(cfg, uav, tick)
+        if problem:
+            raise InputError(f'--inject-crash {uav}:{tick}: {problem}')
     if not 0.0 <= ns.drop_rate < 1.0:
         raise InputError(f'--drop-rate must be in [0, 1), got {ns.drop_rate:g}')
+    out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')   # after the checks: a typo leaves no folder
     sim = Simulator(cfg, deaths, ns.drop_rate, ns.drop_seed)
     progress = Progress(enabled=None if not ns.quiet else False)   # it checks for a swallowed stop signal, too
     try:

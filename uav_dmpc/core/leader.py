@@ -25,7 +25,6 @@ class Leader:
         self.flight = Flight()
         self.commands = sorted(commands, key=lambda c: c.tick)   # scripted and live, applied at their tick
         self.applied: list[Command] = []
-        self.tick = 0
 
     @property
     def paper(self) -> bool:
@@ -41,7 +40,6 @@ class Leader:
 
     def plan(self, tick: int) -> Plan:
         """x_r(0..Np|k), the reference the tracking UAVs receive at tick k."""
-        self.tick = tick
         while self.commands and self.commands[0].tick <= tick and self.guidance is not None:
             command = self.commands.pop(0)
             self.flight = start_flight(self.flight, command, self.state)
@@ -55,8 +53,7 @@ class Leader:
 
     def advance(self) -> None:
         """x_r(k+1): eq. (1) under u(k) of its law (u = 0 for the paper's leader)."""
-        if self.paper or self.guidance is None:
-            self.state = step(self.state, np.zeros(INPUT_DIM), self.dt)
-            return
-        u, self.flight = law(self.guidance, self.flight, self.state)
+        u = np.zeros(INPUT_DIM)
+        if self.guidance is not None:    # the paper's flight is the law's u = 0 too
+            u, self.flight = law(self.guidance, self.flight, self.state)
         self.state = step(self.state, u, self.dt)

@@ -47,6 +47,13 @@ class SimResult:
     metrics: dict[int, MetricsValue] = field(default_factory=dict)
 
 
+def death_problem(cfg: SwarmConfig, uav: int, tick: int) -> str | None:
+    """Why UAV ``uav`` cannot die at ``tick`` of this run (sim --inject-crash), or None."""
+    if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
+        return f'no tracking UAV {uav} or tick {tick} in this run (UAVs 1..{len(cfg.ids)}, ticks 0..{cfg.ticks})'
+    return None
+
+
 class Simulator:
     def __init__(self, cfg: SwarmConfig, deaths: Mapping[int, int] | None = None, drop_rate: float = 0.0,
                  drop_seed: int = 0) -> None:
@@ -55,8 +62,9 @@ class Simulator:
             raise ValueError(f'a drop rate must be in [0, 1), got {drop_rate}')
         self.deaths = dict(deaths or {})   # uav -> the tick at which its process dies, before planning it
         for uav, tick in self.deaths.items():
-            if uav not in cfg.ids or not 0 <= tick <= cfg.ticks:
-                raise ValueError(f'a death of UAV {uav} at tick {tick}: no such UAV or tick in {cfg.source}')
+            problem = death_problem(cfg, uav, tick)
+            if problem:
+                raise ValueError(f'a death of UAV {uav} at tick {tick}: {problem}')
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, cfg.guidance(), cfg.commands)
         self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
         self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)

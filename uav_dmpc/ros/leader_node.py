@@ -40,7 +40,6 @@ class LeaderNode(SwarmNode):
                                       'are ignored')
         self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, None if external else cfg.guidance(),
                              () if external else cfg.commands)
-        self.refused_commands = 0
         self.subscribe(interface.PATH, self.on_path)
         from std_srvs.srv import Trigger
         self.create_service(Trigger, interface.STOP_SERVICE, functools.partial(self.on_trigger, 'stop'))
@@ -78,7 +77,6 @@ class LeaderNode(SwarmNode):
         if problem is None and self.leader.guidance is None:
             problem = 'the tracked UAV 0 flies itself (--vehicles external): it takes no path'
         if problem is not None:
-            self.refused_commands += 1
             self.drop(sender, Problem(DropKind.COMMAND, problem))
             return
         self.leader.command(Command(self.next_tick, 'path', tuple(waypoints)))
@@ -88,7 +86,6 @@ class LeaderNode(SwarmNode):
         """/swarm/stop and /swarm/resume (std_srvs/Trigger): applied from the next tick."""
         if self.leader.guidance is None:
             response.success, response.message = False, 'the tracked UAV 0 flies itself (--vehicles external)'
-            self.refused_commands += 1
             service = interface.STOP_SERVICE if kind == 'stop' else interface.RESUME_SERVICE
             self.drop(self.resolve_service_name(service), Problem(DropKind.COMMAND, response.message))
             return response

@@ -31,6 +31,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SwarmMetrics.msg"
   "msg/AgentStatus.msg"
   "msg/DropCount.msg"
+  "msg/Obstacle.msg"
+  "msg/ObstacleArray.msg"
+  "msg/Formation.msg"
+  "msg/SwarmCommand.msg"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )
 

@@ -144,6 +144,6 @@ def test_a_stop_signal_inside_any_casadi_call_of_a_solve_is_raised_as_the_interr
     with pytest.raises(KeyboardInterrupt):
         if evaluation == '_cost':     # eq. (10) is evaluated on its own for a fallback's record
             mpc.cost(agent.state, np.zeros((cfg.horizon, 3)), agent.reference(0, leader, ()),
-                     np.array([assumed[j] for j in agent.neighbour_ids]), agent.obstacles, agent.weight)
+                     np.array([assumed[j] for j in agent.neighbour_ids]), cfg.obstacles, agent.weight)
         else:
             agent.plan(0, leader, assumed)

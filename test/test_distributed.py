@@ -787,28 +787,68 @@ def test_a_run_folder_re_flies_from_its_config_yaml(repo, tmp_path, sim60, domai
     assert next(r for r in rows if r['tick'] == 0 and r['uav'] == 4)['pz'] == 2.9   # the override, kept
 
 
-def test_a_scripted_mission_at_max_rate_is_the_simulators(repo, tmp_path, domain_factory):
-    """Issue 19: UAV 0 commanded by the configuration (a path turning 90 degrees, a stop, a resume)."""
+def test_a_scripted_mission_at_max_rate_is_the_simulators_and_bad_commands_change_nothing(repo, tmp_path,
+                                                                                        domain_factory):
+    """Issue 19: a path turning 90 degrees, an obstacle 6 m ahead, one crossing at 1 m/s, V -> line -> circle.
+
+    A helper sends bad commands meanwhile (a formation of another swarm, a negative radius, ...): each
+    is refused and counted, and the run is the simulator's to 1e-9 m.
+    """
     config = 'config/scenarios/mission.yaml'
-    simulate(repo, tmp_path / 'sim', 60, config=config)
-    code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
-                                   config=config, record=None)
+    simulate(repo, tmp_path / 'sim', 475, config=config)
+    domain = domain_factory()
+    helper = start_helper([sys.executable, str(Path(__file__).resolve().parent / 'helpers' / 'bad_commands.py')],
+                          'READY', dict(os.environ, ROS_DOMAIN_ID=str(domain)), cwd='/')
+    try:
+        code, stdout, stderr = bringup(repo, tmp_path / 'run', domain, '--rate', 'max', config=config)
+        read_line(helper, 60, expect='SENT')
+    finally:
+        reap(helper)
     assert code == 0, stderr
     assert_same_run(tmp_path / 'sim', tmp_path / 'run')
-    leader = (tmp_path / 'run' / 'logs' / 'leader.log').read_text()
-    assert 'commands applied: path at tick 10, stop at tick 45, resume at tick 52' in leader
+    events = read_csv(tmp_path / 'run' / 'events.csv')
+    applied = [(e['tick'], e['event']) for e in events if e['event'].startswith('command')]
+    assert applied == [(5, 'command path'), (40, 'command obstacles'), (100, 'command obstacles'),
+                       (250, 'command formation'), (360, 'command formation')]
+    refused = sorted(e['detail'] for e in events if e['event'].startswith('refused'))
+    assert len(refused) == 5 and any('negative radius' in r for r in refused), refused
+    assert any("the formation's ids [1, 2] are not the run's UAVs" in r for r in refused), refused
+    from uav_dmpc.storage.records import read_node_counts
+    nodes, _ = read_node_counts(tmp_path / 'run')
+    assert nodes['leader'].dropped == 5
+    # the done-means of issue 19, at every tick of the run
+    from uav_dmpc.core.config import load_config
+    cfg = load_config(repo / config)
+    metrics = read_csv(tmp_path / 'run' / 'metrics.csv')
+    assert min(m['min_inter_uav_distance'] for m in metrics) >= cfg.safety.inter_uav_distance
+    assert min(m['min_obstacle_distance'] for m in metrics) >= cfg.safety.obstacle_distance   # to the surfaces
+    e12 = [m['position_matching'] for m in metrics]
+    for change in (250, 360):
+        assert max(e12[change:change + 100]) > 0.99, change           # within 20 s of each formation change
+    rows = read_csv(tmp_path / 'run' / 'trajectories.csv')
+    leader = {r['tick']: np.array([r['px'], r['py'], r['pz']]) for r in rows if r['uav'] == 0}
+    for w in cfg.commands[0].waypoints:
+        assert min(np.linalg.norm(p - w) for p in leader.values()) < 2.0, w
+    scene = cfg.scene()                               # UAV 0 too keeps off the obstacles' true positions
+    for k, p in sorted(leader.items()):
+        scene.at(k)
+        if scene.obstacles:
+            gap = np.linalg.norm(scene.obstacle_positions(k)[:, 0] - p[:2], axis=1) - scene.radii
+            assert gap.min() >= cfg.safety.obstacle_distance, k
 
 
-PLAIN_PATH_PUBLISHER = '''
+PLAIN_COMMAND_PUBLISHER = '''
 import sys, time
 import rclpy
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
+from uav_dmpc_msgs.msg import Formation
 rclpy.init()
 node = rclpy.create_node('operator')
 pub = node.create_publisher(Path, '/swarm/path', 10)
+formation = node.create_publisher(Formation, '/swarm/formation', 10)
 end = time.monotonic() + 30
-while pub.get_subscription_count() < 1 and time.monotonic() < end:
+while (pub.get_subscription_count() < 1 or formation.get_subscription_count() < 1) and time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.05)
 for z in (9.0, 2.0):     # a pose above the height band (refused), then a good path
     msg = Path()
@@ -820,6 +860,9 @@ for z in (9.0, 2.0):     # a pose above the height band (refused), then a good p
         msg.poses.append(pose)
     pub.publish(msg)
     time.sleep(0.3)
+time.sleep(1.0)
+formation.publish(Formation(shape='line', spacing=5.0, reassign=True))
+time.sleep(0.3)
 print('sent', flush=True)
 node.destroy_node()
 rclpy.shutdown()
@@ -828,28 +871,61 @@ rclpy.shutdown()
 
 def test_commands_sent_live_apply_at_the_next_tick_and_a_bad_one_is_refused_and_counted(repo, tmp_path,
                                                                                          domain_factory):
-    """Issue 19: a plain rclpy publisher (no uav_dmpc) sends paths, the command tool a stop, in real time."""
+    """Issue 19: commands sent live from other processes, in real time.
+
+    A plain rclpy publisher (no uav_dmpc) sends paths and a formation, the command tool a stop and
+    obstacles: each is flown from the next tick, and is in events.csv at it.
+    """
     domain = domain_factory()
     tag = str(tmp_path / 'run')
-    proc = bringup(repo, tmp_path / 'run', domain, '--ticks', '60', '--no-record', wait=False)
+    proc = bringup(repo, tmp_path / 'run', domain, '--ticks', '100', '--no-record', wait=False)
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
     try:
         wait_for_tick0(tag, proc)
-        sent = subprocess.run([sys.executable, '-c', PLAIN_PATH_PUBLISHER], env=env, capture_output=True, text=True,
-                              timeout=60, cwd='/')
+        sent = subprocess.run([sys.executable, '-c', PLAIN_COMMAND_PUBLISHER], env=env, capture_output=True,
+                              text=True, timeout=60, cwd='/')
         assert sent.returncode == 0 and 'sent' in sent.stdout, sent.stderr
         stopped = subprocess.run([sys.executable, '-m', 'uav_dmpc.command', 'stop', '--timeout', '30'], env=env,
                                  capture_output=True, text=True, timeout=60)
         assert stopped.returncode == 0 and 'stop from tick' in stopped.stdout, stopped.stderr
+        sent = subprocess.run([sys.executable, '-m', 'uav_dmpc.command', 'obstacles', '25,11,0', '55,-6,0.5',
+                               '45,-30,0.5,0,1', '--timeout', '30'], env=env, capture_output=True, text=True,
+                              timeout=60)
+        assert sent.returncode == 0 and 'sent 3 obstacles to /swarm/obstacles' in sent.stdout, sent.stderr
         proc.communicate(timeout=300)
     finally:
         stop(proc)
     assert proc.returncode == 0
     leader = (tmp_path / 'run' / 'logs' / 'leader.log').read_text()
     assert 'dropped a message on /swarm/path: pose 0 of the path is at z = 9 m, outside the height band' in leader
-    path_tick = int(re.search(r'a path of 2 poses: flown from tick (\d+)', leader)[1])
+    path_tick = int(re.search(r'path \(40, -10, 2\) \(40, -40, 2\): from tick (\d+)', leader)[1])
     stop_tick = int(re.search(r'stop: from tick (\d+)', leader)[1])
-    assert 0 < path_tick < stop_tick < 60
+    formation_tick = int(re.search(r'formation line spacing 5 m, reassigned: from tick (\d+)', leader)[1])
+    obstacles_tick = int(re.search(r'obstacles \(3\) .* v \(0, 1\): from tick (\d+)', leader)[1])
+    assert 0 < path_tick < formation_tick < stop_tick < obstacles_tick < 100
+    rows = read_csv(tmp_path / 'run' / 'events.csv')
+    events = {(e['tick'], e['event']) for e in rows}
+    assert {(path_tick, 'command path'), (stop_tick, 'command stop'), (formation_tick, 'command formation'),
+            (obstacles_tick, 'command obstacles')} <= events
+    # a loaded machine can score a tick (overdue) before its command reached the metrics: the record says so
+    detail = next(e['detail'] for e in rows if e['event'] == 'command formation')
+    late = re.search(r'scored from tick (\d+)', detail)
+    scored_tick = int(late[1]) if late else formation_tick
+    # scored against the line from its tick: E1,2 of the recorded states against the new formation, not the old
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.core.metrics import SwarmEvaluator
+    from uav_dmpc.core.mission import Command
+    from uav_dmpc.core.scene import FormationChange
+    cfg = load_config(tmp_path / 'run' / 'config.yaml')
+    at = {r['uav']: np.array([r[c] for c in ('px', 'py', 'pz', 'vx', 'vy', 'vz')])
+          for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['tick'] == scored_tick}
+    old, new = SwarmEvaluator(cfg), SwarmEvaluator(cfg)
+    new.scene.command(Command(scored_tick, 'formation', formation=FormationChange('line', 5.0, reassign=True)))
+    scores = [e.evaluate(at[0], {i: x for i, x in at.items() if i}, scored_tick).position_matching
+              for e in (old, new)]
+    recorded = next(m['position_matching'] for m in read_csv(tmp_path / 'run' / 'metrics.csv')
+                    if m['tick'] == scored_tick)
+    assert abs(recorded - scores[1]) < 0.02 < abs(scores[0] - scores[1]) - 0.1, (recorded, scores)
     rows = sorted((r for r in read_csv(tmp_path / 'run' / 'trajectories.csv') if r['uav'] == 0),
                   key=lambda r: r['tick'])
     speed = [float(np.hypot(r['vx'], r['vy'])) for r in rows]

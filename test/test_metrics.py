@@ -10,6 +10,7 @@ from hypothesis.extra.numpy import arrays
 from uav_dmpc.core import metrics as M
 from uav_dmpc.core.config import Communication, Safety
 from uav_dmpc.core.graph import Graph
+from uav_dmpc.core.scene import Obstacle, Scene
 
 SAFETY = Safety(1.2, 2.5, 4.0)
 COMM = Communication(10, -80, -20, 1e6)
@@ -21,6 +22,10 @@ class Cfg:
         self.uavs = [type('U', (), {'id': i, 'offset': np.array(o, dtype=float)}) for i, o in offsets.items()]
         self.obstacles = np.array(obstacles, dtype=float).reshape(-1, 2)
         self.safety, self.communication = SAFETY, COMM
+
+    def scene(self):
+        return Scene({u.id: u.offset for u in self.uavs}, [Obstacle(h + 1, (x, y)) for h, (x, y) in
+                                                            enumerate(self.obstacles)], 0.2, 'world')
 
 
 def two_uavs():

@@ -2,11 +2,13 @@
 import numpy as np
 import pytest
 
+from uav_dmpc.core import formation
 from uav_dmpc.core.config import load_config
 from uav_dmpc.core.errors import ConfigError
 from uav_dmpc.core.leader import Leader
 from uav_dmpc.core.mission import Command, command_problem
 from uav_dmpc.core.model import zero_input_prediction
+from uav_dmpc.core.scene import turn_limit
 
 
 @pytest.fixture(scope='module')
@@ -37,28 +39,36 @@ def test_without_a_command_uav_0_is_the_papers_leader_exactly(repo):
     assert np.allclose(leader.state, cfg.leader_initial_state + [30, 0, 0, 0, 0, 0], atol=1e-9)
 
 
-def test_a_path_that_turns_90_degrees_is_flown_within_the_band_and_the_bounds_and_passes_its_waypoints(cfg):
-    leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, cfg.guidance(), cfg.commands[:1])
-    states, inputs = fly(cfg, leader, 200)
+def test_a_path_that_turns_90_degrees_is_flown_within_the_band_the_bounds_and_the_formations_turn(cfg):
+    leader = cfg.leader()
+    states, inputs = fly(cfg, leader, cfg.ticks)
     speed = np.linalg.norm(states[:, 3:], axis=1)
     assert speed.min() >= cfg.limits.speed_min - 1e-9 and speed.max() <= cfg.limits.speed_max + 1e-9
     assert inputs.min() >= cfg.limits.input_min - 1e-12 and inputs.max() <= cfg.limits.input_max + 1e-12
     for w in cfg.commands[0].waypoints:
         assert np.linalg.norm(states[:, :3] - w, axis=1).min() < 2.0, w
-    assert abs(states[10:, 2] - 2.0).max() < 1e-9                  # the height held
-    assert states[70, 4] < -2.5                                     # heading south after the turn
-    assert [c.tick for c in leader.applied] == [10]
+    assert abs(states[:, 2] - 2.0).max() < 1e-9                    # the height held
+    assert states[300, 4] < -2.4 and abs(states[300, 3]) < 0.1     # heading south after the turn
+    heading = np.unwrap(np.arctan2(states[:, 4], states[:, 3]))
+    # no tighter than keeps every slot of the formation in force (V, line from 250, circle from 360) in the band
+    rate = np.abs(np.diff(heading)) / cfg.dt
+    for shape, ticks in (('v', slice(0, 250)), ('line', slice(250, 360)), ('circle', slice(360, None))):
+        limit = turn_limit(formation.offsets(shape, 6, 4.0), cfg.cruise_speed, cfg.limits.speed)
+        assert rate[ticks].max() <= min(limit, cfg.guidance().turn_rate) + 1e-9, shape
+    assert [(c.tick, c.kind) for c in leader.applied] == [(5, 'path'), (40, 'obstacles'), (100, 'obstacles'),
+                                                          (250, 'formation'), (360, 'formation')]
 
 
 def test_stop_brakes_to_v_min_holding_heading_and_height_and_resume_takes_the_path_again(cfg):
-    leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, cfg.guidance(), cfg.commands)
+    leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, cfg.guidance(),
+                    [cfg.commands[0], Command(45, 'stop'), Command(52, 'resume')])
     states, _ = fly(cfg, leader, 80)
     speed = np.linalg.norm(states[:, 3:], axis=1)
     heading = states[:, 3:5] / speed[:, None]
-    assert abs(speed[44] - 3.0) < 1e-6 and abs(speed[51] - cfg.limits.speed_min) < 1e-6   # braked within 7 ticks
+    assert abs(speed[44] - 2.5) < 1e-6 and abs(speed[50] - cfg.limits.speed_min) < 1e-6   # braked within 6 ticks
     assert np.allclose(heading[45:52], heading[45]) and abs(states[45:52, 2] - 2.0).max() < 1e-9
     assert abs(speed[60] - cfg.cruise_speed) < 1e-6                 # resumed at cruise speed, on its path
-    assert [(c.tick, c.kind) for c in leader.applied] == [(10, 'path'), (45, 'stop'), (52, 'resume')]
+    assert [(c.tick, c.kind) for c in leader.applied] == [(5, 'path'), (45, 'stop'), (52, 'resume')]
 
 
 def test_a_live_command_applies_from_its_tick_and_the_paper_leader_resumes_its_velocity(repo):
@@ -78,7 +88,7 @@ def test_a_live_command_applies_from_its_tick_and_the_paper_leader_resumes_its_v
 def test_a_bad_path_is_refused_in_one_line(waypoints, words):
     assert words in command_problem('path', waypoints, (1.5, 2.5))
     assert command_problem('stop', [], (1.5, 2.5)) is None
-    assert 'path, stop or resume' in command_problem('go', [], (0, 1))
+    assert 'path, stop, resume, formation, obstacles' in command_problem('go', [], (0, 1))
 
 
 def test_scripted_commands_are_checked_with_the_file_and_key_and_travel_as_parameters(repo, tmp_path):

@@ -17,6 +17,7 @@ class View:
         self.odometry = set()   # ticks whose report came
         self.world = -1
         self.taken_back = []
+        self.commands = 0       # live commands heard
 
     def take_back(self, tick):
         self.taken_back.append(tick)
@@ -29,6 +30,9 @@ class View:
 
     def world_tick(self):
         return self.world
+
+    def commands_heard(self):
+        return self.commands
 
 
 def rules(rate='realtime', lockstep=True, next_tick=0):
@@ -142,3 +146,12 @@ def test_an_external_vehicle_is_not_waited_for():
     ticks, view = rules('realtime', lockstep=False), View()
     lead(ticks, 0, 5.0)
     assert walk(ticks, view, 5.0, at(0, 0.1)) == [Solve(0, give_up=False)]  # its nearest report is flown to the tick
+
+
+def test_a_tick_waits_for_the_live_commands_its_leader_plan_counts_and_solves_once_they_came():
+    ticks, view = rules('max', lockstep=False), View()
+    view.neighbours = ()
+    ticks.leader_plan(0, LeaderPlan(np.zeros((6, 6)), 0.0, EPOCH, commands=1))
+    assert list(ticks.steps(lambda: 0.0, lambda: EPOCH, False, view)) == []     # the command is on its way
+    view.commands = 1
+    assert next(ticks.steps(lambda: 0.0, lambda: EPOCH, False, view)) == Solve(0, False)

@@ -21,6 +21,7 @@ float64 solve_time         # s, wall time of this tick's solve
 float64 cost               # J_i(k) of eq. (10) at the returned plan
 uint32 iterations          # solver iterations of this tick
 uint32 fallback_count      # ticks so far (this one included) flown on a fallback plan
+uint32 command_count       # the tracked UAV's: live commands issued on /swarm/commands for ticks up to this one
 
 # mpc.constraints: soft. The largest violation of the planned x(1..Np|k) of each state and safety
 # constraint: the slack the local problem used to stay solvable (0 = inside them all).

@@ -96,5 +96,5 @@ def evaluate(path: str | Path, cfg: SwarmConfig, pattern: str = DEFAULT_PATTERN,
                                                      'observed'))
         tracking = {i: x for i, x in states.items() if i}
         if 0 in states and tracking:
-            record.add_metrics(k, evaluator.evaluate(states[0], tracking))
+            record.add_metrics(k, evaluator.evaluate(states[0], tracking, k))
     return Run(label or Path(path).name, cfg, record)

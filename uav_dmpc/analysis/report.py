@@ -64,15 +64,35 @@ def positions(run: Run) -> tuple[list[int], dict[int, np.ndarray]]:
     return ticks, out
 
 
+def obstacle_tracks(run: Run) -> dict[int, tuple[float, np.ndarray]]:
+    """Every obstacle of the run (the configuration's and its scripted commands'), as core.scene flew them.
+
+    Its radius and its centre at each tick of ``positions(run)`` it was in the set (nan elsewhere).
+    """
+    ticks, _ = positions(run)
+    scene = run.cfg.scene()
+    out: dict[int, tuple[float, np.ndarray]] = {}
+    for n, k in enumerate(ticks):
+        scene.at(k)
+        for o, p in zip(scene.obstacles, scene.obstacle_positions(k)[:, 0], strict=True):
+            out.setdefault(o.id, (o.radius, np.full((len(ticks), 2), np.nan)))[1][n] = p
+    return out
+
+
 def avoidance_windows(run: Run) -> list[tuple[float, float]]:
-    """[t0, t1] intervals during which some UAV was within d_det of an obstacle (eqs. 9, 22 active)."""
+    """[t0, t1] intervals during which some UAV was within d_det of an obstacle's surface (eqs. 9, 22 active)."""
     cfg = run.cfg
-    if not len(cfg.obstacles):
+    tracks = obstacle_tracks(run)
+    if not tracks:
         return []
+    ticks, _ = positions(run)
+    index = {k: n for n, k in enumerate(ticks)}
     near: dict[float, bool] = {}
     for r in run.trajectories():
         if r.uav:
-            d = float(np.min(np.linalg.norm(cfg.obstacles - np.array([r.px, r.py]), axis=1)))
+            d = min((float(np.linalg.norm(track[index[r.tick]] - [r.px, r.py])) - radius
+                     for radius, track in tracks.values() if np.isfinite(track[index[r.tick]]).all()),
+                    default=np.inf)
             near[r.t] = near.get(r.t, False) or d <= cfg.safety.detection_range
     out: list[tuple[float, float]] = []
     for t in sorted(near):
@@ -156,9 +176,17 @@ def trajectory_figure(run: Run, three_d: bool) -> Any:
         fig.add_trace(go.Scatter3d(x=p[:, 0], y=p[:, 1], z=p[:, 2], mode='lines', name=name, line=line) if three_d
                       else go.Scatter(x=p[:, 0], y=p[:, 1], mode='lines', name=name, line=line))
     heights = [cfg.limits.height_min, cfg.limits.height_max]
-    for n, (ox, oy) in enumerate(cfg.obstacles):
-        for radius, label, colour in ((cfg.safety.obstacle_distance, 'd_o,saf', '#d62728'),
-                                      (cfg.safety.detection_range, 'd_det', '#ff9896')):
+    for n, (size, track) in enumerate(obstacle_tracks(run).values()):
+        seen = track[np.isfinite(track).all(axis=1)]
+        ox, oy = seen[0]              # where it was first (a moving one: its track from there, dotted)
+        if len(seen) > 1 and not np.allclose(seen, seen[0]):
+            fig.add_trace(go.Scatter3d(x=seen[:, 0], y=seen[:, 1], z=np.full(len(seen), heights[1]), mode='lines',
+                                       name='obstacle track', line={'color': '#d62728', 'dash': 'dot'})
+                          if three_d else
+                          go.Scatter(x=seen[:, 0], y=seen[:, 1], mode='lines', name='obstacle track',
+                                     line={'color': '#d62728', 'dash': 'dot'}))
+        for radius, label, colour in ((cfg.safety.obstacle_distance + size, 'd_o,saf', '#d62728'),
+                                      (cfg.safety.detection_range + size, 'd_det', '#ff9896')):
             cx, cy = _circle(float(ox), float(oy), radius)
             common = {'mode': 'lines', 'name': f'obstacle {label}', 'legendgroup': label, 'showlegend': n == 0}
             if three_d:     # the cylinder's rims at the height limits (14d)

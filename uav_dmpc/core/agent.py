@@ -10,7 +10,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from .config import SwarmConfig
-from .controller import LocalMPC, local_problem
+from .controller import LocalMPC, Surroundings, local_problem
 from .estimation import StateEstimator
 from .model import INPUT_DIM, Dynamics, shifted_inputs, zero_input_prediction
 from .plan import FALLBACK, OK, Plan
@@ -27,7 +27,7 @@ class TrackingAgent:
         self.state = cfg.uav(uav_id).initial_state.copy()
         self.previous: Plan | None = None
         self.fallback_count = 0
-        self.obstacles = cfg.obstacles
+        self.scene = cfg.scene()    # the offsets and obstacles in force, changed by commands at their ticks
         self.weight = cfg.obstacle_weight
         self.relay = cfg.scheme == 'relay'
         self.linked = cfg.graph.b(uav_id) > 0.0    # hears the leader itself (b_i = 1)
@@ -57,8 +57,28 @@ class TrackingAgent:
         keep = set(neighbours)
         nbrs = tuple(n for n in self.cfg.graph.neighbours(self.uav_id) if n in keep)
         if nbrs != self.neighbour_ids:
-            self.problem = local_problem(self.cfg, self.uav_id, nbrs)
-            self.mpc = LocalMPC(self.problem, form=self.form)
+            self.rebuild(nbrs, self.problem.n_obstacles)
+
+    def rebuild(self, neighbours: tuple[int, ...], obstacles: int) -> None:
+        """The local problem and its solver for these neighbours and this many obstacle slots."""
+        self.problem = local_problem(self.cfg, self.uav_id, neighbours, obstacles)
+        self.mpc = LocalMPC(self.problem, form=self.form)
+
+    def surroundings(self, tick: int, reference: np.ndarray) -> tuple[np.ndarray, Surroundings]:
+        """The scene at tick k as the local problem takes it: the obstacles along the horizon, the slots, radii.
+
+        A set with more obstacles than the problem has slots builds it again with as many; fewer park the
+        spare slots out of range (their eq. (9) term is 0).
+        """
+        self.scene.at(tick)
+        if len(self.scene.obstacles) > self.problem.n_obstacles:
+            self.rebuild(self.neighbour_ids, len(self.scene.obstacles))
+        n = self.problem.horizon
+        obstacles, radii = self.scene.parked(tick, n, self.problem.n_obstacles)
+        slots = self.scene.slots((self.uav_id, *self.neighbour_ids), reference)
+        total = np.sum([slots[j] for j in self.neighbour_ids], axis=0) if self.neighbour_ids else np.zeros((n + 1, 6))
+        self.scene.settle(np.asarray(reference, dtype=float).reshape(-1, 6)[0])
+        return obstacles, Surroundings(slots[self.uav_id], total, radii)
 
     def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""
@@ -95,18 +115,19 @@ class TrackingAgent:
         neighbours = np.array([assumed[j] for j in self.neighbour_ids]).reshape(
             len(self.neighbour_ids), self.problem.horizon + 1, 6)
         leader_states = self.reference(tick, leader_states, heard)
+        obstacles, around = self.surroundings(tick, leader_states)
         guess = self._guess()
         acceleration, disturbance = self.acceleration, self.disturbance
-        sol = self.mpc.solve(self.state, leader_states, neighbours, self.obstacles, self.weight, guess, budget,
-                             acceleration, disturbance)
+        sol = self.mpc.solve(self.state, leader_states, neighbours, obstacles, self.weight, guess, budget,
+                             acceleration, disturbance, around)
         if sol.ok:
             inputs, status, cost = sol.inputs, OK, sol.cost
         else:
             # Never fly a failed solve: the shifted previous plan (eq. 8) keeps u within (14e).
             inputs, status = guess, FALLBACK
             self.fallback_count += 1
-            cost = self.mpc.cost(self.state, inputs, leader_states, neighbours, self.obstacles, self.weight,
-                                 acceleration, disturbance)
+            cost = self.mpc.cost(self.state, inputs, leader_states, neighbours, obstacles, self.weight,
+                                 acceleration, disturbance, around)
         plan = Plan(uav_id=self.uav_id, tick=tick, states=self._rollout(inputs),
                     inputs=inputs, status=status, solver_status=sol.status, solve_time=sol.solve_time,
                     cost=cost, iterations=sol.iterations, fallback_count=self.fallback_count,

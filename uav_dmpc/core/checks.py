@@ -9,6 +9,7 @@ import numpy as np
 
 from .config import SwarmConfig
 from .records import TrajectoryRow
+from .scene import Scene
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,8 @@ def check_rows(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> ConstraintRep
         by_tick[r.tick][r.uav] = r
     fallbacks = sum(r.uav != 0 and r.status == 'fallback' for r in rows)
     min_all = min_nb = min_obs = float('inf')
-    for uavs in by_tick.values():
+    scene = cfg.scene()       # the obstacles as they were at each tick (scripted commands, moving ones)
+    for tick, uavs in sorted(by_tick.items()):
         pos = {i: np.array([r.px, r.py, r.pz]) for i, r in uavs.items()}
         ids = sorted(pos)
         for a in range(len(ids)):
@@ -69,10 +71,17 @@ def check_rows(cfg: SwarmConfig, rows: Iterable[TrajectoryRow]) -> ConstraintRep
                 min_all = min(min_all, d)
                 if ids[a] and ids[b] and ids[b] in cfg.graph.neighbours(ids[a]):
                     min_nb = min(min_nb, d)
+        centres, radii = _obstacles_at(scene, tick)
         for i in ids:
-            if i and len(cfg.obstacles):
-                min_obs = min(min_obs, float(np.min(np.linalg.norm(cfg.obstacles - pos[i][:2], axis=1))))
+            if i and len(centres):
+                min_obs = min(min_obs, float(np.min(np.linalg.norm(centres - pos[i][:2], axis=1) - radii)))
     return ConstraintReport(worst, min_all, min_nb, min_obs, fallbacks)
+
+
+def _obstacles_at(scene: Scene, tick: int) -> tuple[np.ndarray, np.ndarray]:
+    """The obstacles' centres (No, 2) and radii at ``tick``: the distance that counts is to their surfaces."""
+    scene.at(tick)
+    return scene.obstacle_positions(tick)[:, 0], scene.radii
 
 
 SAFE_SET = ('speed', 'height', 'inter_uav', 'obstacle')   # the bands (14c), (14d) and the distances d_c,saf, d_o,saf
@@ -86,12 +95,14 @@ def ticks_outside(cfg: SwarmConfig, rows: Iterable[TrajectoryRow], tolerance: fl
         if r.uav:
             by_tick[r.tick].append(r)
     out: dict[str, set[int]] = {k: set() for k in SAFE_SET}
-    for tick, uavs in by_tick.items():
+    scene = cfg.scene()
+    for tick, uavs in sorted(by_tick.items()):
         p = np.array([[r.px, r.py, r.pz] for r in uavs])
         v = np.linalg.norm([[r.vx, r.vy, r.vz] for r in uavs], axis=1)
         gaps = np.linalg.norm(p[:, None] - p[None], axis=2)
         np.fill_diagonal(gaps, np.inf)
-        obstacle = np.linalg.norm(p[:, None, :2] - cfg.obstacles[None], axis=2) if len(cfg.obstacles) else np.inf
+        centres, radii = _obstacles_at(scene, tick)
+        obstacle = np.linalg.norm(p[:, None, :2] - centres[None], axis=2) - radii if len(centres) else np.inf
         for kind, bad in (('speed', ((v < lim.speed_min - tolerance) | (v > lim.speed_max + tolerance)).any()),
                           ('height', ((p[:, 2] < lim.height_min - tolerance) |
                                       (p[:, 2] > lim.height_max + tolerance)).any()),

@@ -22,7 +22,9 @@ from .budget import budget_problems
 from .errors import ConfigError
 from .graph import Graph
 from .keys import DEFAULT, REQUIRED, Key, all_keys, build_section, key, markdown_table, section
-from .mission import Command, Guidance, command_problem
+from .leader import Leader
+from .mission import KINDS, Command, Guidance, command_problem
+from .scene import FRAMES, FormationChange, Obstacle, Scene, formation_problem, obstacles_problem
 from .scheme import SCHEMES
 
 BACKENDS = ('ipopt', 'sqp', 'sqp_lbfgs')   # sqp_lbfgs: SQP on a limited-memory BFGS Hessian (always convex)
@@ -250,7 +252,8 @@ class SwarmConfig:
                                            doc='x_r(0) = [p, v] of the tracked UAV 0')
     uavs: tuple[Uav, ...]                           # CUSTOM_KEYS
     graph: Graph
-    obstacles: np.ndarray = field(compare=False)   # (No, 2)
+    obstacles: np.ndarray = field(compare=False)   # (No, 2): their centres at tick 0
+    obstacle_set: tuple[Obstacle, ...]              # the same with ids, velocities and radii (core.scene)
     ticks: int = key('run.ticks', kind='int', low=0, doc='the run flies ticks 0..ticks (or give run.duration)')
     deadline: float = key('run.deadline', default=0.5, low=0.0, low_open=True, high=1.0, high_open=True,
                           doc='real time: a neighbour plan later than this fraction of dt into a tick is '
@@ -279,7 +282,19 @@ class SwarmConfig:
     waypoint_radius: float = key('leader.waypoint_radius', default=2.0, unit='m', low=0.0, low_open=True,
                                  recorded=DEFAULT, doc='UAV 0 has passed a waypoint once this close to it '
                                                        '(horizontally) and flies to the next')
-    commands: tuple[Command, ...] = ()   # scripted commands to UAV 0 (core.mission): CUSTOM_KEYS
+    frame: str = key('formation.frame', default='heading', choices=FRAMES, recorded=DEFAULT,
+                     doc="the offsets' frame: heading turns them with UAV 0's heading (a V stays a V through a "
+                         "turn); world keeps the paper's fixed offsets. The same on a straight run along +x")
+    commands: tuple[Command, ...] = ()   # scripted commands (core.mission, core.scene): CUSTOM_KEYS
+
+    def scene(self) -> Scene:
+        """The offsets and obstacles at tick 0 and the scripted commands that change them (core.scene)."""
+        return Scene({u.id: u.offset for u in self.uavs}, self.obstacle_set, self.dt, self.frame, self.commands)
+
+    def leader(self, external: bool = False) -> Leader:
+        """UAV 0 under this configuration: its guidance and scripted commands (none if it flies itself)."""
+        return Leader(self.leader_initial_state, self.dt, self.horizon, None if external else self.guidance(),
+                      () if external else self.commands, {u.id: u.offset for u in self.uavs}, self.frame)
 
     def guidance(self) -> Guidance:
         """UAV 0's flight law under this configuration (core.mission)."""
@@ -407,10 +422,14 @@ def load_raw(path: str | Path, _stack: tuple[Path, ...] = ()) -> tuple[dict[str,
 
 def _drop_replaced(included: dict[str, Any], data: Mapping[str, Any]) -> None:
     """A file giving the UAVs, the edges or the run length one way replaces what its include gave the other."""
-    if 'formation' in data:
+    form = data.get('formation')
+    if form is not None and not (isinstance(form, dict) and set(form) <= {'frame'}):   # formation.frame alone: no
         included.pop('uavs', None)
-    if 'uavs' in data:
+    if 'uavs' in data and isinstance(included.get('formation'), dict):
+        frame = included['formation'].get('frame')
         included.pop('formation', None)
+        if frame is not None:
+            included['formation'] = {'frame': frame}
     mine, theirs = data.get('run'), included.get('run')
     if isinstance(mine, dict) and isinstance(theirs, dict):
         for given, other in (('ticks', 'duration'), ('duration', 'ticks')):
@@ -523,6 +542,8 @@ def _generate(r: _Reader) -> None:
     origins = dict(r.origins)
     form = data.get('formation')
     shape = 'grid'                  # listed UAVs: a generated chain goes by id
+    if isinstance(form, dict) and set(form) <= {'frame'}:
+        form = None                 # formation.frame alone: the offsets' frame of listed UAVs
     if form is not None:
         if not isinstance(form, dict):
             r.fail('formation', 'must be a mapping with shape, count and spacing')
@@ -542,7 +563,10 @@ def _generate(r: _Reader) -> None:
                          'offset': [round(float(x), 12) for x in o]}
                         for i, (s, o) in enumerate(zip(states, offs, strict=True))]
         origins['uavs'] = r.source('formation')
+        frame = form.get('frame')
         del data['formation']
+        if frame is not None:
+            data['formation'] = {'frame': frame}
     topology = data.get('topology')
     if isinstance(topology, dict) and 'generate' in topology:
         if 'edges' in topology:
@@ -621,13 +645,43 @@ def _graph(r: _Reader, ids: list[int]) -> Graph:
 
 
 def _obstacles(r: _Reader) -> np.ndarray:
-    items = r.get('obstacles', [])
+    return np.array([o.position for o in _obstacle_set(r)], dtype=float).reshape(-1, 2)
+
+
+def _obstacle_entries(r: _Reader, at: str, items: object) -> tuple[Obstacle, ...]:
+    """Obstacles as [x, y] or {position: [x, y], velocity: [vx, vy], radius: r, id: n} (ids 1.. by order)."""
     if items is None:
         items = []
     if not isinstance(items, list):
-        r.fail('obstacles', 'must be a list of [x, y] positions')
-    rows = [r.vector(f'obstacles[{n}]', 2, o) for n, o in enumerate(items)]
-    return np.array(rows, dtype=float).reshape(-1, 2)
+        r.fail(at, 'must be a list of [x, y] positions or {position, velocity, radius} entries')
+    out = []
+    for n, item in enumerate(items):
+        key = f'{at}[{n}]'
+        if isinstance(item, dict):
+            unknown = set(item) - {'id', 'position', 'velocity', 'radius'}
+            if unknown or 'position' not in item:
+                r.fail(key, f'must be {{position: [x, y], velocity: [vx, vy], radius: r}}, got {item!r}')
+            obstacle_id = item.get('id', n + 1)
+            if isinstance(obstacle_id, bool) or not isinstance(obstacle_id, int) or obstacle_id < 0:
+                r.fail(f'{key}.id', f'must be an integer >= 0, got {obstacle_id!r}')
+            position = r.vector(f'{key}.position', 2, item['position'])
+            velocity = r.vector(f'{key}.velocity', 2, item.get('velocity', [0.0, 0.0]))
+            radius = _yaml11_float(item.get('radius', 0.0))
+            if not isinstance(radius, float) or not math.isfinite(radius) or radius < 0:
+                r.fail(f'{key}.radius', f'must be a number of m >= 0, got {item.get("radius")!r}')
+            out.append(Obstacle(obstacle_id, (float(position[0]), float(position[1])),
+                                (float(velocity[0]), float(velocity[1])), radius))
+        else:
+            position = r.vector(key, 2, item)
+            out.append(Obstacle(n + 1, (float(position[0]), float(position[1]))))
+    problem = obstacles_problem(out)
+    if problem:
+        r.fail(at, problem)
+    return tuple(out)
+
+
+def _obstacle_set(r: _Reader) -> tuple[Obstacle, ...]:
+    return _obstacle_entries(r, 'obstacles', r.get('obstacles', []))
 
 
 # The keys read by code of their own (a matrix, lists, generated lists), beside the keyed fields:
@@ -654,11 +708,13 @@ CUSTOM_KEYS: tuple[Key, ...] = (
     Key('topology.generate', 'instead of edges: a generated graph', 'str', choices=formation.GRAPHS, param='-',
         default=None),
     Key('topology.k', 'k of topology.generate k_nearest', 'int', default=2, low=1, param='-'),
-    Key('obstacles', 'infinite vertical cylinders as [x, y] positions (eq. 9 uses the horizontal distance)',
-        'list', unit='m', default=(), param='obstacle_count, obstacles'),
-    Key('commands', 'scripted commands to UAV 0, each {tick, command: path | stop | resume, path: [[x, y, z], '
-        '...]}: applied at their tick in the simulator and in bringup alike (core.mission)', 'list', default=(),
-        param='commands'),
+    Key('obstacles', 'infinite vertical cylinders as [x, y] positions (eq. 9 uses the horizontal distance), or '
+        '{position: [x, y], velocity: [vx, vy] (m/s, constant), radius: r (m, added to d_o,saf)}', 'list',
+        unit='m', default=(), param='obstacle_count, obstacles, obstacle_motion'),
+    Key('commands', 'scripted commands, each {tick, command: path | stop | resume | formation | obstacles, ...}: '
+        'path: [[x, y, z], ...]; formation: {shape, spacing} or {ids, offsets}, reassign; obstacles: a list as '
+        'obstacles:. Applied at their tick in the simulator and in bringup alike (core.mission, core.scene)',
+        'list', default=(), param='commands'),
 )
 
 
@@ -709,19 +765,29 @@ def _duration(r: _Reader, dt: float) -> None:
     r.origins = {**r.origins, 'run.ticks': r.source('run.duration')}
 
 
-def _commands(r: _Reader, ticks: int, height: tuple[float, float]) -> tuple[Command, ...]:
+def _commands(r: _Reader, ticks: int, height: tuple[float, float], ids: Sequence[int]) -> tuple[Command, ...]:
     items = r.get('commands', []) or []
     if not isinstance(items, list):
-        r.fail('commands', 'must be a list of {tick, command, path} entries')
+        r.fail('commands', 'must be a list of {tick, command, ...} entries')
     out = []
     for n, item in enumerate(items):
         at = f'commands[{n}]'
-        if not isinstance(item, dict) or set(item) - {'tick', 'command', 'path'} or 'tick' not in item:
-            r.fail(at, f'must be a mapping of tick, command (path, stop or resume) and path, got {item!r}')
+        if not isinstance(item, dict) or set(item) - {'tick', 'command', 'path', 'formation', 'obstacles'} or \
+                'tick' not in item:
+            r.fail(at, f'must be a mapping of tick, command ({", ".join(KINDS)}) and its path, formation or '
+                       f'obstacles, got {item!r}')
         tick = item['tick']
         if isinstance(tick, bool) or not isinstance(tick, int) or not 0 <= tick <= ticks:
             r.fail(f'{at}.tick', f'must be a tick of the run (0..{ticks}), got {tick!r}')
         kind = item.get('command', 'path' if 'path' in item else None)
+        if kind == 'formation':
+            out.append(Command(tick, 'formation', formation=_formation_change(r, f'{at}.formation',
+                                                                             item.get('formation'), ids)))
+            continue
+        if kind == 'obstacles':
+            out.append(Command(tick, 'obstacles', obstacles=_obstacle_entries(r, f'{at}.obstacles',
+                                                                             item.get('obstacles', []))))
+            continue
         waypoints = item.get('path', [])
         if not isinstance(waypoints, list) or not all(isinstance(w, list) for w in waypoints):
             r.fail(f'{at}.path', f'must be a list of [x, y, z] poses, got {waypoints!r}')
@@ -731,6 +797,34 @@ def _commands(r: _Reader, ticks: int, height: tuple[float, float]) -> tuple[Comm
             r.fail(at, problem)
         out.append(Command(tick, str(kind), tuple((float(w[0]), float(w[1]), float(w[2])) for w in waypoints)))
     return tuple(sorted(out, key=lambda c: c.tick))
+
+
+def _formation_change(r: _Reader, at: str, item: object, ids: Sequence[int]) -> FormationChange:
+    """{shape, spacing, reassign} or {ids, offsets, reassign}."""
+    if not isinstance(item, dict) or set(item) - {'shape', 'spacing', 'ids', 'offsets', 'reassign'}:
+        r.fail(at, f'must be {{shape, spacing, reassign}} or {{ids, offsets, reassign}}, got {item!r}')
+    reassign = item.get('reassign', False)
+    if not isinstance(reassign, bool):
+        r.fail(f'{at}.reassign', f'must be true or false, got {reassign!r}')
+    offsets = item.get('offsets', [])
+    if not isinstance(offsets, list) or not all(isinstance(o, list) for o in offsets):
+        r.fail(f'{at}.offsets', f'must be a list of [x, y, z] offsets, got {offsets!r}')
+    raw_ids = item.get('ids', [])
+    if not isinstance(raw_ids, list) or not all(isinstance(i, int) and not isinstance(i, bool) for i in raw_ids):
+        r.fail(f'{at}.ids', f'must be a list of UAV ids, got {raw_ids!r}')
+    spacing = _yaml11_float(item.get('spacing', 0.0))
+    change = FormationChange(str(item.get('shape', '') or ''), spacing if isinstance(spacing, float) else math.nan,
+                             tuple(raw_ids), tuple(_point(o) for o in offsets), reassign)
+    problem = formation_problem(change, ids)
+    if problem:
+        r.fail(at, problem)
+    return change
+
+
+def _point(values: list[Any]) -> tuple[float, float, float]:
+    """An [x, y, z] of a formation's offsets (nan where not a number: formation_problem says so)."""
+    out = [v if isinstance(v := _yaml11_float(x), float) else math.nan for x in values]
+    return (out[0], out[1], out[2]) if len(out) == 3 else (math.nan, math.nan, math.nan)
 
 
 def _check_between(r: _Reader, cfg: SwarmConfig) -> None:
@@ -786,7 +880,9 @@ def build_config(data: Mapping[str, Any], origins: Mapping[str, str], source: st
                         source=lambda _: str(source), terminal_weight=lambda _: _terminal_weight(r),
                         uavs=lambda _: _uavs(r), obstacles=lambda _: _obstacles(r),
                         graph=lambda got: _graph(r, [u.id for u in got['uavs']]),   # type: ignore[attr-defined]
-                        commands=lambda got: _commands(r, cast(int, got['ticks']), cast(Limits, got['limits']).height))
+                        obstacle_set=lambda _: _obstacle_set(r),
+                        commands=lambda got: _commands(r, cast(int, got['ticks']), cast(Limits, got['limits']).height,
+                                                       [u.id for u in got['uavs']]))   # type: ignore[attr-defined]
     _check_between(r, cfg)
     _check_budget(r, cfg)
     return cfg

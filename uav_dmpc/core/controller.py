@@ -93,8 +93,12 @@ class LocalProblem:
     disturbance: bool = False    # predict with the disturbance estimate d^ (estimation.disturbance)
 
 
-def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | None = None) -> LocalProblem:
-    """UAV ``uav_id``'s LocalProblem from a SwarmConfig (with ``neighbours`` instead of N_i if given)."""
+def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | None = None,
+                  obstacles: int | None = None) -> LocalProblem:
+    """UAV ``uav_id``'s LocalProblem from a SwarmConfig.
+
+    ``neighbours`` instead of N_i and ``obstacles`` slots instead of the configuration's count, if given.
+    """
     nbrs = cfg.graph.neighbours(uav_id) if neighbours is None else neighbours
     return LocalProblem(
         uav_id=uav_id, dt=cfg.dt, horizon=cfg.horizon, limits=cfg.limits, safety=cfg.safety,
@@ -102,8 +106,18 @@ def local_problem(cfg: SwarmConfig, uav_id: int, neighbours: tuple[int, ...] | N
         offset=cfg.uav(uav_id).offset,
         neighbour_ids=nbrs,
         neighbour_offsets=np.array([cfg.uav(j).offset for j in nbrs]).reshape(-1, 3),
-        n_obstacles=len(cfg.obstacles), solver=cfg.solver, constraints=cfg.constraints, lag=cfg.model.lag,
+        n_obstacles=len(cfg.obstacles) if obstacles is None else obstacles, solver=cfg.solver,
+        constraints=cfg.constraints, lag=cfg.model.lag,
         disturbance=cfg.estimation.disturbance)
+
+
+@dataclass(frozen=True)
+class Surroundings:
+    """A tick's formation slots and obstacle radii (core.scene), where they are not the problem's fixed ones."""
+
+    slot: np.ndarray                  # x_ir(0..Np), (Np + 1, 6)
+    neighbour_slots_sum: np.ndarray   # sum_j x_jr(0..Np) over N_i, (Np + 1, 6)
+    radii: np.ndarray                 # (No,), m
 
 
 NO_SLACK = (0.0, 0.0, 0.0, 0.0)
@@ -212,7 +226,8 @@ class _Symbols:
     x0: ca.SX                 # x_i(k)
     ref: ca.SX                # r(0..Np|k) of eq. (7), see LocalMPC.parameters()
     neighbours: list[ca.SX]   # the assumed positions p^_j(1..Np|k) of (14f), one 3 x Np matrix per j
-    obstacles: ca.SX          # 2 x No
+    obstacles: ca.SX          # 2 x No (Np + 1): obstacle h's centre at step l in column l No + h
+    radii: ca.SX              # No: each obstacle's radius, added to d_o,saf
     weight: ca.SX             # lambda
     inputs: ca.SX             # u(0..Np-1|k), 3 x Np
     extra: ca.SX              # the vehicle's: the actuators' acceleration a(k) (lag model), d^ (estimation)
@@ -220,7 +235,7 @@ class _Symbols:
     @property
     def parameters(self) -> ca.SX:
         return ca.vertcat(self.x0, ca.vec(self.ref), *[ca.vec(m) for m in self.neighbours], ca.vec(self.obstacles),
-                          self.weight, self.extra)
+                          self.radii, self.weight, self.extra)
 
 
 class LocalMPC:
@@ -243,7 +258,7 @@ class LocalMPC:
         sym = self._symbols()
         x = self._predicted_states(sym)
         j_for = self._formation_cost(x, sym)
-        margins = [[obstacle_margin(self._obstacle_distance(x[l], sym, h), problem.safety) for h in range(n_obs)]
+        margins = [[obstacle_margin(self._obstacle_distance(x[l], sym, l, h), problem.safety) for h in range(n_obs)]
                    for l in range(n + 1)]
         h_literal = [[ca.fmax(mg, 0) for mg in row] for row in margins]   # eq. (9)
         j_obs_literal = sum((sum(row, ca.SX(0)) for row in h_literal), ca.SX(0))   # eq. (12)
@@ -280,7 +295,8 @@ class LocalMPC:
         n, prob = self._n, self.problem
         return _Symbols(x0=ca.SX.sym('x0', STATE_DIM), ref=ca.SX.sym('r', STATE_DIM, n + 1),
                         neighbours=[ca.SX.sym(f'p{j}', 3, n) for j in prob.neighbour_ids],
-                        obstacles=ca.SX.sym('obs', 2, self._n_obs), weight=ca.SX.sym('lam'),
+                        obstacles=ca.SX.sym('obs', 2, self._n_obs * (n + 1)), radii=ca.SX.sym('rad', self._n_obs),
+                        weight=ca.SX.sym('lam'),
                         inputs=ca.SX.sym('u', INPUT_DIM, n), extra=ca.SX.sym('extra', self._n_extra))
 
     def _predicted_states(self, sym: _Symbols) -> list[ca.SX]:
@@ -315,11 +331,10 @@ class LocalMPC:
         zn = z(self._n)
         return j_for + ca.mtimes([zn.T, ca.DM(self.problem.terminal_weight), zn])
 
-    @staticmethod
-    def _obstacle_distance(x: ca.SX, sym: _Symbols, h: int) -> ca.SX:
-        """d_ih(l|k): the horizontal distance of the predicted position to obstacle h."""
-        dp = x[0:2] - sym.obstacles[:, h]
-        return ca.sqrt(ca.dot(dp, dp))
+    def _obstacle_distance(self, x: ca.SX, sym: _Symbols, l: int, h: int) -> ca.SX:
+        """d_ih(l|k): the horizontal distance of the predicted position to obstacle h's surface at step l."""
+        dp = x[0:2] - sym.obstacles[:, l * self._n_obs + h]
+        return ca.sqrt(ca.dot(dp, dp)) - sym.radii[h]
 
     def _physical_constraints(self, x: list[ca.SX], sym: _Symbols) -> tuple[list[ca.SX], list[float], list[float]]:
         """(14c), (14d), (14f) at l = 1..Np (x(0|k) is given), as g with its bounds."""
@@ -358,7 +373,7 @@ class LocalMPC:
             c.append(expr)
             kinds.append(SLACK_KINDS.index(kind))
 
-        def below(bound: float, squared: ca.SX) -> ca.SX:    # bound - |.| > 0 where violated
+        def below(bound: float | ca.SX, squared: ca.SX) -> ca.SX:    # bound - |.| > 0 where violated
             return bound - ca.sqrt(squared) if exact else (bound ** 2 - squared) / (2 * bound)
         for l in range(1, self._n + 1):
             v, pos = x[l][3:6], x[l][0:3]
@@ -374,8 +389,8 @@ class LocalMPC:
                     add('inter_uav', below(saf.inter_uav_distance, ca.dot(dp, dp)))
             if saf.obstacle_distance > 0:
                 for h in range(self._n_obs):                                        # d_o,saf of eq. (9)
-                    dp = pos[0:2] - sym.obstacles[:, h]
-                    add('obstacle', below(saf.obstacle_distance, ca.dot(dp, dp)))
+                    dp = pos[0:2] - sym.obstacles[:, l * self._n_obs + h]
+                    add('obstacle', below(saf.obstacle_distance + sym.radii[h], ca.dot(dp, dp)))
         return c, kinds
 
     def _soft_constraints(self, violations: list[ca.SX], kinds: list[int]) -> tuple[
@@ -437,38 +452,49 @@ class LocalMPC:
 
     def parameters(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
                    weight: float, acceleration: np.ndarray | None = None,
-                   disturbance: np.ndarray | None = None) -> np.ndarray:
+                   disturbance: np.ndarray | None = None, surroundings: Surroundings | None = None) -> np.ndarray:
         """The parameter vector of one solve (column-major, as ca.vec).
 
         r(l) = b_i (x_r(l) + x_ir) + sum_j (x_ir + x^_j(l) - x_jr), so that z_i(l) = (b_i + N_i) x_i(l) - r(l)
         is eq. (7); only their positions p^_j(1..Np) enter (14f). Fewer numbers cross into CasADi.
+        ``obstacles``: (No, 2) fixed centres, or (No, Np + 1, 2) along the horizon (moving ones);
+        ``surroundings``: the slots and radii of a scene (core.scene), else the problem's offsets and radius 0.
         """
         n, prob = self._n, self.problem
         leader = np.asarray(leader, dtype=float).reshape(n + 1, STATE_DIM)
         nb = np.asarray(neighbours, dtype=float).reshape(self._n_nb, n + 1, STATE_DIM)
-        x_ir = np.concatenate([prob.offset, np.zeros(3)])
-        ref = prob.leader_link * (leader + x_ir) + self._n_nb * x_ir + nb.sum(axis=0) - self._offsets_sum
-        obstacles = np.asarray(obstacles, dtype=float).reshape(self._n_obs, 2)
+        if surroundings is None:
+            x_ir: np.ndarray = np.concatenate([prob.offset, np.zeros(3)])
+            offsets_sum: np.ndarray = self._offsets_sum
+            radii = np.zeros(self._n_obs)
+        else:
+            x_ir, offsets_sum, radii = surroundings.slot, surroundings.neighbour_slots_sum, surroundings.radii
+        ref = prob.leader_link * (leader + x_ir) + self._n_nb * x_ir + nb.sum(axis=0) - offsets_sum
+        obstacles = np.asarray(obstacles, dtype=float)
+        if obstacles.ndim == 3:      # (No, Np + 1, 2) -> step-major, as the symbols' columns
+            obstacles = obstacles.reshape(self._n_obs, n + 1, 2).transpose(1, 0, 2)
+        else:
+            obstacles = np.broadcast_to(obstacles.reshape(self._n_obs, 2), (n + 1, self._n_obs, 2))
         extra = []
         if prob.lag > 0:       # the actuators' acceleration a(k) (0: not known yet)
             extra.append(np.zeros(INPUT_DIM) if acceleration is None else np.asarray(acceleration, dtype=float))
         if prob.disturbance:   # d^ (0: no estimate yet)
             extra.append(np.zeros(INPUT_DIM) if disturbance is None else np.asarray(disturbance, dtype=float))
         return np.concatenate([np.asarray(x0, dtype=float).ravel(), ref.ravel(), nb[:, 1:, :3].ravel(),
-                               obstacles.ravel(), [float(weight)], *extra])
+                               obstacles.ravel(), np.asarray(radii, dtype=float).ravel(), [float(weight)], *extra])
 
     @_interruptible
     def cost(self, x0: np.ndarray, inputs: np.ndarray, leader: np.ndarray, neighbours: np.ndarray,
              obstacles: np.ndarray, weight: float, acceleration: np.ndarray | None = None,
-             disturbance: np.ndarray | None = None) -> float:
+             disturbance: np.ndarray | None = None, surroundings: Surroundings | None = None) -> float:
         """J_i(k) of eq. (10) (literal form) at the given inputs."""
-        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance)
+        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance, surroundings)
         return float(self._cost(np.asarray(inputs, dtype=float).T, p))
 
     @_interruptible
     def solve(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
               weight: float, guess: np.ndarray, budget: float | None = None, acceleration: np.ndarray | None = None,
-              disturbance: np.ndarray | None = None) -> Solution:
+              disturbance: np.ndarray | None = None, surroundings: Surroundings | None = None) -> Solution:
         """Solve (13)-(14) warm-started at the inputs ``guess`` (Np, 3).
 
         ``acceleration``, ``disturbance``: a(k) of mpc.model lag and d^ of estimation.disturbance.
@@ -481,7 +507,7 @@ class LocalMPC:
         backend is not started once mpc.solver.rescue_start of the budget is gone.
         """
         n = self._n
-        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance)
+        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance, surroundings)
         guess = np.clip(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM),
                         self.problem.limits.input_min, self.problem.limits.input_max)
         start = time.perf_counter()
@@ -545,9 +571,11 @@ class LocalMPC:
             else:
                 phi, gamma = self._xy_prediction
                 xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
-            end = len(p) - 1 - self._n_extra
-            obs = p[end - 2 * self._n_obs:end].reshape(1, self._n_obs, 2)
-            d = np.sqrt(((xy - obs) ** 2).sum(axis=2))
+            end = len(p) - 1 - self._n_extra - self._n_obs
+            n_obs = self._n_obs
+            obs = p[end - 2 * n_obs * (self._n + 1):end].reshape(self._n + 1, n_obs, 2)[1:]   # steps 1..Np
+            radii = p[end:end + n_obs].reshape(1, n_obs)
+            d = np.sqrt(((xy - obs) ** 2).sum(axis=2)) - radii
             parts.append(np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel())
         if self._n_sigma:
             parts.append(self._sigma(guess, p).ravel())

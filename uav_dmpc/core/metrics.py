@@ -60,12 +60,15 @@ def formation_errors(leader_state: ArrayLike, states: States, graph: Graph,
     """z_i(k) of eq. (7) with the neighbours' actual states; a mapping i -> (6,)."""
     leader_state = np.asarray(leader_state, dtype=float)
     out = {}
+    def slot(i: int) -> np.ndarray:     # x_ir: [p_ir, 0] (or a turning slot's [p, v] of core.scene)
+        p = np.asarray(offsets[i], dtype=float)
+        return p if p.size == 6 else np.concatenate([p, np.zeros(3)])
     for i, x in states.items():
         x = np.asarray(x, dtype=float)
-        x_ir = np.concatenate([offsets[i], np.zeros(3)])
+        x_ir = slot(i)
         z = graph.b(i) * (x - leader_state - x_ir)
         for j in _present_neighbours(graph, i, states):
-            z = z + (x - x_ir - np.asarray(states[j], dtype=float) + np.concatenate([offsets[j], np.zeros(3)]))
+            z = z + (x - x_ir - np.asarray(states[j], dtype=float) + slot(j))
         out[i] = z
     return out
 
@@ -113,9 +116,9 @@ def obstacle_distances(positions: States, obstacles: ArrayLike) -> np.ndarray:
     return np.linalg.norm(p[:, None, :] - obstacles[None, :, :], axis=2)
 
 
-def swarm_safety(positions: States, obstacles: ArrayLike, safety: Safety) -> float:
-    """E3 = min_{i,h} S_ih (eq. 21); 1 without obstacles."""
-    d = obstacle_distances(positions, obstacles)
+def swarm_safety(positions: States, obstacles: ArrayLike, safety: Safety, radii: ArrayLike = 0.0) -> float:
+    """E3 = min_{i,h} S_ih (eq. 21) at the distances to the obstacles' surfaces (``radii``); 1 without obstacles."""
+    d = obstacle_distances(positions, obstacles) - np.asarray(radii, dtype=float)
     return min((safety_score(x, safety) for x in d.ravel()), default=1.0)
 
 
@@ -153,27 +156,39 @@ class SwarmEvaluator:
 
     def __init__(self, cfg: SwarmConfig) -> None:
         self.graph = cfg.graph
-        self.offsets = {u.id: u.offset for u in cfg.uavs}
-        self.obstacles = cfg.obstacles
+        self.scene = cfg.scene()       # the formation and the obstacles as the commands left them
         self.safety = cfg.safety
         self.comm = cfg.communication
 
-    def evaluate(self, leader_state: ArrayLike, states: States) -> MetricsValue:
-        """``states``: a mapping uav_id -> x_i(k) (6,) of the tracking UAVs present."""
+    def evaluate(self, leader_state: ArrayLike, states: States, tick: int = 0,
+                 leader_states: ArrayLike | None = None) -> MetricsValue:
+        """``states``: a mapping uav_id -> x_i(k) (6,) of the tracking UAVs present at tick k.
+
+        The snapshot is scored against the formation and the obstacles in force at tick k (core.scene:
+        the commands due by then are applied); ``leader_states``: UAV 0's horizon x_r(0..Np|k), whose
+        turn moves the slots of a heading frame (without it the slots do not turn).
+        """
         if not states:
             raise ValueError('a snapshot needs at least one tracking UAV')
         arrays = {i: np.asarray(x, dtype=float) for i, x in sorted(states.items())}
         positions = {i: x[:3] for i, x in arrays.items()}
         velocities = {i: x[3:] for i, x in arrays.items()}
-        errors = formation_errors(leader_state, arrays, self.graph, self.offsets)
-        d_obs = obstacle_distances(positions, self.obstacles)
+        scene = self.scene
+        scene.at(tick)
+        horizon = np.asarray(leader_state if leader_states is None else leader_states, dtype=float).reshape(-1, 6)
+        slots = {i: x[0] for i, x in scene.slots(list(arrays), horizon).items()}
+        scene.settle(horizon[0])
+        obstacles = scene.obstacle_positions(tick)[:, 0]
+        errors = formation_errors(leader_state, arrays, self.graph, slots)
+        d_obs = obstacle_distances(positions, obstacles) - scene.radii
         return MetricsValue(
             velocity_consistency=velocity_consistency(errors),
             position_matching=position_matching(errors),
             communication_equilibrium=communication_equilibrium(positions, self.graph, self.comm),
-            safety=swarm_safety(positions, self.obstacles, self.safety),
+            safety=swarm_safety(positions, obstacles, self.safety, scene.radii),
             velocity_alignment_baseline=velocity_alignment_baseline(velocities, self.graph),
-            position_matching_baseline=position_matching_baseline(positions, self.graph, self.offsets),
+            position_matching_baseline=position_matching_baseline(positions, self.graph,
+                                                                  {i: x[:3] for i, x in slots.items()}),
             min_inter_uav_distance=min_pairwise_distance([np.asarray(leader_state, dtype=float)[:3],
                                                           *positions.values()]),
             min_obstacle_distance=float(d_obs.min()) if d_obs.size else math.inf,

@@ -16,25 +16,69 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .model import INPUT_DIM, step
+from .scene import FormationChange, Obstacle
 
 CRUISE, PATH, STOPPED = 'cruise', 'path', 'stopped'
+KINDS = ('path', 'stop', 'resume', 'formation', 'obstacles')
 _HEIGHT_GAIN = 0.5   # 1/s: the climb rate asked per metre of height error (a first-order approach)
 _TURN_SHARE = 0.5    # of U_max spent turning at cruise speed: the rest keeps the speed and the height
+_BAND_SHARE = 0.8    # of the formation's turn limit: its outer slots keep a margin to the speed band to track in
 
 
 @dataclass(frozen=True)
 class Command:
-    """A command to UAV 0, applied from ``tick``: a path (waypoints), a stop or a resume."""
+    """A command to the swarm, applied from ``tick``.
+
+    To UAV 0 a path (waypoints), a stop or a resume; to the tracking UAVs a formation or an obstacle set
+    (core.scene).
+    """
 
     tick: int
-    kind: str                                      # path | stop | resume
+    kind: str                                      # one of KINDS
     waypoints: tuple[tuple[float, float, float], ...] = ()
+    formation: FormationChange | None = None
+    obstacles: tuple[Obstacle, ...] | None = None
+
+    def describe(self) -> str:
+        """One line of what it commands (events.csv's detail)."""
+        if self.kind == 'path':
+            return 'path ' + ' '.join(f'({x:g}, {y:g}, {z:g})' for x, y, z in self.waypoints)
+        if self.formation is not None:
+            f = self.formation
+            shape = f'{f.shape} spacing {f.spacing:g} m' if f.shape else f'explicit offsets of {list(f.ids)}'
+            return f'formation {shape}' + (', reassigned' if f.reassign else '')
+        if self.obstacles is not None:
+            return f'obstacles ({len(self.obstacles)}) ' + ' '.join(
+                f'#{o.id} ({o.position[0]:g}, {o.position[1]:g}) r {o.radius:g}' +
+                (f' v ({o.velocity[0]:g}, {o.velocity[1]:g})' if o.moving else '') for o in self.obstacles)
+        return self.kind
+
+
+def obstacle_data(o: Obstacle) -> dict[str, object] | list[float]:
+    """An obstacle as a configuration lists it: [x, y] for the paper's kind, else a mapping."""
+    if not o.moving and o.radius == 0.0:
+        return [o.position[0], o.position[1]]
+    return {'id': o.id, 'position': list(o.position), 'velocity': list(o.velocity), 'radius': o.radius}
+
+
+def command_data(c: Command) -> dict[str, object]:
+    """A command as a configuration's ``commands:`` entry holds it (parsed back by core.config)."""
+    out: dict[str, object] = {'tick': c.tick, 'command': c.kind}
+    if c.kind == 'path':
+        out['path'] = [list(w) for w in c.waypoints]
+    if c.formation is not None:
+        f = c.formation
+        out['formation'] = ({'shape': f.shape, 'spacing': f.spacing} if f.shape else
+                            {'ids': list(f.ids), 'offsets': [list(o) for o in f.offsets]}) | {'reassign': f.reassign}
+    if c.obstacles is not None:
+        out['obstacles'] = [obstacle_data(o) for o in c.obstacles]
+    return out
 
 
 def command_problem(kind: str, waypoints: Sequence[Sequence[float]], height: tuple[float, float]) -> str | None:
     """Why a command may not be applied (one line), or None."""
-    if kind not in ('path', 'stop', 'resume'):
-        return f'a command is path, stop or resume, got {kind!r}'
+    if kind not in KINDS:
+        return f'a command is one of {", ".join(KINDS)}, got {kind!r}'
     if kind != 'path':
         return None
     if not waypoints:
@@ -56,11 +100,16 @@ class Guidance:
     inputs: tuple[float, float]     # [U_min, U_max], eq. (4), per axis
     cruise: float                   # leader.cruise_speed
     reach: float                    # leader.waypoint_radius
+    formation_turn: float = math.inf   # rad/s: the turn that keeps every slot in the speed band (scene.turn_limit)
 
     @property
     def turn_rate(self) -> float:
-        """rad/s: the fastest turn at cruise speed within a share of the input bound (v omega <= U_max / 2)."""
-        return _TURN_SHARE * min(abs(self.inputs[0]), abs(self.inputs[1])) / max(self.cruise, 1e-9)
+        """rad/s: the fastest turn at cruise speed, no tighter than the formation allows.
+
+        Within a share of the input bound (v omega <= U_max / 2) and of the formation's turn limit.
+        """
+        inputs = _TURN_SHARE * min(abs(self.inputs[0]), abs(self.inputs[1])) / max(self.cruise, 1e-9)
+        return min(inputs, _BAND_SHARE * self.formation_turn)
 
 
 @dataclass(frozen=True)
@@ -126,6 +175,8 @@ def _bounded(a: np.ndarray, bounds: tuple[float, float]) -> np.ndarray:
 
 def start_flight(f: Flight, command: Command, x: np.ndarray) -> Flight:
     """The flight after ``command`` at state x."""
+    if command.kind not in ('path', 'stop', 'resume'):
+        return f                                   # a formation or obstacles: the tracking UAVs' (core.scene)
     if command.kind == 'path':
         return Flight(mode=PATH, waypoints=command.waypoints)
     if command.kind == 'stop':

@@ -17,6 +17,7 @@ import yaml
 from .config import KEYS, SwarmConfig, build_config
 from .errors import ConfigError
 from .keys import DEFAULT, REQUIRED, Key, keyed_values
+from .mission import command_data
 
 # The parameters of code of their own (core.config.CUSTOM_KEYS): a matrix and lists
 _CUSTOM = {
@@ -29,7 +30,9 @@ _CUSTOM = {
     'edges': ('int[]', 'edges as i1, j1, i2, j2, ... (unset when edge_count = 0)'),
     'obstacle_count': ('int', 'number of obstacles'),
     'obstacles': ('float[]', 'obstacles as x1, y1, x2, y2, ... (unset when obstacle_count = 0)'),
-    'commands': ('str', 'scripted commands to UAV 0 as JSON: [{"tick": 40, "command": "path", "path": [[x, y, z]]}]'),
+    'obstacle_motion': ('float[]', 'their velocities and radii as vx1, vy1, r1, ... (unset when none moves or has '
+                                   'a radius)'),
+    'commands': ('str', 'scripted commands as JSON: [{"tick": 40, "command": "path", "path": [[x, y, z]]}]'),
 }
 _BY_NAME: dict[str, Key] = {k.name: k for k in KEYS.values()}
 
@@ -43,7 +46,7 @@ def _description(k: Key) -> str:
 SCHEMA: dict[str, tuple[str, str]] = {**{k.name: (k.param_kind, _description(k)) for k in KEYS.values()}, **_CUSTOM}
 # name -> the range a node's parameter descriptor states (ParameterDescriptor.additional_constraints)
 RANGES: dict[str, str] = {k.name: k.range_text() for k in KEYS.values() if k.range_text()}
-EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count'}
+EMPTYABLE = {'edges': 'edge_count', 'obstacles': 'obstacle_count', 'obstacle_motion': 'obstacle_count'}
 
 
 def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
@@ -57,9 +60,10 @@ def to_parameters(cfg: SwarmConfig) -> dict[str, Any]:
         'leader_links': [int(x) for x in cfg.graph.leader_links],
         'edge_count': len(cfg.graph.edges), 'edges': [int(x) for e in cfg.graph.edges for x in e],
         'obstacle_count': len(cfg.obstacles), 'obstacles': _floats(cfg.obstacles),
-        'commands': json.dumps([{'tick': c.tick, 'command': c.kind, 'path': [list(w) for w in c.waypoints]}
-                                for c in cfg.commands]),
+        'commands': json.dumps([command_data(c) for c in cfg.commands]),
     })
+    if any(o.moving or o.radius for o in cfg.obstacle_set):
+        out['obstacle_motion'] = [float(x) for o in cfg.obstacle_set for x in (*o.velocity, o.radius)]
     return {k: _plain(v) for k, v in out.items() if not (k in EMPTYABLE and not v)}
 
 
@@ -94,7 +98,7 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
     if missing:
         raise ConfigError(source, missing[0], 'parameter is not set')
     for key, count in EMPTYABLE.items():
-        if params[count] and key not in params:
+        if params[count] and key not in params and key != 'obstacle_motion':   # unset: all fixed, radius 0
             raise ConfigError(source, key, f'parameter is not set but {count} = {params[count]}')
     p = params
     ids = list(p['uav_ids'])
@@ -116,7 +120,12 @@ def input_mapping(params: Mapping[str, Any], source: str) -> dict[str, Any]:
     data['uavs'] = [{'id': i, 'initial_state': s, 'offset': o} for i, s, o in zip(ids, states, offsets, strict=True)]
     data['topology'] = {'leader_links': list(p['leader_links']),
                         'edges': _chunks(p.get('edges', []), 2, 'edges', source)}
-    data['obstacles'] = _chunks(p.get('obstacles', []), 2, 'obstacles', source)
+    centres = _chunks(p.get('obstacles', []), 2, 'obstacles', source)
+    motion = _chunks(p.get('obstacle_motion', []), 3, 'obstacle_motion', source)
+    if motion and len(motion) != len(centres):
+        raise ConfigError(source, 'obstacle_motion', f'{len(motion)} entries for {len(centres)} obstacles')
+    data['obstacles'] = [{'position': c, 'velocity': m[:2], 'radius': m[2]} if m else c
+                         for c, m in zip(centres, motion or [[]] * len(centres), strict=True)]
     try:   # a run recorded before commands existed had none
         data['commands'] = json.loads(p.get('commands', '[]'))
     except (TypeError, ValueError):

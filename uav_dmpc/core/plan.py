@@ -32,6 +32,7 @@ class Plan:
     slack: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     # d^ (m/s^2) the prediction flew with (estimation.disturbance, core.estimation); 0 without one
     disturbance: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    command_count: int = 0     # the leader's: live commands issued for ticks up to this one (/swarm/commands)
 
     @property
     def state(self) -> np.ndarray:

@@ -30,7 +30,6 @@ from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import Solution
 from .fleet import fleet
-from .leader import Leader
 from .liveness import Liveness, silence_limit
 from .metrics import MetricsValue, SwarmEvaluator
 from .neighbours import NeighbourBook
@@ -65,7 +64,7 @@ class Simulator:
             problem = death_problem(cfg, uav, tick)
             if problem:
                 raise ValueError(f'a death of UAV {uav} at tick {tick}: {problem}')
-        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, cfg.guidance(), cfg.commands)
+        self.leader = cfg.leader()
         self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
         self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
         self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
@@ -121,7 +120,8 @@ class Simulator:
                     if j in plans:
                         self.receive(i, plans[j])
             self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
-            value = self.evaluator.evaluate(leader_plan.state, {i: truth[i] for i in self.scored.alive()})
+            value = self.evaluator.evaluate(leader_plan.state, {i: truth[i] for i in self.scored.alive()}, k,
+                                            leader_plan.states)
             for i, p in plans.items():
                 result.record.add_plan(p, truth.get(i))
             result.record.add_metrics(k, value)

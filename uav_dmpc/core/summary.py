@@ -35,7 +35,8 @@ def format_summary(cfg: SwarmConfig, record: RunRecord, title: str, wall_time: f
     metrics = record.sorted_metrics()
     report = check_rows(cfg, traj)
     lines = [f'{title}: {cfg.source}', f'  ticks 0..{metrics[-1].tick if metrics else "-"}, '
-             f'{len(cfg.uavs)} tracking UAVs, {len(cfg.obstacles)} obstacles, lambda = {cfg.obstacle_weight:g}']
+             f'{len(cfg.uavs)} tracking UAVs, {len(cfg.obstacles)} obstacles, lambda = {cfg.obstacle_weight:g}'
+             + (f', {len(cfg.commands)} scripted commands' if cfg.commands else '')]
     status = 'all hold' if report.ok() else 'VIOLATED'
     lines.append(f'  constraints (14c)-(14f): {status} ' + ', '.join(
         f'{k} {v:.2e}' for k, v in report.worst.items()))

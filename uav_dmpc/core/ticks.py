@@ -5,7 +5,8 @@ place a tick meets a time. ``AgentTicks`` holds what an agent waits on (the lead
 the deadline, the wait for the world's odometry) and answers ``steps``: what to do now.
 
 - ``Solve(k, give_up)``: tick k has what it needs (the leader's x_r(.|k), every neighbour's tick
-  k-1 plan, the vehicle's x_i(k)), or it waited long enough (``give_up``: in real time the
+  k-1 plan, the vehicle's x_i(k), the live commands the leader issued up to k),
+  or it waited long enough (``give_up``: in real time the
   deadline passed, at --rate max the world's odometry is overdue) and goes with what it has.
 - ``Coast(to, why)``: ticks next..to-1 are past for the swarm (the leader or the world is ahead,
   or real time is ``run.catch_up`` ticks ahead of the agent): fly them on the previous plan.
@@ -86,6 +87,7 @@ class LeaderPlan:
     states: np.ndarray
     arrived: float      # s on the run's clock (the node's: ROS time with use_sim_time)
     stamp_ns: int
+    commands: int = 0   # the live commands issued for ticks up to this one: the tick waits for them
 
 
 class TickView(Protocol):
@@ -102,6 +104,9 @@ class TickView(Protocol):
 
     def world_tick(self) -> int:
         """The newest tick the lockstep world has flown this vehicle to (-1: none, or no world)."""
+
+    def commands_heard(self) -> int:
+        """How many of the leader's live commands (/swarm/commands) have come."""
 
 
 class AgentTicks:
@@ -170,6 +175,8 @@ class AgentTicks:
             k = self.next_tick
             view.take_back(k)
             missing = view.missing_plans(k)
+            if self.leader[k].commands > view.commands_heard():
+                missing = [*missing, 0]       # a command for this tick is on its way (reliable, latched)
             has_state = view.has_odometry(k)
             give_up = deadline_passed or self._odometry_overdue(has_state, now())
             if (missing or (self.lockstep and not has_state and not give_up)) and not deadline_passed:

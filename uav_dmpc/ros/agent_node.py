@@ -24,6 +24,7 @@ from ..core.agent import TrackingAgent
 from ..core.controller import BUDGET_STATUS
 from ..core.errors import ConfigError
 from ..core.liveness import Liveness, silence_limit
+from ..core.mission import Command
 from ..core.neighbours import NeighbourBook
 from ..core.plan import OK, Plan
 from ..core.ticks import AgentTicks, Coast, LeaderPlan, Solve, TickClock
@@ -91,6 +92,7 @@ class AgentNode(SwarmNode):
         resume_tick = int(self.get_parameter('resume_tick').value)
         if resume_tick >= 0:
             self.resume(resume_tick, list(self.get_parameter('resume_plan').value))
+        self.follow_commands(self.on_command)
         self.watch_exits(self.neighbours, self.watch_neighbours)
         self.create_timer(0.1, self.watch_neighbours)
         self.start_heartbeat()
@@ -132,12 +134,17 @@ class AgentNode(SwarmNode):
             return
         self.leader_window = None
         self.ticks.leader_plan(int(msg.tick), LeaderPlan(msg_to_plan(msg).states, self.now_ns() / 1e9,
-                                                         stamp_ns(msg.header.stamp)))
+                                                         stamp_ns(msg.header.stamp), int(msg.command_count)))
         self.try_solve()
 
     def on_odometry(self, msg: Any) -> None:
         if self.take_odometry(self.uav_id, msg):
             self.try_solve()
+
+    def on_command(self, command: Command, _detail: str) -> None:
+        """A live formation or obstacle set, flown from its tick (a tick already flown: the next one)."""
+        self.agent.scene.command(command)
+        self.try_solve()
 
     def own_state(self, k: int, give_up: bool) -> tuple[Any, str] | None:
         """x_i(k) and where it came from ('odometry' | 'estimated' | 'stale'); None: wait for it.
@@ -227,6 +234,9 @@ class AgentNode(SwarmNode):
                                                         self.on_deadline)
 
     # the TickView of core.ticks
+    def commands_heard(self) -> int:
+        return self.commands_heard_count
+
     def has_odometry(self, tick: int) -> bool:
         return self.odometry.exact(self.clock().stamp_ns(tick)) is not None
 

@@ -14,14 +14,17 @@ from geometry_msgs.msg import AccelStamped, Point, Vector3
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Header, String
 
-from uav_dmpc_msgs.msg import PredictedTrajectory, SwarmMetrics
+from uav_dmpc_msgs.msg import Formation, PredictedTrajectory, SwarmCommand, SwarmMetrics
+from uav_dmpc_msgs.msg import Obstacle as ObstacleMsg
 
 from ..core.config import SLACK_KINDS, SwarmConfig
 from ..core.errors import MessageError
 from ..core.metrics import MetricsValue
+from ..core.mission import Command
 from ..core.parameters import config_from_text, config_text
 from ..core.plan import STATUS_CODES, STATUS_NAMES, Plan
 from ..core.plant import Attitude, read_report
+from ..core.scene import FormationChange, Obstacle
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 from ..core.ticks import TickClock
 
@@ -130,6 +133,7 @@ def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> Pr
     msg.cost = float(plan.cost) if math.isfinite(plan.cost) else float('nan')
     msg.iterations = int(plan.iterations)
     msg.fallback_count = int(plan.fallback_count)
+    msg.command_count = int(plan.command_count)
     msg.slack_speed, msg.slack_height, msg.slack_inter_uav, msg.slack_obstacle = (float(x) for x in plan.slack)
     msg.disturbance_estimate = Vector3(x=float(plan.disturbance[0]), y=float(plan.disturbance[1]),
                                        z=float(plan.disturbance[2]))
@@ -156,7 +160,7 @@ def msg_to_plan(msg: Any) -> Plan:
                 fallback_count=int(msg.fallback_count), late_neighbours=tuple(int(j) for j in msg.late_neighbours),
                 late_count=int(msg.late_count), leader_estimate=_leader_estimate(msg),
                 slack=tuple(float(getattr(msg, f'slack_{kind}', 0.0)) for kind in SLACK_KINDS),   # type: ignore[arg-type]
-                disturbance=_disturbance(msg))
+                disturbance=_disturbance(msg), command_count=int(getattr(msg, 'command_count', 0)))
 
 
 def _disturbance(msg: Any) -> tuple[float, float, float]:
@@ -199,3 +203,46 @@ def config_to_msg(cfg: SwarmConfig) -> String:
 
 def msg_to_config(msg: Any, source: str) -> SwarmConfig:
     return config_from_text(str(msg.data), source)
+
+
+def msg_to_obstacles(msgs: Any) -> tuple[Obstacle, ...]:
+    """The core obstacles of uav_dmpc_msgs/Obstacle messages (unchecked: core.scene.obstacles_problem)."""
+    return tuple(Obstacle(int(o.id), (float(o.position.x), float(o.position.y)),
+                          (float(o.velocity.x), float(o.velocity.y)), float(o.radius)) for o in msgs)
+
+
+def obstacles_to_msgs(obstacles: Any) -> list[ObstacleMsg]:
+    return [ObstacleMsg(id=int(o.id), position=Point(x=float(o.position[0]), y=float(o.position[1]), z=0.0),
+                        velocity=Vector3(x=float(o.velocity[0]), y=float(o.velocity[1]), z=0.0),
+                        radius=float(o.radius)) for o in obstacles]
+
+
+def msg_to_formation(msg: Any) -> FormationChange:
+    """The core formation change of a uav_dmpc_msgs/Formation (unchecked: core.scene.formation_problem)."""
+    return FormationChange(str(msg.shape), float(msg.spacing), tuple(int(i) for i in msg.ids),
+                           tuple((float(p.x), float(p.y), float(p.z)) for p in msg.offsets), bool(msg.reassign))
+
+
+def formation_to_msg(change: FormationChange) -> Formation:
+    return Formation(shape=change.shape, spacing=float(change.spacing), ids=[int(i) for i in change.ids],
+                     offsets=[Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in change.offsets],
+                     reassign=bool(change.reassign))
+
+
+def command_to_swarm_msg(command: Command, sequence: int, run_id: int, stamp: Time, refused: str = '') -> SwarmCommand:
+    """What /swarm/commands carries of a command taken (sequence >= 1) or refused (``refused``: why)."""
+    msg = SwarmCommand(header=Header(stamp=stamp, frame_id=FRAME_ID), run_id=int(run_id), sequence=int(sequence),
+                       tick=int(command.tick), kind=command.kind, detail=refused or command.describe(),
+                       refused=bool(refused))
+    if command.formation is not None:
+        msg.formation = formation_to_msg(command.formation)
+    if command.obstacles is not None:
+        msg.obstacles = obstacles_to_msgs(command.obstacles)
+    return msg
+
+
+def swarm_msg_to_command(msg: Any) -> Command:
+    """The core Command of a /swarm/commands message (its formation or obstacles as it names them)."""
+    kind = str(msg.kind)
+    return Command(int(msg.tick), kind, formation=msg_to_formation(msg.formation) if kind == 'formation' else None,
+                   obstacles=msg_to_obstacles(msg.obstacles) if kind == 'obstacles' else None)

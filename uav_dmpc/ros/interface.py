@@ -18,6 +18,9 @@ the default namespace / gives the names below).
 | /uav{i}/cmd_accel (i >= 1)    | geometry_msgs/msg/AccelStamped        | reliable, volatile, depth 100 |
 | /uav{i}/ground_truth          | nav_msgs/msg/Odometry                 | reliable, volatile, depth 100 |
 | /swarm/path (command)         | nav_msgs/msg/Path                     | reliable, volatile, depth 10  |
+| /swarm/formation (command)    | uav_dmpc_msgs/msg/Formation           | reliable, volatile, depth 10  |
+| /swarm/obstacles (command)    | uav_dmpc_msgs/msg/ObstacleArray       | reliable, volatile, depth 10  |
+| /swarm/commands               | uav_dmpc_msgs/msg/SwarmCommand        | reliable, transient local, 1000 |
 | /swarm/stop, /swarm/resume    | std_srvs/srv/Trigger (services)       |                               |
 
 The vehicle topics follow ROS' vehicle stacks: whatever is the vehicle (the built-in world
@@ -122,6 +125,13 @@ COMMAND_QOS = TopicQos(depth=10, latched=False)
 PATH = Topic('swarm/path', PATH_TYPE, COMMAND_QOS, per_tick=False)
 STOP_SERVICE = 'swarm/stop'
 RESUME_SERVICE = 'swarm/resume'
+# the tracking UAVs' commands (core.scene): a uav_dmpc_msgs/Formation, and the whole obstacle set
+FORMATION = Topic('swarm/formation', 'uav_dmpc_msgs/msg/Formation', COMMAND_QOS, per_tick=False)
+OBSTACLES = Topic('swarm/obstacles', 'uav_dmpc_msgs/msg/ObstacleArray', COMMAND_QOS, per_tick=False)
+# every command the leader node took, with the tick it applies at for all nodes (or refused, with why):
+# latched and deep, so a node that starts late (respawned) still gets the run's commands in order
+SWARM_COMMANDS = Topic('swarm/commands', 'uav_dmpc_msgs/msg/SwarmCommand', TopicQos(depth=1000, latched=True),
+                       per_tick=False)
 
 
 def trajectory(uav_id: int) -> Topic:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -17,12 +18,12 @@ import numpy as np
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.barrier import TickBarrier
-from ..core.leader import Leader
 from ..core.liveness import Liveness, silence_limit
 from ..core.mission import Command, command_problem
+from ..core.scene import formation_problem, obstacles_problem
 from ..core.ticks import TickClock
 from . import interface
-from .conversions import config_to_msg, plan_to_msg
+from .conversions import command_to_swarm_msg, config_to_msg, msg_to_formation, msg_to_obstacles, plan_to_msg
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
 
@@ -38,9 +39,14 @@ class LeaderNode(SwarmNode):
         if external and cfg.commands:
             self.get_logger().warning('the tracked UAV 0 flies itself (--vehicles external): the scripted commands '
                                       'are ignored')
-        self.leader = Leader(cfg.leader_initial_state, cfg.dt, cfg.horizon, None if external else cfg.guidance(),
-                             () if external else cfg.commands)
+        self.leader = cfg.leader(external)
         self.subscribe(interface.PATH, self.on_path)
+        self.subscribe(interface.FORMATION, self.on_formation)
+        self.subscribe(interface.OBSTACLES, self.on_obstacles)
+        # every command taken goes out with its tick; the plan of each tick says how many, so each node
+        # waits for the commands of a tick before it flies it: all change their formation at one tick
+        self.commands_pub = self.publisher(interface.SWARM_COMMANDS)
+        self.sequence = 0
         from std_srvs.srv import Trigger
         self.create_service(Trigger, interface.STOP_SERVICE, functools.partial(self.on_trigger, 'stop'))
         self.create_service(Trigger, interface.RESUME_SERVICE, functools.partial(self.on_trigger, 'resume'))
@@ -77,21 +83,53 @@ class LeaderNode(SwarmNode):
         if problem is None and self.leader.guidance is None:
             problem = 'the tracked UAV 0 flies itself (--vehicles external): it takes no path'
         if problem is not None:
-            self.drop(sender, Problem(DropKind.COMMAND, problem))
+            self.refuse(sender, 'path', problem)
             return
-        self.leader.command(Command(self.next_tick, 'path', tuple(waypoints)))
-        self.get_logger().info(f'a path of {len(waypoints)} poses: flown from tick {self.next_tick}')
+        self.take(Command(self.next_tick, 'path', tuple(waypoints)))
+
+    def on_formation(self, msg: Any) -> None:
+        """A formation (uav_dmpc_msgs/Formation): every UAV flies its new offset from the next tick."""
+        change = msg_to_formation(msg)
+        problem = formation_problem(change, self.cfg.ids)
+        if problem is not None:
+            self.refuse(self.resolve_topic_name(interface.FORMATION.name), 'formation', problem)
+            return
+        self.take(Command(self.next_tick, 'formation', formation=change))
+
+    def on_obstacles(self, msg: Any) -> None:
+        """The whole obstacle set (uav_dmpc_msgs/ObstacleArray), replacing the one before from the next tick."""
+        obstacles = msg_to_obstacles(msg.obstacles)
+        frame = msg.header.frame_id
+        problem = f'obstacles in frame {frame!r}, not world' if frame not in ('', 'world') else \
+            obstacles_problem(obstacles)
+        if problem is not None:
+            self.refuse(self.resolve_topic_name(interface.OBSTACLES.name), 'obstacles', problem)
+            return
+        self.take(Command(self.next_tick, 'obstacles', obstacles=obstacles))
+
+    def take(self, command: Command) -> None:
+        """Apply a live command from the next tick, here and (through /swarm/commands) at every node."""
+        self.leader.command(command)          # a formation: the leader's turn limit follows it
+        self.sequence += 1
+        self.commands_pub.publish(command_to_swarm_msg(command, self.sequence, self.run_id,
+                                                       self.get_clock().now().to_msg()))
+        self.get_logger().info(f'{command.describe()}: from tick {command.tick}')
+
+    def refuse(self, sender: str, kind: str, why: str) -> None:
+        """A command that may not be applied: dropped and counted, and recorded with why (events.csv)."""
+        self.drop(sender, Problem(DropKind.COMMAND, why))
+        self.commands_pub.publish(command_to_swarm_msg(Command(self.next_tick, kind), 0, self.run_id,
+                                                       self.get_clock().now().to_msg(), refused=why))
 
     def on_trigger(self, kind: str, _request: Any, response: Any) -> Any:
         """/swarm/stop and /swarm/resume (std_srvs/Trigger): applied from the next tick."""
         if self.leader.guidance is None:
             response.success, response.message = False, 'the tracked UAV 0 flies itself (--vehicles external)'
             service = interface.STOP_SERVICE if kind == 'stop' else interface.RESUME_SERVICE
-            self.drop(self.resolve_service_name(service), Problem(DropKind.COMMAND, response.message))
+            self.refuse(self.resolve_service_name(service), kind, response.message)
             return response
-        self.leader.command(Command(self.next_tick, kind))
+        self.take(Command(self.next_tick, kind))
         response.success, response.message = True, f'{kind} from tick {self.next_tick}'
-        self.get_logger().info(f'{kind}: from tick {self.next_tick}')
         return response
 
     def on_odometry(self, msg: Any) -> None:
@@ -164,7 +202,8 @@ class LeaderNode(SwarmNode):
             return
         if self.vehicles == 'external':
             self.track(k)
-        self.pub.publish(plan_to_msg(self.leader.plan(k), self.cfg.dt, self.clock.epoch_ns, self.run_id))
+        plan = replace(self.leader.plan(k), command_count=self.sequence)
+        self.pub.publish(plan_to_msg(plan, self.cfg.dt, self.clock.epoch_ns, self.run_id))
         self.last_publish = self.now_ns()
         if k == self.cfg.ticks:
             self.get_logger().info(f'tick {k} published {self.span():.3f} s after tick 0')

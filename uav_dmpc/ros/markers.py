@@ -19,8 +19,12 @@ DETECT = ColorRGBA(r=0.9, g=0.7, b=0.1, a=0.2)
 
 
 def swarm_markers(header: Header, plans: Mapping[int, Plan], obstacles: np.ndarray, safety: Safety,
-                  height: float = 2.0) -> MarkerArray:
-    """One marker array for a tick: ``plans`` maps uav_id -> core Plan (0 = leader)."""
+                  height: float = 2.0, radii: np.ndarray | None = None, gone: int = 0) -> MarkerArray:
+    """One marker array for a tick: ``plans`` maps uav_id -> core Plan (0 = leader).
+
+    The obstacles' centres at the tick with their ``radii``; ``gone``: obstacle markers shown before, beyond
+    these, are deleted.
+    """
     out = MarkerArray()
     for uav, plan in sorted(plans.items()):
         x = plan.state
@@ -37,8 +41,9 @@ def swarm_markers(header: Header, plans: Mapping[int, Plan], obstacles: np.ndarr
         line.points = [Point(x=float(s[0]), y=float(s[1]), z=float(s[2])) for s in plan.states]
         out.markers.append(line)
     for h, (ox, oy) in enumerate(obstacles):
-        for ns, radius, colour in (('obstacle_safety', safety.obstacle_distance, SAFE),
-                                   ('obstacle_detection', safety.detection_range, DETECT)):
+        r = 0.0 if radii is None else float(radii[h])
+        for ns, radius, colour in (('obstacle_safety', safety.obstacle_distance + r, SAFE),
+                                   ('obstacle_detection', safety.detection_range + r, DETECT)):
             m = Marker(header=header, ns=ns, id=h, type=Marker.CYLINDER, action=Marker.ADD)
             m.pose.position = Point(x=float(ox), y=float(oy), z=height)
             m.pose.orientation.w = 1.0
@@ -46,4 +51,7 @@ def swarm_markers(header: Header, plans: Mapping[int, Plan], obstacles: np.ndarr
             m.scale.z = 2 * height
             m.color = colour
             out.markers.append(m)
+    for h in range(len(obstacles), gone):      # a smaller obstacle set: the markers of those gone
+        for ns in ('obstacle_safety', 'obstacle_detection'):
+            out.markers.append(Marker(header=header, ns=ns, id=h, action=Marker.DELETE))
     return out

@@ -23,6 +23,7 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.barrier import TickBarrier
 from ..core.liveness import Liveness, silence_limit
 from ..core.metrics import SwarmEvaluator
+from ..core.mission import Command
 from ..core.plan import Plan
 from ..core.records import RunRecord
 from ..core.ticks import TickClock
@@ -63,6 +64,10 @@ class MetricsNode(SwarmNode):
         # a tick is scored once every live UAV's plan is in; a UAV dead, or silent for the silence limit, is lost
         self.uavs = Liveness((0, *cfg.ids), silence_limit(cfg, self.rate))
         self.pending: TickBarrier[tuple[Plan, Header]] = TickBarrier(self.uavs)   # tick -> {uav: (Plan, header)}
+        # the commands applied (scripted and live) and refused, with their ticks, for events.csv
+        self.command_events: list[tuple[int, int, str, str]] = []
+        self.follow_commands(self.on_command, self.on_refused)
+        self.obstacle_markers = len(cfg.obstacles)
         self.watch_exits(self.uavs, self.watch_uavs)
         self.create_timer(0.1, self.watch_uavs)
         self.start_heartbeat()
@@ -70,8 +75,9 @@ class MetricsNode(SwarmNode):
     def on_plan(self, uav_id: int, msg: Any) -> None:
         taken = (int(msg.tick), uav_id) in self.taken
         # any past tick of the run (a respawned or frozen agent publishes the ticks it flew unsolved, late,
-        # and the record keeps them), future ones within the window
-        ticks = (0, self.ticks_around(self.scored + 1)[1])
+        # and the record keeps them), future ones within the window; at --rate max any: the leader ticks as
+        # fast as the agents solve and waits for no scoring, so this node may fall far behind a small swarm
+        ticks = (0, self.cfg.ticks if self.rate == 'max' else self.ticks_around(self.scored + 1)[1])
         if not self.plan_ok(msg, uav_id, ticks, duplicate=taken):
             return
         self.taken.add((int(msg.tick), uav_id))
@@ -111,6 +117,24 @@ class MetricsNode(SwarmNode):
             return
         self.score_ready()
 
+    def on_command(self, command: Command, detail: str) -> None:
+        """A live command, recorded at the tick the swarm flies it from; scored against from that tick.
+
+        (from the next tick scored, if it came after its tick was scored: real time, overdue ticks)
+        """
+        self.evaluator.scene.command(command)
+        late = f'; scored from tick {self.scored + 1}' if command.tick <= self.scored else ''
+        self.command_events.append((command.tick, 0, f'command {command.kind}', f'live: {detail}{late}'))
+        self.score_ready()
+
+    def on_refused(self, msg: Any) -> None:
+        self.command_events.append((int(msg.tick), 0, f'refused {msg.kind}', str(msg.detail)))
+
+    def commands_in(self, tick: int) -> bool:
+        """The live commands the leader issued up to ``tick`` have come (its plan of the tick counts them)."""
+        got = self.pending.items.get(tick, {})
+        return 0 not in got or got[0][0].command_count <= self.commands_heard_count
+
     def truth_in(self, tick: int) -> bool:
         return not self.use_truth or all(u in self.truth.get(tick, {}) for u in self.pending.items[tick] if u)
 
@@ -128,7 +152,7 @@ class MetricsNode(SwarmNode):
         """Score, in order, the ticks every live UAV has sent (in real time also those two ticks overdue)."""
         ticks = self.pending.pending()
         for tick in ticks:
-            complete = self.pending.complete(tick) and self.truth_in(tick)
+            complete = self.pending.complete(tick) and self.truth_in(tick) and self.commands_in(tick)
             overdue = self.rate == 'realtime' and self.pending.has(tick, 0) and ticks[-1] >= tick + 2
             if complete or overdue:
                 self.score(tick)
@@ -145,13 +169,19 @@ class MetricsNode(SwarmNode):
             self.get_logger().warning(f'tick {tick}: nothing to score ({sorted(plans)})')
             self.scored = tick
             return
-        value = self.evaluator.evaluate(plans[0].state, states)
+        scene = self.evaluator.scene
+        value = self.evaluator.evaluate(plans[0].state, states, tick, plans[0].states)
+        # the scripted commands of this tick (the live ones are recorded as they come)
+        flown = [c for c in self.cfg.commands if c.tick == tick]
+        self.command_events.extend((tick, 0, f'command {c.kind}', c.describe()) for c in flown)
         if value.num_uavs < len(self.cfg.uavs):
             self.get_logger().warning(f'tick {tick}: scored with {value.num_uavs}/{len(self.cfg.uavs)} UAVs')
         msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs), run_id=self.run_id)
         msg.header.stamp = hdr.stamp
         self.pub.publish(msg)
-        self.marker_pub.publish(swarm_markers(hdr, plans, self.cfg.obstacles, self.cfg.safety))
+        self.marker_pub.publish(swarm_markers(hdr, plans, scene.obstacle_positions(tick)[:, 0], self.cfg.safety,
+                                              radii=scene.radii, gone=self.obstacle_markers))
+        self.obstacle_markers = max(self.obstacle_markers, len(scene.obstacles))
         for uav, p in plans.items():
             self.record.add_plan(p, truth.get(uav))
         self.truth.pop(tick - TICK_WINDOW, None)
@@ -165,7 +195,7 @@ class MetricsNode(SwarmNode):
     def on_exit(self) -> None:
         if self.out_dir:
             write_record(self.record, self.out_dir)
-            write_events(self.uavs.events, self.out_dir)
+            write_events([*self.uavs.events, *self.command_events], self.out_dir)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -62,7 +62,8 @@ def load_bag(path: str | Path, label: str | None = None) -> Run:
             record.add_plan(p, truth.get((tick, i)) if i else None)
         states = {i: truth.get((tick, i), p.state) for i, p in plans_by_tick[tick].items() if i}
         if 0 in plans_by_tick[tick] and states:
-            record.add_metrics(tick, evaluator.evaluate(plans_by_tick[tick][0].state, states))
+            record.add_metrics(tick, evaluator.evaluate(plans_by_tick[tick][0].state, states, tick,
+                                                      plans_by_tick[tick][0].states))
     return Run(label or Path(path).name, config, record, recorded_metrics, plans_by_tick)
 
 

@@ -29,11 +29,13 @@ from uav_dmpc_msgs.msg import AgentStatus, DropCount
 from ..core.config import load_config
 from ..core.errors import ConfigError, UavDmpcError
 from ..core.liveness import Liveness
+from ..core.mission import Command
 from ..core.odometry import OdometryBuffer
 from ..core.parameters import RANGES, SCHEMA, from_parameters
+from ..core.scene import formation_problem, obstacles_problem
 from ..storage.share import find_config
 from . import interface
-from .conversions import header, odometry_to_state, stamp_ns
+from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
 from .environment import apply_dds_environment, exit_with_supervisor
 from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_problem, run_problem
 
@@ -166,6 +168,33 @@ class SwarmNode(Node):
         if problem:
             self.drop(sender, problem)
         return problem is None
+
+    def follow_commands(self, then: Callable[[Command, str], None],
+                        refused: Callable[[Any], None] | None = None) -> None:
+        """The leader's /swarm/commands: each command taken once, in order, counted; ``then(command, detail)``."""
+        topic = self.resolve_topic_name(interface.SWARM_COMMANDS.name)
+        self.commands_heard_count = 0
+        seen: set[int] = set()
+
+        def on_command(msg: Any) -> None:
+            if not self.of_this_run(msg, topic):
+                return
+            if msg.refused:
+                if refused is not None:
+                    refused(msg)
+                return
+            if int(msg.sequence) in seen:
+                return
+            command = swarm_msg_to_command(msg)
+            problem = (formation_problem(command.formation, self.cfg.ids) if command.formation is not None else
+                       obstacles_problem(command.obstacles) if command.obstacles is not None else None)
+            if problem is not None:     # the leader node checked it: this one is not the leader node's
+                self.drop(topic, Problem(DropKind.COMMAND, problem))
+                return
+            seen.add(int(msg.sequence))
+            self.commands_heard_count = len(seen)
+            then(command, str(msg.detail))
+        self.subscribe(interface.SWARM_COMMANDS, on_command)
 
     def watch_exits(self, liveness: Liveness, then: Callable[[], None]) -> None:
         """A supervisor's news that a UAV's process ended (/swarm/exits) into ``liveness``; ``then`` looks again."""

@@ -1,0 +1,281 @@
+"""What the tracking UAVs fly against besides UAV 0: the formation's offsets p_ir and the obstacles, tick by tick.
+
+The configuration gives both at tick 0; commands change them from the tick they apply at, scripted
+by tick in the configuration (``commands:``) or sent live (the leader node gives each its tick):
+- ``formation``: new offsets, a generated shape (core.formation) or explicit ids and offsets; with
+  ``reassign`` the slots go to the UAVs by a linear assignment that minimises the total travel from
+  the current slots to the new ones. It uses the slots, not the UAVs' positions: every node knows
+  the slots, so every node assigns alike (in formation, the UAVs fly at their slots).
+- ``obstacles``: the whole current set, replacing the one before. An obstacle moves at constant
+  velocity from the tick its set applied; constraint (9) predicts it so over the horizon, and its
+  ``radius`` adds to d_o,saf (the distance that counts is to its surface).
+
+``formation.frame: heading`` turns the offsets with UAV 0's heading along its predicted horizon (so
+a V stays a V through a turn), and the slots move with the turn (their velocity is omega x p); a
+UAV 0 flying along +x (the paper's leader) gives the world frame's offsets exactly. Pure: the
+simulator and every node share it.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import formation
+
+if TYPE_CHECKING:
+    from .mission import Command
+
+FRAMES = ('heading', 'world')
+_PARKED = 1.0e6    # m: an unused obstacle slot of a local problem sits this far away (its eq. (9) term is 0)
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A vertical cylinder: its centre at the tick its set applied, its velocity and radius (0: the paper's)."""
+
+    id: int
+    position: tuple[float, float]
+    velocity: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.0
+
+    @property
+    def moving(self) -> bool:
+        return self.velocity != (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class FormationChange:
+    """New offsets: a shape with its spacing (core.formation), or explicit ids and offsets (shape '')."""
+
+    shape: str = ''
+    spacing: float = 0.0
+    ids: tuple[int, ...] = ()
+    offsets: tuple[tuple[float, float, float], ...] = ()
+    reassign: bool = False
+
+
+def _finite(values: Sequence[object]) -> bool:
+    return all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in values)
+
+
+def obstacles_problem(obstacles: Sequence[Obstacle]) -> str | None:
+    """Why this obstacle set may not be applied (one line), or None."""
+    seen: set[int] = set()
+    for o in obstacles:
+        if not _finite((*o.position, *o.velocity, o.radius)) or len(o.position) != 2 or len(o.velocity) != 2:
+            return f'obstacle {o.id} is not finite numbers: position {list(o.position)}, velocity ' \
+                   f'{list(o.velocity)}, radius {o.radius}'
+        if o.radius < 0:
+            return f'obstacle {o.id} has a negative radius ({o.radius:g} m)'
+        if o.id in seen:
+            return f'obstacle id {o.id} is given twice'
+        seen.add(o.id)
+    return None
+
+
+def formation_problem(change: FormationChange, ids: Sequence[int]) -> str | None:
+    """Why this formation may not be flown by the UAVs ``ids`` (one line), or None."""
+    if change.shape:
+        if change.shape not in formation.SHAPES:
+            return f'a formation shape is one of {", ".join(formation.SHAPES)} (or explicit offsets), ' \
+                   f'got {change.shape!r}'
+        if not _finite((change.spacing,)) or change.spacing <= 0:
+            return f'a formation spacing must be a positive number of m, got {change.spacing!r}'
+        if change.ids or change.offsets:
+            return 'a formation is a shape or explicit ids and offsets, not both'
+        return None
+    if sorted(change.ids) != sorted(ids) or len(set(change.ids)) != len(change.ids):
+        return f'the formation\'s ids {sorted(change.ids)} are not the run\'s UAVs {sorted(ids)}'
+    if len(change.offsets) != len(change.ids):
+        return f'{len(change.ids)} ids but {len(change.offsets)} offsets'
+    for i, p in zip(change.ids, change.offsets, strict=True):
+        if len(p) != 3 or not _finite(p):
+            return f'the offset of UAV {i} is not 3 finite numbers: {list(p)}'
+    return None
+
+
+def new_offsets(current: Mapping[int, np.ndarray], change: FormationChange) -> dict[int, np.ndarray]:
+    """p_ir of every UAV after ``change`` (checked by formation_problem), the slots reassigned if asked."""
+    ids = sorted(current)
+    if change.shape:
+        slots = dict(zip(ids, formation.offsets(change.shape, len(ids), change.spacing), strict=True))
+    else:
+        slots = {i: np.array(p, dtype=float) for i, p in zip(change.ids, change.offsets, strict=True)}
+    if not change.reassign:
+        return slots
+    old = np.array([current[i] for i in ids])
+    new = np.array([slots[i] for i in ids])
+    cost = np.linalg.norm(old[:, None, :] - new[None, :, :], axis=2)   # travel from UAV i's slot to slot j
+    return {ids[r]: new[c].copy() for r, c in enumerate(assignment(cost))}
+
+
+def assignment(cost: np.ndarray) -> list[int]:
+    """The column of each row that minimises the total cost of a square matrix: the Hungarian method, O(n^3).
+
+    Here, not scipy's: importing scipy.optimize costs every node ~0.35 s of CPU, all of them at the tick of
+    a formation change on a shared machine. Ties go to the lower column (a stable answer on every node).
+    """
+    n = len(cost)
+    u, v = np.zeros(n + 1), np.zeros(n + 1)   # the row and column potentials (1-based, 0 is a sentinel)
+    match = [0] * (n + 1)                      # match[j]: the row given column j
+    for row in range(1, n + 1):
+        match[0], j0 = row, 0
+        least = np.full(n + 1, np.inf)
+        way = [0] * (n + 1)
+        used = [False] * (n + 1)
+        while match[j0]:
+            used[j0] = True
+            i0, delta, j1 = match[j0], np.inf, 0
+            for j in range(1, n + 1):
+                if used[j]:
+                    continue
+                reduced = cost[i0 - 1, j - 1] - u[i0] - v[j]
+                if reduced < least[j]:
+                    least[j], way[j] = reduced, j0
+                if least[j] < delta:
+                    delta, j1 = least[j], j
+            for j in range(n + 1):
+                if used[j]:
+                    u[match[j]] += delta
+                    v[j] -= delta
+                else:
+                    least[j] -= delta
+            j0 = j1
+        while j0:
+            j1 = way[j0]
+            match[j0] = match[j1]
+            j0 = j1
+    out = [0] * n
+    for j in range(1, n + 1):
+        out[match[j] - 1] = j - 1
+    return out
+
+
+def turn_limit(offsets: Sequence[np.ndarray], speed: float, band: tuple[float, float]) -> float:
+    """rad/s: the fastest turn of UAV 0 at ``speed`` that keeps every slot's speed within the band.
+
+    A slot at (x, y) in the heading frame flies v = (V - omega y, omega x) while UAV 0 turns at omega:
+    |v|^2 = r^2 omega^2 - 2 V y omega + V^2 is kept within [V_min^2, V_max^2] for both turn directions.
+    """
+    limit = math.inf
+    for p in offsets:
+        x, y = float(p[0]), float(p[1])
+        a, b = x * x + y * y, -2.0 * speed * y
+        if a < 1e-12:
+            continue
+        for bound in band:
+            disc = b * b - 4 * a * (speed * speed - bound * bound)
+            if disc >= 0:     # the slot reaches this bound at these turn rates: the nearest one limits
+                roots = ((-b - math.sqrt(disc)) / (2 * a), (-b + math.sqrt(disc)) / (2 * a))
+                limit = min(limit, *(abs(r) for r in roots if abs(r) > 1e-9))
+    return limit
+
+
+class Scene:
+    """The offsets and obstacles in force, and the commands that change them at their ticks."""
+
+    def __init__(self, offsets: Mapping[int, np.ndarray], obstacles: Sequence[Obstacle], dt: float,
+                 frame: str = 'heading', commands: Sequence[Command] = ()) -> None:
+        self.offsets = {int(i): np.asarray(p, dtype=float).copy() for i, p in offsets.items()}
+        self.obstacles = tuple(obstacles)
+        self.since = 0                     # the tick the obstacles' positions are of
+        self.dt = dt
+        self.frame = frame
+        self.pending: list[Command] = sorted((c for c in commands if _is_scene(c)), key=_tick)
+        self.applied: list[Command] = []
+        self.heading = 0.0                 # rad: UAV 0's last heading, held while it hovers
+
+    def command(self, command: Command) -> None:
+        """A formation or obstacles command (core.mission.Command), applied at its tick."""
+        if _is_scene(command):
+            self.pending.append(command)
+            self.pending.sort(key=_tick)
+
+    def at(self, tick: int) -> list[Command]:
+        """Apply the commands due by ``tick``; the ones applied now."""
+        now = []
+        while self.pending and _tick(self.pending[0]) <= tick:
+            c = self.pending.pop(0)
+            if c.formation is not None:
+                self.offsets = new_offsets(self.offsets, c.formation)
+            if c.obstacles is not None:
+                self.obstacles, self.since = tuple(c.obstacles), c.tick   # their centres are of its tick
+            now.append(c)
+        self.applied.extend(now)
+        return now
+
+    @property
+    def radii(self) -> np.ndarray:
+        return np.array([o.radius for o in self.obstacles], dtype=float)
+
+    def obstacle_positions(self, tick: int, horizon: int = 0) -> np.ndarray:
+        """(No, horizon + 1, 2): each obstacle's centre at ticks k..k+horizon, at constant velocity."""
+        out = np.empty((len(self.obstacles), horizon + 1, 2))
+        for h, o in enumerate(self.obstacles):
+            p, v = np.array(o.position, dtype=float), np.array(o.velocity, dtype=float)
+            if not o.moving:
+                out[h] = p                       # the paper's: exactly where the configuration put it
+                continue
+            steps = np.arange(tick - self.since, tick - self.since + horizon + 1, dtype=float)
+            out[h] = p + steps[:, None] * self.dt * v
+        return out
+
+    def parked(self, tick: int, horizon: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacles as a local problem with ``slots`` obstacle slots takes them: (slots, Np + 1, 2), radii."""
+        pos = np.full((slots, horizon + 1, 2), _PARKED)
+        radii = np.zeros(slots)
+        n = min(slots, len(self.obstacles))
+        pos[:n] = self.obstacle_positions(tick, horizon)[:n]
+        radii[:n] = self.radii[:n]
+        return pos, radii
+
+    def headings(self, leader_states: np.ndarray) -> np.ndarray:
+        """psi(0..Np): UAV 0's heading along its predicted horizon (0 in the world frame)."""
+        n = len(leader_states)
+        if self.frame == 'world':
+            return np.zeros(n)
+        out = np.empty(n)
+        last = self.heading
+        for l, x in enumerate(leader_states):
+            if math.hypot(x[3], x[4]) > 1e-6:
+                last = math.atan2(x[4], x[3])
+            out[l] = last
+        return out
+
+    def slots(self, ids: Sequence[int], leader_states: np.ndarray) -> dict[int, np.ndarray]:
+        """x_ir(0..Np) of each UAV: [R(psi) p_ir, omega x R(psi) p_ir], (Np + 1, 6), along UAV 0's horizon."""
+        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
+        n = len(states)
+        if self.frame == 'world':
+            return {i: np.tile(np.concatenate([self.offsets[i], np.zeros(3)]), (n, 1)) for i in ids}
+        psi = self.headings(states)
+        c, s = np.cos(psi), np.sin(psi)
+        v = states[:, 3:5]
+        acc = np.diff(v, axis=0) / self.dt if n > 1 else np.zeros((1, 2))
+        acc = np.vstack([acc, acc[-1:]]) if n > 1 else acc
+        speed2 = (v ** 2).sum(axis=1)
+        omega = np.where(speed2 > 1e-12, (v[:, 0] * acc[:, 1] - v[:, 1] * acc[:, 0]) / np.maximum(speed2, 1e-12), 0.0)
+        out = {}
+        for i in ids:
+            p = self.offsets[i]
+            x = c * p[0] - s * p[1]
+            y = s * p[0] + c * p[1]
+            out[i] = np.column_stack([x, y, np.full(n, p[2]), -omega * y, omega * x, np.zeros(n)])
+        return out
+
+    def settle(self, leader_state: np.ndarray) -> None:
+        """After a tick: remember UAV 0's heading, to hold while it hovers."""
+        if self.frame == 'heading' and math.hypot(leader_state[3], leader_state[4]) > 1e-6:
+            self.heading = math.atan2(leader_state[4], leader_state[3])
+
+
+def _is_scene(command: Command) -> bool:
+    return command.formation is not None or command.obstacles is not None
+
+
+def _tick(command: Command) -> int:
+    return command.tick

@@ -100,6 +100,10 @@ def test_command_argument_errors():
     assert_bad_input(run_tool('command', 'path', '1,2'), 'command', 'a pose is X,Y,Z')
     assert_bad_input(run_tool('command', 'path', '1,2,nan'), 'command', 'three finite numbers')
     assert_bad_input(run_tool('command', 'stop', '--timeout', 0), 'command', '--timeout must be > 0')
+    assert_bad_input(run_tool('command', 'obstacles', '1,2,-1'), 'command', "an obstacle's radius must be >= 0")
+    assert_bad_input(run_tool('command', 'obstacles', '1,2'), 'command', 'an obstacle is X,Y,R or X,Y,R,VX,VY')
+    assert_bad_input(run_tool('command', 'formation', 'line', '--spacing', 0), 'command', '--spacing must be > 0')
+    assert_bad_input(run_tool('sim', 'paper.yaml', '--jobs', 0), 'sim', '--jobs must be >= 1')
 
 
 def test_bringup_argument_errors(paths, tmp_path):

@@ -776,7 +776,7 @@ def test_a_run_folder_re_flies_from_its_config_yaml(repo, tmp_path, sim60, domai
                               config='config/scenarios/v25.yaml')
     assert code == 0, stderr
     text = (tmp_path / 'run' / 'config.yaml').read_text()
-    assert 'formation:' not in text and 'generate:' not in text and 'ticks: 12' in text
+    assert 'shape:' not in text and 'generate:' not in text and 'ticks: 12' in text
     again = tmp_path / 'again-bringup'
     subprocess.run([sys.executable, '-m', 'uav_dmpc.sim', str(tmp_path / 'run' / 'config.yaml'), '--out', str(again),
                     '--quiet'], cwd=repo, check=True, capture_output=True, timeout=600)

@@ -170,3 +170,20 @@ def test_lost_plans_are_extrapolated_a_silent_link_loses_the_neighbour_and_its_n
     assert all(len(ra.plans[k]) == 11 for k in ra.plans)
     calm = Simulator(cfg).run()
     assert max(abs(ra.plans[30][i].state - calm.plans[30][i].state).max() for i in cfg.ids) > 1e-3
+
+
+@pytest.mark.parametrize('config, extra', [('paper.yaml', {'deaths': {4: 12}, 'drop_rate': 0.5, 'drop_seed': 2}),
+                                           ('scenarios/mission.yaml', {})])
+def test_the_agents_solved_in_worker_processes_are_the_same_run_to_0_m(repo, config, extra):
+    """Sim --jobs N (issue 20 item 3): a death, lossy links, an obstacle set that grows the problems."""
+    from uav_dmpc.core.simulator import Simulator
+    cfg = load_config(repo / 'config' / config).with_overrides(ticks=45)
+    one, two = Simulator(cfg, **extra).run(), Simulator(cfg, jobs=2, **extra).run()
+    assert one.plans.keys() == two.plans.keys()
+    for k, plans in one.plans.items():
+        assert plans.keys() == two.plans[k].keys()
+        for i, p in plans.items():
+            q = two.plans[k][i]
+            assert (p.states == q.states).all() and (p.inputs == q.inputs).all(), (k, i)
+            assert (p.status, p.iterations, p.fallback_count) == (q.status, q.iterations, q.fallback_count)
+    assert one.metrics == two.metrics

@@ -1,7 +1,8 @@
-"""python -m uav_dmpc.sim CONFIG [--ticks K] [--lambda L] [--scheme S] [--initial-state ID=X..] [--out DIR]
+"""python -m uav_dmpc.sim CONFIG [--ticks K] [--lambda L] [--scheme S] [--initial-state ID=X..] [--jobs N] [--out DIR]
 
-Runs Algorithm 1 for the whole swarm in this one process and writes trajectories.csv,
-metrics.csv and config.yaml in DIR. Ctrl-C or SIGTERM writes the ticks flown so far, then exits 130 / 143.
+Runs Algorithm 1 for the whole swarm (its agents' solves in this process, or spread over N worker
+processes: the same run to 0 m) and writes trajectories.csv, metrics.csv and config.yaml in DIR.
+Ctrl-C or SIGTERM writes the ticks flown so far, then exits 130 / 143.
 """
 # ruff: noqa: D400, D415  (a tool's docstring opens with its usage synopsis, as a man page does)
 from __future__ import annotations
@@ -39,6 +40,8 @@ def build(ap: argparse.ArgumentParser) -> None:
     add_engage(ap)
     ap.add_argument('--out', default=None, help='output folder (default runs/<UTC time>-sim)')
     ap.add_argument('--quiet', action='store_true', help='no progress line')
+    ap.add_argument('--jobs', type=int, default=1, metavar='N',
+                    help="solve the agents in N worker processes (default 1: this one); the same run, to 0 m")
     ap.add_argument('--drop-rate', type=float, default=0.0, metavar='P',
                     help="testing: every agent loses this fraction of its neighbours' plans, at random, as with "
                          'bringup --drop-rate (real time): extrapolated with eq. (8), a silent link loses it')
@@ -74,8 +77,10 @@ def main(ns: argparse.Namespace) -> int:
             raise InputError(f'--inject-crash {uav}:{tick}: {problem}')
     if not 0.0 <= ns.drop_rate < 1.0:
         raise InputError(f'--drop-rate must be in [0, 1), got {ns.drop_rate:g}')
+    if ns.jobs < 1:
+        raise InputError(f'--jobs must be >= 1, got {ns.jobs}')
     out = ensure_output_dir(ns.out) if ns.out else new_run_dir('sim')   # after the checks: a typo leaves no folder
-    sim = Simulator(cfg, deaths, ns.drop_rate, ns.drop_seed)
+    sim = Simulator(cfg, deaths, ns.drop_rate, ns.drop_seed, ns.jobs)
     progress = Progress(enabled=None if not ns.quiet else False)   # it checks for a swallowed stop signal, too
     try:
         sim.run(on_tick=progress.sim_ticks(cfg.ticks))

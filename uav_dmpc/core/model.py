@@ -12,10 +12,12 @@ STATE_DIM = 6   # x = [p (3), v (3)]
 INPUT_DIM = 3   # u = acceleration (3)
 
 
+@functools.lru_cache(maxsize=32)
 def system_matrices(dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """A and B of eq. (6): A = [[1, dT], [0, 1]] (x) I3, B = [dT^2/2, dT]^T (x) I3."""
+    """A and B of eq. (6): A = [[1, dT], [0, 1]] (x) I3, B = [dT^2/2, dT]^T (x) I3 (read-only: built once per dt)."""
     a = np.kron(np.array([[1.0, dt], [0.0, 1.0]]), np.eye(3))
     b = np.kron(np.array([[dt * dt / 2.0], [dt]]), np.eye(3))
+    a.flags.writeable = b.flags.writeable = False
     return a, b
 
 

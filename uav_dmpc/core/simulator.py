@@ -35,6 +35,7 @@ from .metrics import MetricsValue, SwarmEvaluator
 from .neighbours import NeighbourBook
 from .plan import Plan
 from .records import RunRecord
+from .workers import AgentTick, LocalAgents, WorkerAgents
 
 TickCallback = Callable[[int, dict[int, Plan], MetricsValue], None]
 
@@ -55,8 +56,11 @@ def death_problem(cfg: SwarmConfig, uav: int, tick: int) -> str | None:
 
 class Simulator:
     def __init__(self, cfg: SwarmConfig, deaths: Mapping[int, int] | None = None, drop_rate: float = 0.0,
-                 drop_seed: int = 0) -> None:
+                 drop_seed: int = 0, jobs: int = 1) -> None:
+        """``jobs``: worker processes that solve the agents (core.workers; 1: this process), the same run."""
         self.cfg = cfg
+        if jobs < 1:
+            raise ValueError(f'jobs must be >= 1, got {jobs}')
         if not 0.0 <= drop_rate < 1.0:
             raise ValueError(f'a drop rate must be in [0, 1), got {drop_rate}')
         self.deaths = dict(deaths or {})   # uav -> the tick at which its process dies, before planning it
@@ -65,26 +69,32 @@ class Simulator:
             if problem:
                 raise ValueError(f'a death of UAV {uav} at tick {tick}: {problem}')
         self.leader = cfg.leader()
-        self.agents = {u.id: TrackingAgent(cfg, u.id) for u in cfg.uavs}
+        self.crew: LocalAgents | WorkerAgents = LocalAgents(cfg) if jobs == 1 else WorkerAgents(cfg, jobs)
+        # the agents themselves, in this process only (jobs = 1)
+        self.agents: dict[int, TrackingAgent] = self.crew.agents if isinstance(self.crew, LocalAgents) else {}
+        self.ids = cfg.ids
+        self.flying_with = {i: cfg.graph.neighbours(i) for i in self.ids}   # N_i less the lost neighbours
         self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
-        self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in a.neighbour_ids}, cfg.dt, cfg.horizon)
-                      for i, a in self.agents.items()}
+        self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in self.flying_with[i]}, cfg.dt,
+                                       cfg.horizon) for i in self.ids}
         self.evaluator = SwarmEvaluator(cfg)
         # who each node still waits for, as the nodes decide it, on the run's time (k dt): at --rate max
         # only the dead are lost; with lost plans (real time) also a neighbour silent for its timeout
         limit = silence_limit(cfg, 'realtime' if drop_rate else 'max')
-        self.neighbours = {i: Liveness(a.neighbour_ids, limit) for i, a in self.agents.items()}
-        self.rejoining: dict[int, set[int]] = {i: set() for i in self.agents}   # back, not yet flown with
+        self.neighbours = {i: Liveness(self.flying_with[i], limit) for i in self.ids}
+        self.rejoining: dict[int, set[int]] = {i: set() for i in self.ids}   # back, not yet flown with
         self.scored = Liveness(cfg.ids, limit)
         self.drop_rate = drop_rate
         # the agents' own generators (ros.agent_node): seeded by the seed and the receiving UAV
-        self.drop_rngs = {i: random.Random(drop_seed * 1000 + i) for i in self.agents} if drop_rate else {}
+        self.drop_rngs = {i: random.Random(drop_seed * 1000 + i) for i in self.ids} if drop_rate else {}
         self.injected_drops = 0
         self.partial_record = RunRecord(cfg.dt)   # the ticks completed so far, even if interrupted
         self.wall_time: float | None = None      # s, of the last run()
 
     def record_solves(self) -> list[tuple[int, tuple[Any, ...], Solution]]:
         """A list that fills, as the run goes, with (uav_id, solve arguments, Solution) of every local solve."""
+        if not self.agents:
+            raise ValueError('the solves of worker processes (jobs > 1) are not recorded here')
         log: list[tuple[int, tuple[Any, ...], Solution]] = []
         for i, agent in self.agents.items():
             solve = agent.mpc.solve
@@ -101,20 +111,29 @@ class Simulator:
         ticks = self.cfg.ticks if ticks is None else ticks
         result = SimResult(self.partial_record)
         start = time.perf_counter()
+        try:
+            self._fly(ticks, result, on_tick)
+        finally:
+            self.crew.close()
+        self.wall_time = time.perf_counter() - start
+        return result
+
+    def _fly(self, ticks: int, result: SimResult, on_tick: TickCallback | None) -> None:
         for k in range(ticks + 1):
             leader_plan = self.leader.plan(k)
             plans = {0: leader_plan}
             truth = {i: x.copy() for i, x in self.vehicles.state.items()}
             self.announce_deaths(k)
-            flying = {i: a for i, a in self.agents.items() if self.deaths.get(i, ticks + 1) > k}
-            for i, agent in flying.items():                # Algorithm 1, step (2): all solve
-                agent.observe(self.vehicles.odometry(i))
+            flying = [i for i in self.ids if self.deaths.get(i, ticks + 1) > k]
+            given = {}
+            for i in flying:                               # Algorithm 1, step (2): all solve
                 book = self.books[i]
                 self.lose_neighbours(i, k)
                 self.take_back(i, k)
-                assumed = {j: book.assumed(j, k)[0] for j in agent.neighbour_ids}
-                heard = [book.leader_estimate(j, k) for j in agent.neighbour_ids]
-                plans[i] = agent.plan(k, leader_plan.states, assumed, heard=heard)
+                nbrs = self.flying_with[i]
+                given[i] = AgentTick(self.vehicles.odometry(i), nbrs, {j: book.assumed(j, k)[0] for j in nbrs},
+                                     [book.leader_estimate(j, k) for j in nbrs])
+            plans.update(self.crew.fly(k, leader_plan.states, given))   # each agent flies its own x*(1|k) too
             for i in flying:                               # step (1) of the next tick: exchange plans
                 for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
                     if j in plans:
@@ -130,13 +149,9 @@ class Simulator:
             if on_tick:
                 on_tick(k, plans, value)
             # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
-            self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in self.agents},
-                               {i: plans[i].state if i in plans else None for i in self.agents})
-            for agent in flying.values():
-                agent.advance()
+            self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in self.ids},
+                               {i: plans[i].state if i in plans else None for i in self.ids})
             self.leader.advance()
-        self.wall_time = time.perf_counter() - start
-        return result
 
     def announce_deaths(self, k: int) -> None:
         """The processes that die at tick k: every node hears of it (bringup's /swarm/exits)."""
@@ -163,9 +178,9 @@ class Simulator:
     def lose_neighbours(self, i: int, k: int) -> None:
         """Agent i re-plans without the neighbours whose tick k-1 plan it waits for and that are lost."""
         book = self.books[i]
-        missing = [j for j in self.agents[i].neighbour_ids if not book.has(j, k - 1)]
+        missing = [j for j in self.flying_with[i] if not book.has(j, k - 1)]
         for j in self.neighbours[i].newly_lost(k * self.cfg.dt, missing, k - 1):
-            self.agents[i].drop_neighbour(j)
+            self.flying_with[i] = tuple(n for n in self.flying_with[i] if n != j)
             book.forget(j)
 
     def take_back(self, i: int, k: int) -> None:
@@ -173,7 +188,8 @@ class Simulator:
         for j in sorted(self.rejoining[i]):
             if self.books[i].serves(j, k):
                 self.rejoining[i].discard(j)
-                self.agents[i].add_neighbour(j)
+                back = {*self.flying_with[i], j}
+                self.flying_with[i] = tuple(n for n in self.cfg.graph.neighbours(i) if n in back)
 
     def link_summary(self) -> str:
         """'N neighbour plans lost to the drop rate; neighbours lost 3 times, rejoined 2' (or '')."""

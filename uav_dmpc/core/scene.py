@@ -77,6 +77,13 @@ def obstacles_problem(obstacles: Sequence[Obstacle]) -> str | None:
     return None
 
 
+def scene_problem(command: Command, ids: Sequence[int]) -> str | None:
+    """Why a formation or obstacles command may not be flown by the UAVs ``ids`` (one line), or None."""
+    if command.formation is not None:
+        return formation_problem(command.formation, ids)
+    return obstacles_problem(command.obstacles) if command.obstacles is not None else None
+
+
 def formation_problem(change: FormationChange, ids: Sequence[int]) -> str | None:
     """Why this formation may not be flown by the UAVs ``ids`` (one line), or None."""
     if change.shape:
@@ -186,7 +193,6 @@ class Scene:
         self.dt = dt
         self.frame = frame
         self.pending: list[Command] = sorted((c for c in commands if _is_scene(c)), key=_tick)
-        self.applied: list[Command] = []
         self.heading = 0.0                 # rad: UAV 0's last heading, held while it hovers
 
     def command(self, command: Command) -> None:
@@ -205,7 +211,6 @@ class Scene:
             if c.obstacles is not None:
                 self.obstacles, self.since = tuple(c.obstacles), c.tick   # their centres are of its tick
             now.append(c)
-        self.applied.extend(now)
         return now
 
     @property
@@ -259,13 +264,15 @@ class Scene:
         acc = np.vstack([acc, acc[-1:]]) if n > 1 else acc
         speed2 = (v ** 2).sum(axis=1)
         omega = np.where(speed2 > 1e-12, (v[:, 0] * acc[:, 1] - v[:, 1] * acc[:, 0]) / np.maximum(speed2, 1e-12), 0.0)
-        out = {}
-        for i in ids:
-            p = self.offsets[i]
-            x = c * p[0] - s * p[1]
-            y = s * p[0] + c * p[1]
-            out[i] = np.column_stack([x, y, np.full(n, p[2]), -omega * y, omega * x, np.zeros(n)])
-        return out
+        ids = list(ids)
+        p = np.array([self.offsets[i] for i in ids]).reshape(-1, 3)    # every UAV at once: one array op each
+        out = np.zeros((len(ids), n, 6))
+        out[:, :, 0] = x = c * p[:, 0:1] - s * p[:, 1:2]
+        out[:, :, 1] = y = s * p[:, 0:1] + c * p[:, 1:2]
+        out[:, :, 2] = p[:, 2:3]
+        out[:, :, 3] = -omega * y
+        out[:, :, 4] = omega * x
+        return dict(zip(ids, out, strict=True))
 
     def settle(self, leader_state: np.ndarray) -> None:
         """After a tick: remember UAV 0's heading, to hold while it hovers."""

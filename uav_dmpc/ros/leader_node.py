@@ -20,7 +20,7 @@ from uav_dmpc_msgs.msg import AgentStatus
 from ..core.barrier import TickBarrier
 from ..core.liveness import Liveness, silence_limit
 from ..core.mission import Command, command_problem
-from ..core.scene import formation_problem, obstacles_problem
+from ..core.scene import scene_problem
 from ..core.ticks import TickClock
 from . import interface
 from .conversions import command_to_swarm_msg, config_to_msg, msg_to_formation, msg_to_obstacles, plan_to_msg
@@ -89,23 +89,22 @@ class LeaderNode(SwarmNode):
 
     def on_formation(self, msg: Any) -> None:
         """A formation (uav_dmpc_msgs/Formation): every UAV flies its new offset from the next tick."""
-        change = msg_to_formation(msg)
-        problem = formation_problem(change, self.cfg.ids)
-        if problem is not None:
-            self.refuse(self.resolve_topic_name(interface.FORMATION.name), 'formation', problem)
-            return
-        self.take(Command(self.next_tick, 'formation', formation=change))
+        self.take_scene(interface.FORMATION, Command(self.next_tick, 'formation', formation=msg_to_formation(msg)))
 
     def on_obstacles(self, msg: Any) -> None:
         """The whole obstacle set (uav_dmpc_msgs/ObstacleArray), replacing the one before from the next tick."""
-        obstacles = msg_to_obstacles(msg.obstacles)
         frame = msg.header.frame_id
-        problem = f'obstacles in frame {frame!r}, not world' if frame not in ('', 'world') else \
-            obstacles_problem(obstacles)
+        self.take_scene(interface.OBSTACLES, Command(self.next_tick, 'obstacles',
+                                                     obstacles=msg_to_obstacles(msg.obstacles)),
+                        f'obstacles in frame {frame!r}, not world' if frame not in ('', 'world') else None)
+
+    def take_scene(self, topic: interface.Topic, command: Command, problem: str | None = None) -> None:
+        """A formation or obstacles command from ``topic``: taken, or refused with the first problem it has."""
+        problem = problem or scene_problem(command, self.cfg.ids)
         if problem is not None:
-            self.refuse(self.resolve_topic_name(interface.OBSTACLES.name), 'obstacles', problem)
+            self.refuse(self.resolve_topic_name(topic.name), command.kind, problem)
             return
-        self.take(Command(self.next_tick, 'obstacles', obstacles=obstacles))
+        self.take(command)
 
     def take(self, command: Command) -> None:
         """Apply a live command from the next tick, here and (through /swarm/commands) at every node."""

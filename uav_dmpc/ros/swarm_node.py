@@ -32,7 +32,7 @@ from ..core.liveness import Liveness
 from ..core.mission import Command
 from ..core.odometry import OdometryBuffer
 from ..core.parameters import RANGES, SCHEMA, from_parameters
-from ..core.scene import formation_problem, obstacles_problem
+from ..core.scene import scene_problem
 from ..storage.share import find_config
 from . import interface
 from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
@@ -186,8 +186,7 @@ class SwarmNode(Node):
             if int(msg.sequence) in seen:
                 return
             command = swarm_msg_to_command(msg)
-            problem = (formation_problem(command.formation, self.cfg.ids) if command.formation is not None else
-                       obstacles_problem(command.obstacles) if command.obstacles is not None else None)
+            problem = scene_problem(command, self.cfg.ids)
             if problem is not None:     # the leader node checked it: this one is not the leader node's
                 self.drop(topic, Problem(DropKind.COMMAND, problem))
                 return

@@ -1,4 +1,5 @@
 """The in-process swarm on the paper's scenarios: the acceptance figures of the DMPC core."""
+import gc
 import subprocess
 import sys
 
@@ -187,3 +188,29 @@ def test_the_agents_solved_in_worker_processes_are_the_same_run_to_0_m(repo, con
             assert (p.states == q.states).all() and (p.inputs == q.inputs).all(), (k, i)
             assert (p.status, p.iterations, p.fallback_count) == (q.status, q.iterations, q.fallback_count)
     assert one.metrics == two.metrics
+
+
+def test_agents_sharing_their_solvers_fly_as_agents_with_solvers_of_their_own(repo):
+    """core.controller.SolverShare: one build per shape of problem, yet each agent's solves are its own.
+
+    IPOPT carries state from one solve to the next of the same memory, so a run whose agents
+    inherited another's (a run before it in the process, or a neighbour dropped and rebuilt) would
+    fly differently: every run here is the one of agents that each built their own solvers.
+    """
+    from uav_dmpc.core.agent import TrackingAgent
+    from uav_dmpc.core.simulator import Simulator
+    cfg = load_config(repo / 'config' / 'scenarios' / 'scenario3.yaml').with_overrides(ticks=150)
+    shared = Simulator(cfg, deaths={4: 40}, drop_rate=0.3, drop_seed=1)
+    assert len({id(a.mpc._functions) for a in shared.agents.values()}) < len(cfg.ids)   # built once per shape
+    first = shared.run()
+    del shared
+    gc.collect()     # the first run's agents gone: their memories back in the Functions' pools
+    again = Simulator(cfg, deaths={4: 40}, drop_rate=0.3, drop_seed=1).run()
+    alone = Simulator(cfg, deaths={4: 40}, drop_rate=0.3, drop_seed=1)
+    alone.agents.update({i: TrackingAgent(cfg, i) for i in cfg.ids})    # each its own solvers, no share
+    own = alone.run()
+    for run in (again, own):
+        assert run.plans.keys() == first.plans.keys()
+        for k, plans in first.plans.items():
+            assert all((p.states == run.plans[k][i].states).all() and p.iterations == run.plans[k][i].iterations
+                       for i, p in plans.items()), k

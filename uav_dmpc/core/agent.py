@@ -10,7 +10,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from .config import SwarmConfig
-from .controller import LocalMPC, Surroundings, local_problem
+from .controller import LocalMPC, SolverShare, Surroundings, local_problem
 from .estimation import StateEstimator
 from .model import INPUT_DIM, Dynamics, shifted_inputs, zero_input_prediction
 from .plan import FALLBACK, OK, Plan
@@ -18,12 +18,14 @@ from .scheme import LeaderEstimate
 
 
 class TrackingAgent:
-    def __init__(self, cfg: SwarmConfig, uav_id: int, form: str = 'epigraph') -> None:
+    def __init__(self, cfg: SwarmConfig, uav_id: int, form: str = 'epigraph', share: SolverShare | None = None) -> None:
+        """``share``: the solvers of the other agents of this run in this process (core.controller.SolverShare)."""
         self.cfg = cfg
         self.uav_id = uav_id
         self.form = form
+        self.share = share
         self.problem = local_problem(cfg, uav_id)
-        self.mpc = LocalMPC(self.problem, form=form)
+        self.mpc = LocalMPC(self.problem, form=form, share=share)
         self.state = cfg.uav(uav_id).initial_state.copy()
         self.previous: Plan | None = None
         self.fallback_count = 0
@@ -62,7 +64,7 @@ class TrackingAgent:
     def rebuild(self, neighbours: tuple[int, ...], obstacles: int) -> None:
         """The local problem and its solver for these neighbours and this many obstacle slots."""
         self.problem = local_problem(self.cfg, self.uav_id, neighbours, obstacles)
-        self.mpc = LocalMPC(self.problem, form=self.form)
+        self.mpc = LocalMPC(self.problem, form=self.form, share=self.share)
 
     def surroundings(self, tick: int, reference: np.ndarray) -> tuple[np.ndarray, Surroundings]:
         """The scene at tick k as the local problem takes it: the obstacles along the horizon, the slots, radii.

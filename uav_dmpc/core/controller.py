@@ -19,6 +19,7 @@ import contextlib
 import functools
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
@@ -238,14 +239,108 @@ class _Symbols:
                           self.radii, self.weight, self.extra)
 
 
+class _Fast:
+    """A CasADi Function evaluated in place on numpy arrays (Function.buffer): no DM built or read per call.
+
+    A call through Python converts every argument and result (about 35 us per Function); a buffer
+    holds pointers to arrays kept here, so a call is the C work alone. Arguments are given flat, in
+    CasADi's column-major order; the results returned are this object's own arrays (copy to keep).
+    A Function with a sparse argument or result is called the ordinary way.
+    """
+
+    def __init__(self, fn: ca.Function, fixed: dict[str, np.ndarray] | None = None) -> None:
+        """``fixed``: arguments by name set once here (a solver's bounds); a call gives the others, in order."""
+        self.fn = fn
+        fixed = fixed or {}
+        self.dense = all(fn.nnz_in(i) == fn.numel_in(i) for i in range(fn.n_in())) and \
+            all(fn.nnz_out(i) == fn.numel_out(i) for i in range(fn.n_out()))
+        self.args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._buffer, self._eval = fn.buffer()
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, memoryview(a))     # type: ignore[call-arg,arg-type]  # the size: the view's
+        for i, r in enumerate(self.res):
+            self._buffer.set_res(i, memoryview(r))     # type: ignore[call-arg,arg-type]
+        for name, value in fixed.items():
+            self.args[fn.index_in(name)][:] = value
+        fixed_at = {fn.index_in(name) for name in fixed}
+        self._given = [a for i, a in enumerate(self.args) if i not in fixed_at]
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        for mine, given in zip(self._given, args, strict=True):
+            mine[:] = given
+        if not self.dense:
+            out = self.fn.call([ca.DM(a) for a in self.args])
+            return [np.asarray(ca.densify(r)).ravel(order='F') for r in out]
+        self._eval()
+        return self.res
+
+    def stats(self) -> dict[str, Any]:
+        return dict(self._buffer.stats() if self.dense else self.fn.stats())
+
+
+# a LocalMPC's own attributes; the rest is its shape's
+_OWN = frozenset({'problem', 'form', '_offsets_sum', '_solver', '_rescue', '_budget_rescue', '_cost',
+                  '_smooth_violation', '_violation'})
+
+
+def _shape_key(problem: LocalProblem, form: str) -> tuple[object, ...]:
+    """What the CasADi functions and solvers of a local problem depend on.
+
+    Not whose problem it is (its id and offsets enter as parameters): its neighbour count and all the
+    rest; and the thread, as the deadline is set around each call.
+    """
+    return (threading.get_ident(), form, problem.dt, problem.horizon, problem.limits, problem.safety,
+            problem.terminal_weight.tobytes(), problem.terminal_weight.shape, problem.leader_link,
+            len(problem.neighbour_ids), problem.n_obstacles, problem.solver, problem.constraints, problem.lag,
+            problem.disturbance)
+
+
+class SolverShare:
+    """The local problems of one run's agents in one process, built once per shape and shared.
+
+    A 1000-UAV V has a handful of shapes, so its start builds a handful of solvers, not 3000. The
+    agents' calls are one at a time, and each sets everything a call reads. Each agent still has its
+    own memory of every Function (its own buffers): IPOPT carries what it learnt in one solve (MUMPS'
+    pivot tolerance) into the next of the same memory, so a memory is never handed on. Every one made
+    is kept until the share goes (with its run), or a later agent would inherit a dropped one's history.
+    """
+
+    def __init__(self) -> None:
+        self.built: dict[tuple[object, ...], dict[str, Any]] = {}
+        self.kept: list[_Fast] = []
+
+
 class LocalMPC:
     """min J_i(k) (13) subject to (14a)-(14f) for one tracking UAV."""
 
-    def __init__(self, problem: LocalProblem, form: str = 'epigraph') -> None:
+    def __init__(self, problem: LocalProblem, form: str = 'epigraph', share: SolverShare | None = None) -> None:
+        """``share``: the solvers built for this run's other agents (None: built for this one alone)."""
         if form not in FORMS:
             raise ValueError(f'form must be one of {FORMS}, got {form!r}')
         self.problem = problem
         self.form = form
+        # sum_j x_jr: the one part of what is built that depends on whose problem it is, not on its shape
+        self._offsets_sum = np.concatenate([problem.neighbour_offsets.sum(axis=0), np.zeros(3)])
+        key = _shape_key(problem, form)
+        built = share.built.get(key) if share is not None else None
+        if built is None:
+            self._build()
+            if share is not None:
+                share.built[key] = {k: v for k, v in vars(self).items() if k not in _OWN}
+        else:
+            vars(self).update(built)
+        fixed = {**self._bounds, 'lam_x0': np.zeros(len(self._lbx)), 'lam_g0': np.zeros(len(self._lbg))}
+        with _quiet_stdout():     # a memory's set-up prints qpOASES' banner
+            self._solver = _Fast(self._solvers[0], fixed)
+            self._rescue = None if self._solvers[1] is None else _Fast(self._solvers[1], fixed)
+            self._budget_rescue = None if self._solvers[2] is None else _Fast(self._solvers[2], fixed)
+        self._cost, self._smooth_violation, self._violation = (_Fast(f) for f in self._functions)
+        if share is not None:
+            share.kept += [f for f in (self._solver, self._rescue, self._budget_rescue) if f is not None]
+
+    def _build(self) -> None:
+        problem, form = self.problem, self.form
         n, n_nb, n_obs = problem.horizon, len(problem.neighbour_ids), problem.n_obstacles
         self._n, self._n_nb, self._n_obs = n, n_nb, n_obs
         self.dynamics = Dynamics(problem.dt, problem.lag)
@@ -253,7 +348,6 @@ class LocalMPC:
         phi, gamma = prediction_matrices(float(problem.dt), n)
         rows = [l * STATE_DIM + c for l in range(1, n + 1) for c in (0, 1)]
         self._xy_prediction = (phi[rows], gamma[rows])
-        self._offsets_sum = np.concatenate([problem.neighbour_offsets.sum(axis=0), np.zeros(3)])   # sum_j x_jr
 
         sym = self._symbols()
         x = self._predicted_states(sym)
@@ -263,14 +357,15 @@ class LocalMPC:
         h_literal = [[ca.fmax(mg, 0) for mg in row] for row in margins]   # eq. (9)
         j_obs_literal = sum((sum(row, ca.SX(0)) for row in h_literal), ca.SX(0))   # eq. (12)
         cost_literal = j_for + sym.weight * j_obs_literal   # eq. (10)
-        self._cost = ca.Function('J', [sym.inputs, sym.parameters], [cost_literal])
+        cost_fn = ca.Function('J', [sym.inputs, sym.parameters], [cost_literal])
 
         violations, kinds = self._violations(x, sym)
         self._slack_kinds = np.array(kinds, dtype=int)
-        self._smooth_violation = ca.Function('c', [sym.inputs, sym.parameters], [ca.vertcat(*violations)])
+        smooth_fn = ca.Function('c', [sym.inputs, sym.parameters], [ca.vertcat(*violations)])
         # each violation in its own units (m/s, m), to report the slack a plan used, at any inputs
-        self._violation = ca.Function('c_exact', [sym.inputs, sym.parameters],
-                                      [ca.vertcat(*self._violations(x, sym, exact=True)[0])])
+        exact_fn = ca.Function('c_exact', [sym.inputs, sym.parameters],
+                               [ca.vertcat(*self._violations(x, sym, exact=True)[0])])
+        self._functions = (cost_fn, smooth_fn, exact_fn)      # eq. (10), the slacks' smooth and exact forms
         soft = problem.constraints.soft
         if soft:
             g, lbg, ubg, sigma, penalty = self._soft_constraints(violations, kinds)
@@ -288,8 +383,8 @@ class LocalMPC:
         self._set_bounds(lbg, ubg)
         self._nlp = {'x': ca.vertcat(w, sigma), 'p': sym.parameters, 'f': cost + penalty, 'g': ca.vertcat(*g)}
         n_w = INPUT_DIM * n + n_s + self._n_sigma
-        self._deadline = _Deadline(f'uav{problem.uav_id}_deadline', n_w, len(g), sym.parameters.numel())
-        self._solver, self._rescue, self._budget_rescue = self._build_solvers()
+        self._deadline = _Deadline('local_deadline', n_w, len(g), sym.parameters.numel())
+        self._solvers = self._build_solvers()
 
     def _symbols(self) -> _Symbols:
         n, prob = self._n, self.problem
@@ -407,7 +502,11 @@ class LocalMPC:
             ubg.append(0.0)
         weights = self.problem.constraints
         penalty = weights.l1_weight * ca.sum1(sigma) + weights.l2_weight * ca.sumsqr(sigma)
-        self._sigma_map = (per_step, step_kinds)
+        # a step's violations grouped by kind (in step_kinds' order): where each group starts
+        step_of_kind = np.array(kinds[:per_step])
+        order = np.argsort(step_of_kind, kind='stable')
+        starts = np.searchsorted(step_of_kind[order], step_kinds)
+        self._sigma_map = (per_step, order, starts)
         return g, lbg, ubg, sigma, penalty
 
     def _epigraph(self, j_for: ca.SX, h_literal: list[list[ca.SX]], margins: list[list[ca.SX]], sym: _Symbols,
@@ -431,19 +530,17 @@ class LocalMPC:
         self._ubx = np.concatenate([np.full(INPUT_DIM * n, lim.input_max), np.full(n_s, np.inf)])
         self._lbg = np.array(lbg, dtype=float)
         self._ubg = np.array(ubg, dtype=float)
-        # constant arguments as DM once: each numpy -> DM conversion costs a Python call per solve
-        self._bounds = {k: ca.DM(v) for k, v in
-                        (('lbx', self._lbx), ('ubx', self._ubx), ('lbg', self._lbg), ('ubg', self._ubg))}
+        self._bounds = {'lbx': self._lbx, 'ubx': self._ubx, 'lbg': self._lbg, 'ubg': self._ubg}
 
     def _build_solvers(self) -> tuple[ca.Function, ca.Function | None, ca.Function | None]:
         """The solver of the configured backend, the rescue backend's tried when it fails, and the budget rescue's."""
-        solver_options, uav = self.problem.solver, self.problem.uav_id
+        solver_options = self.problem.solver
 
         def build(name: str, backend: str) -> ca.Function | None:
             if not backend or (name and backend == solver_options.backend):    # a rescue by the failed solver: none
                 return None
             plugin, options = solver_plugin(replace(solver_options, backend=backend))
-            return ca.nlpsol(f'uav{uav}{name}', plugin, self._nlp, dict(options, iteration_callback=self._deadline))
+            return ca.nlpsol(f'local{name}', plugin, self._nlp, dict(options, iteration_callback=self._deadline))
         with _quiet_stdout():
             solver = build('', solver_options.backend)
             assert solver is not None
@@ -489,7 +586,7 @@ class LocalMPC:
              disturbance: np.ndarray | None = None, surroundings: Surroundings | None = None) -> float:
         """J_i(k) of eq. (10) (literal form) at the given inputs."""
         p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance, surroundings)
-        return float(self._cost(np.asarray(inputs, dtype=float).T, p))
+        return float(self._cost(np.asarray(inputs, dtype=float).ravel(), p)[0][0])
 
     @_interruptible
     def solve(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
@@ -537,7 +634,7 @@ class LocalMPC:
         if self._deadline.hit:
             status = f'{BUDGET_STATUS}: stopped after {elapsed * 1e3:.1f} ms; {status}'
         if not ok:   # the optimal value of a failed solve means nothing: evaluate eq. (10) itself
-            cost = float(self._cost(inputs.T, p)) if np.all(np.isfinite(inputs)) else float('nan')
+            cost = float(self._cost(inputs.ravel(), p)[0][0]) if np.all(np.isfinite(inputs)) else float('nan')
         slack = self.slack(inputs if ok else guess, p)
         return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
                         solve_time=elapsed, slack=slack)
@@ -547,13 +644,13 @@ class LocalMPC:
         inputs = np.clip(np.asarray(inputs, dtype=float), self.problem.limits.input_min, self.problem.limits.input_max)
         sigma = self._sigma(inputs, p)
         weights = self.problem.constraints
-        return float(self._cost(inputs.T, p)) + weights.l1_weight * float(sigma.sum()) + \
+        return float(self._cost(inputs.ravel(), p)[0][0]) + weights.l1_weight * float(sigma.sum()) + \
             weights.l2_weight * float((sigma ** 2).sum())
 
     @_interruptible
     def slack(self, inputs: np.ndarray, p: np.ndarray) -> tuple[float, float, float, float]:
         """The largest violation per SLACK_KINDS of the states that ``inputs`` predict (0 where none)."""
-        c = np.asarray(self._violation(np.asarray(inputs, dtype=float).T, p)).ravel()
+        c = self._violation(np.asarray(inputs, dtype=float).ravel(), p)[0]
         out = np.zeros(len(SLACK_KINDS))
         np.maximum.at(out, self._slack_kinds, np.maximum(c, 0.0))
         return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
@@ -583,22 +680,21 @@ class LocalMPC:
 
     def _sigma(self, inputs: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The soft problem's slacks on their bounds at ``inputs``: max{c, 0} per predicted step and kind."""
-        per_step, step_kinds = self._sigma_map
-        c = np.maximum(np.asarray(self._smooth_violation(inputs.T, p)).ravel(), 0.0).reshape(self._n, per_step)
-        kinds = self._slack_kinds[:per_step]
-        return np.array([[c[l, kinds == kind].max() for kind in step_kinds] for l in range(self._n)])
+        per_step, order, starts = self._sigma_map
+        c = np.maximum(self._smooth_violation(inputs.ravel(), p)[0], 0.0).reshape(self._n, per_step)
+        return np.maximum.reduceat(c[:, order], starts, axis=1)    # per step, the largest of each kind
 
-    def _call(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
-                                                                            float]:
+    def _call(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
+                                                                          float]:
         """One solver call: the solution w, the constraints g at it, the solver's stats, the objective."""
-        out = solver(x0=w0, p=p, **self._bounds)
+        x, f, g = solver(w0, p)[:3]       # nlpsol's results: x, f, g, lam_x, lam_g, lam_p
         try:
             stats = solver.stats()
         except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves
             stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
-        return np.asarray(out['x']).ravel(), np.asarray(out['g']).ravel(), stats, float(out['f'])
+        return x.copy(), g.copy(), stats, float(f[0])
 
-    def _run(self, solver: ca.Function, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
+    def _run(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
         n = self._n
         w, g_all, stats, objective = self._call(solver, w0, p)
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)

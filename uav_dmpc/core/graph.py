@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -26,10 +27,22 @@ class Graph:
             a[index[i], index[j]] = a[index[j], index[i]] = 1.0
         return a
 
+    @cached_property
+    def _neighbour_map(self) -> dict[int, tuple[int, ...]]:
+        # built once: a lookup per UAV and tick over every edge made a 1000-UAV tick O(M^2)
+        out: dict[int, list[int]] = {}
+        for i, j in self.edges:
+            out.setdefault(i, []).append(j)
+            out.setdefault(j, []).append(i)
+        return {uav: tuple(sorted(nbrs)) for uav, nbrs in out.items()}
+
+    @cached_property
+    def _leader_set(self) -> frozenset[int]:
+        return frozenset(self.leader_links)
+
     def neighbours(self, uav: int) -> tuple[int, ...]:
         """N_i, sorted."""
-        out = [j for i, j in self.edges if i == uav] + [i for i, j in self.edges if j == uav]
-        return tuple(sorted(out))
+        return self._neighbour_map.get(uav, ())
 
     def in_degree(self, uav: int) -> int:
         """N_i = sum_j a_ij."""
@@ -37,7 +50,7 @@ class Graph:
 
     def b(self, uav: int) -> float:
         """b_i: 1 if UAV i receives the tracked UAV's data."""
-        return 1.0 if uav in self.leader_links else 0.0
+        return 1.0 if uav in self._leader_set else 0.0
 
     def unreachable_from_leader(self) -> tuple[int, ...]:
         """Tracking UAVs with no path to a leader-linked UAV (their formation is undefined)."""

@@ -19,6 +19,7 @@ import numpy as np
 
 from .agent import TrackingAgent
 from .config import SwarmConfig
+from .controller import SolverShare
 from .plan import Plan
 from .scheme import LeaderEstimate
 
@@ -46,7 +47,8 @@ class LocalAgents:
     """The agents in this process: every one (jobs = 1), or this process's share."""
 
     def __init__(self, cfg: SwarmConfig, ids: Sequence[int] | None = None) -> None:
-        self.agents = {i: TrackingAgent(cfg, i) for i in (cfg.ids if ids is None else ids)}
+        share = SolverShare()     # this run's agents here build each shape of local problem once
+        self.agents = {i: TrackingAgent(cfg, i, share=share) for i in (cfg.ids if ids is None else ids)}
 
     def fly(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> dict[int, Plan]:
         return {i: fly(self.agents[i], tick, leader_states, g) for i, g in given.items()}
@@ -58,7 +60,7 @@ class LocalAgents:
 def _work(conn: Connection, cfg: SwarmConfig, ids: Sequence[int]) -> None:
     """A worker: its agents, then one (tick, leader states, {i: AgentTick}) -> {i: Plan} per message."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the simulator's: it stops its workers itself
-    agents = {i: TrackingAgent(cfg, i) for i in ids}
+    agents = LocalAgents(cfg, ids).agents
     conn.send('ready')
     while True:
         job = conn.recv()

@@ -21,7 +21,7 @@ import numpy as np
 from uav_dmpc_msgs.msg import AgentStatus
 
 from ..core.agent import TrackingAgent
-from ..core.controller import BUDGET_STATUS
+from ..core.controller import BUDGET_STATUS, SolverShare
 from ..core.errors import ConfigError
 from ..core.liveness import Liveness, silence_limit
 from ..core.mission import Command
@@ -32,6 +32,8 @@ from . import interface
 from .conversions import command_to_msg, msg_to_plan, plan_to_msg, stamp_ns, time_of
 from .swarm_node import RunCounts, SwarmNode, run_node
 
+# a process flies one run on one executor thread: its agents (a group's) build each shape of problem once
+_SHARE = SolverShare()
 RESPAWN_MATCHING = 5.0   # s a respawned agent waits for its peers to match it (~0.2 s here; more on a loaded host)
 
 
@@ -50,7 +52,7 @@ class AgentNode(SwarmNode):
         cfg = self.cfg
         if self.uav_id not in cfg.ids:
             raise ConfigError(cfg.source, 'uav_id', f'{self.uav_id} is not a tracking UAV of this configuration')
-        self.agent = TrackingAgent(cfg, self.uav_id)
+        self.agent = TrackingAgent(cfg, self.uav_id, share=_SHARE)
         nbrs = self.agent.neighbour_ids
         u = cfg.uav(self.uav_id)
         self.declare_facts({   # what this UAV flies, derived from the swarm parameters

@@ -1,0 +1,149 @@
+"""Where an agent-tick of the simulator goes, beside its solve (issue 20, item 1).
+
+One in-process run (``Simulator``, jobs 1) with every stage of a tick timed: the NLP solver's calls
+(the solve: SQP or IPOPT and their argument conversion), the other CasADi functions of a solve (the
+slack start of the soft problem, the slack report, eq. (10) after a fallback), the parameter vector,
+the Python around the solver in LocalMPC.solve, the scene (slots, obstacles along the horizon), the
+relay reference, the plan built (rollout, Plan), eq. (8) assumptions and the exchange (NeighbourBook),
+the metrics (SwarmEvaluator), the vehicles' step, the run record, and the simulator loop. Each stage's
+time is its own (exclusive of the stages it calls). The figures are per agent-tick, with the solve's
+beside them and their ratio to it.
+
+    python bench/sim_breakdown.py [--config config/paper.yaml] [--ticks 150] [--count M]
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+from uav_dmpc.core import agent, controller, fleet, metrics, neighbours, records, simulator  # noqa: E402
+from uav_dmpc.core.config import load_config  # noqa: E402
+
+SOLVE = 'solve: the NLP solver calls'
+TOTALS: dict[str, float] = defaultdict(float)
+_STACK: list[list[float]] = []      # per open stage: [its start, the time of the stages it called]
+
+
+def _enter() -> None:
+    _STACK.append([time.perf_counter(), 0.0])
+
+
+def _leave(label: str) -> None:
+    start, inner = _STACK.pop()
+    spent = time.perf_counter() - start
+    TOTALS[label] += spent - inner
+    if _STACK:
+        _STACK[-1][1] += spent
+
+
+def timed(label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        _enter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            _leave(label)
+    return wrapper
+
+
+class TimedFunction:
+    """A CasADi Function whose calls are one stage (``stats()`` passed through)."""
+
+    def __init__(self, fn: Any, label: str) -> None:
+        self.fn, self.label = fn, label
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        _enter()
+        try:
+            return self.fn(*args, **kwargs)
+        finally:
+            _leave(self.label)
+
+    def stats(self) -> Any:
+        return self.fn.stats()
+
+
+def instrument() -> None:
+    init = controller.LocalMPC.__init__
+
+    def timed_init(self: controller.LocalMPC, *args: Any, **kwargs: Any) -> None:
+        init(self, *args, **kwargs)
+        for name in ('_solver', '_rescue', '_budget_rescue'):
+            if getattr(self, name) is not None:
+                setattr(self, name, TimedFunction(getattr(self, name), SOLVE))
+        for name in ('_smooth_violation', '_violation', '_cost'):
+            setattr(self, name, TimedFunction(getattr(self, name), 'other CasADi functions (slacks, eq. 10)'))
+    controller.LocalMPC.__init__ = timed_init     # type: ignore[method-assign]
+    stages = (
+        (controller.LocalMPC, 'parameters', 'parameter vector'),
+        (controller.LocalMPC, '_slack_start', 'slack start (Python)'),
+        (controller.LocalMPC, '_sigma', 'slack start (Python)'),
+        (controller.LocalMPC, 'slack', 'slack report (Python)'),
+        (controller.LocalMPC, 'solve', 'LocalMPC.solve around the solver'),
+        (controller.LocalMPC, '_call', 'LocalMPC.solve around the solver'),
+        (controller.LocalMPC, '_run', 'LocalMPC.solve around the solver'),
+        (agent.TrackingAgent, 'surroundings', 'scene (slots, obstacles)'),
+        (agent.TrackingAgent, 'reference', 'relay reference'),
+        (agent.TrackingAgent, 'plan', 'plan built (rollout, Plan)'),
+        (agent.TrackingAgent, 'observe', 'agent: odometry, advance'),
+        (agent.TrackingAgent, 'advance', 'agent: odometry, advance'),
+        (agent.TrackingAgent, 'fly_with', 'agent: odometry, advance'),
+        (neighbours.NeighbourBook, 'assumed', 'eq. (8) assumptions, exchange'),
+        (neighbours.NeighbourBook, 'leader_estimate', 'eq. (8) assumptions, exchange'),
+        (simulator.Simulator, 'receive', 'eq. (8) assumptions, exchange'),
+        (simulator.Simulator, 'lose_neighbours', 'eq. (8) assumptions, exchange'),
+        (simulator.Simulator, 'take_back', 'eq. (8) assumptions, exchange'),
+        (metrics.SwarmEvaluator, 'evaluate', 'metrics'),
+        (records.RunRecord, 'add_plan', 'run record'),
+        (records.RunRecord, 'add_metrics', 'run record'),
+        (simulator.Simulator, '_fly', 'simulator loop, leader, rest'),
+    )
+    for cls, name, label in stages:
+        setattr(cls, name, timed(label, getattr(cls, name)))
+    vehicles = fleet.fleet
+
+    def timed_fleet(*args: Any, **kwargs: Any) -> Any:
+        f = vehicles(*args, **kwargs)
+        f.step = timed('vehicles', f.step)
+        f.odometry = timed('vehicles', f.odometry)
+        return f
+    simulator.fleet = timed_fleet     # type: ignore[assignment]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--config', default=str(REPO / 'config' / 'paper.yaml'))
+    ap.add_argument('--ticks', type=int, default=150)
+    ns = ap.parse_args()
+    cfg = load_config(ns.config).with_overrides(ticks=ns.ticks)
+    # the same run untimed first: the figures' total beside the instrumented one (the timers' own cost)
+    sim = simulator.Simulator(cfg)
+    sim.run()
+    plain = sim.wall_time or 0.0
+    instrument()
+    sim = simulator.Simulator(cfg)
+    sim.run()
+    timed_total = sim.wall_time or 0.0
+    agent_ticks = len(cfg.ids) * (ns.ticks + 1)
+    solve = TOTALS[SOLVE]
+    print(f'{Path(ns.config).name}: {len(cfg.ids)} UAVs, ticks 0..{ns.ticks}, {agent_ticks} agent-ticks; '
+          f'run {plain:.2f} s untimed, {timed_total:.2f} s timed')
+    print('| stage | us per agent-tick | x the solve |')
+    print('|---|---|---|')
+    for label, spent in sorted(TOTALS.items(), key=lambda kv: -kv[1]):
+        print(f'| {label} | {spent / agent_ticks * 1e6:.1f} | {spent / solve:.2f} |')
+    rest = plain - solve * plain / timed_total
+    print(f'| **everything but the solve** (untimed run, the solve scaled to it) | '
+          f'{rest / agent_ticks * 1e6:.1f} | **{rest / (solve * plain / timed_total):.2f}** |')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,5 +1,6 @@
 """Eqs. (1), (6), (8): the double integrator and the assumed trajectory."""
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -46,3 +47,16 @@ def test_zero_input_prediction_flies_straight():
     z = zero_input_prediction([0, 0, 2, 3, 0, 0], 5, 0.2)
     np.testing.assert_allclose(z[:, 0], [0, 0.6, 1.2, 1.8, 2.4, 3.0], atol=1e-12)
     np.testing.assert_allclose(z[:, 3], 3.0)
+
+
+@pytest.mark.parametrize('age', [1, 7, 64, 500])
+def test_a_state_flown_on_from_an_old_tick_is_the_rollouts_rows_bit_for_bit(age):
+    """zero_input_prediction(start=age): a relay's estimate of a UAV hundreds of hops away (core.scheme) is
+    rows age.. of the full rollout, to the last bit, without building that rollout's (age + Np)-step matrices."""
+    rng = np.random.default_rng(age)
+    for dt in (0.2, 0.05):
+        for scale in (1e-3, 1.0, 1e4):
+            x0 = rng.normal(size=6) * scale
+            full = rollout(x0, np.zeros((age + 5, 3)), dt)[age:]
+            part = zero_input_prediction(x0, 5, dt, start=age)
+            assert np.array_equal(full, part) and np.array_equal(np.signbit(full), np.signbit(part))

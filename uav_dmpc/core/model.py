@@ -56,9 +56,27 @@ def rollout(x0: ArrayLike, inputs: ArrayLike, dt: float) -> np.ndarray:
     return states
 
 
-def zero_input_prediction(x0: ArrayLike, horizon: int, dt: float) -> np.ndarray:
-    """x(0..Np) with u = 0: a neighbour's assumed trajectory at k = 0 (no plan yet)."""
-    return rollout(x0, np.zeros((horizon, INPUT_DIM)), dt)
+def zero_input_prediction(x0: ArrayLike, horizon: int, dt: float, start: int = 0) -> np.ndarray:
+    """x(start..start + Np) with u = 0: a neighbour's assumed trajectory at k = 0 (no plan yet), or (``start``
+    > 0) a relayed leader state flown on from its tick (core.scheme), as rows start.. of the rollout."""
+    if start == 0:
+        return rollout(x0, np.zeros((horizon, INPUT_DIM)), dt)
+    # rows start..start + Np of Phi x0 (the inputs' term is 0): only those A^l, not the whole (start + Np)-step
+    # Phi and Gamma, whose size grows with the square of a relay's age (hundreds of ticks on a 1000-UAV chain)
+    phi = np.vstack(_powers(float(dt), start + horizon)[start:])
+    return (phi @ np.asarray(x0, dtype=float) + np.zeros(len(phi))).reshape(-1, STATE_DIM)
+
+
+_POWERS: dict[float, list[np.ndarray]] = {}   # per dt: A^0, A^1, ... as prediction_matrices builds them
+
+
+def _powers(dt: float, n: int) -> list[np.ndarray]:
+    """A^0..A^n of eq. (6), each the product prediction_matrices forms (A A^(l-1)), so its rows are Phi's."""
+    powers = _POWERS.setdefault(dt, [np.eye(STATE_DIM)])
+    a, _ = system_matrices(dt)
+    while len(powers) <= n:
+        powers.append(a @ powers[-1])
+    return powers[:n + 1]
 
 
 def assumed_trajectory(states: ArrayLike, dt: float, shifts: int = 1) -> np.ndarray:

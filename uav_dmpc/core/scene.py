@@ -182,6 +182,11 @@ def turn_limit(offsets: Sequence[np.ndarray], speed: float, band: tuple[float, f
     return limit
 
 
+# The turns computed lately, by UAV 0's horizon: a pure function's results, read-only arrays
+_TURNS: dict[tuple[float, float, bytes], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+_TURNS_KEPT = 16
+
+
 class Scene:
     """The offsets and obstacles in force, and the commands that change them at their ticks."""
 
@@ -257,13 +262,7 @@ class Scene:
         n = len(states)
         if self.frame == 'world':
             return {i: np.tile(np.concatenate([self.offsets[i], np.zeros(3)]), (n, 1)) for i in ids}
-        psi = self.headings(states)
-        c, s = np.cos(psi), np.sin(psi)
-        v = states[:, 3:5]
-        acc = np.diff(v, axis=0) / self.dt if n > 1 else np.zeros((1, 2))
-        acc = np.vstack([acc, acc[-1:]]) if n > 1 else acc
-        speed2 = (v ** 2).sum(axis=1)
-        omega = np.where(speed2 > 1e-12, (v[:, 0] * acc[:, 1] - v[:, 1] * acc[:, 0]) / np.maximum(speed2, 1e-12), 0.0)
+        c, s, omega = self._turn(states)
         ids = list(ids)
         p = np.array([self.offsets[i] for i in ids]).reshape(-1, 3)    # every UAV at once: one array op each
         out = np.zeros((len(ids), n, 6))
@@ -273,6 +272,27 @@ class Scene:
         out[:, :, 3] = -omega * y
         out[:, :, 4] = omega * x
         return dict(zip(ids, out, strict=True))
+
+    def _turn(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """cos psi, sin psi and the turn rate omega along UAV 0's horizon (a heading frame)."""
+        key = (self.heading, self.dt, states.tobytes())
+        known = _TURNS.get(key)
+        if known is not None:      # every agent of a tick turns by the same leader horizon (the paper's scheme)
+            return known
+        n = len(states)
+        psi = self.headings(states)
+        v = states[:, 3:5]
+        acc = np.diff(v, axis=0) / self.dt if n > 1 else np.zeros((1, 2))
+        acc = np.vstack([acc, acc[-1:]]) if n > 1 else acc
+        speed2 = (v ** 2).sum(axis=1)
+        omega = np.where(speed2 > 1e-12, (v[:, 0] * acc[:, 1] - v[:, 1] * acc[:, 0]) / np.maximum(speed2, 1e-12), 0.0)
+        if len(_TURNS) >= _TURNS_KEPT:
+            _TURNS.clear()
+        turn = (np.cos(psi), np.sin(psi), omega)
+        for a in turn:
+            a.flags.writeable = False
+        _TURNS[key] = turn
+        return turn
 
     def settle(self, leader_state: np.ndarray) -> None:
         """After a tick: remember UAV 0's heading, to hold while it hovers."""

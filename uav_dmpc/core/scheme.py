@@ -68,4 +68,4 @@ class LeaderEstimate:
         """x^_r(0..Np|tick): the estimate flown on with u = 0 (eq. 1) from its tick to tick + l."""
         assert self.state is not None, 'prediction() of an unknown estimate'
         age = max(tick - self.tick, 0)
-        return zero_input_prediction(self.state, age + horizon, dt)[age:]
+        return zero_input_prediction(self.state, horizon, dt, start=age)

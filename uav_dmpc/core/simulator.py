@@ -134,6 +134,8 @@ class Simulator:
                 given[i] = AgentTick(self.vehicles.odometry(i), nbrs, {j: book.assumed(j, k)[0] for j in nbrs},
                                      [book.leader_estimate(j, k) for j in nbrs])
             plans.update(self.crew.fly(k, leader_plan.states, given))   # each agent flies its own x*(1|k) too
+            for i in flying:                               # as the agent node, once it has solved tick k
+                self.books[i].forget_before(k)
             for i in flying:                               # step (1) of the next tick: exchange plans
                 for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
                     if j in plans:

@@ -73,18 +73,25 @@ def _work(conn: Connection, cfg: SwarmConfig, ids: Sequence[int]) -> None:
             conn.send(RuntimeError(f'worker of UAVs {list(ids)}, tick {tick}: {type(exc).__name__}: {exc}'))
 
 
-class WorkerAgents:
-    """The agents spread over ``jobs`` processes, UAV i to process i mod jobs.
+HERE_SHARE = 0.8   # of an even share of the agents, solved by the simulator's process (bench/sim_jobs.py)
 
-    This process is one of them (it solves its share while the jobs - 1 workers solve theirs).
+
+class WorkerAgents:
+    """The agents spread over ``jobs`` processes: this one (a smaller share) and jobs - 1 workers.
+
+    This process solves its share while the workers solve theirs.
     """
 
     def __init__(self, cfg: SwarmConfig, jobs: int) -> None:
         context = mp.get_context('spawn')     # a clean interpreter: no solver or lock of this one inherited
         ids = list(cfg.ids)
-        shares = [ids[w::jobs] for w in range(min(jobs, len(ids)))]
-        self.here = LocalAgents(cfg, shares[0])
-        self.shares = shares[1:]
+        jobs = min(jobs, len(ids))
+        # this process also does the simulator's own work of each tick (eq. 8, the metrics, the vehicles):
+        # it solves a smaller share, so that it and the workers finish their ticks together
+        here = max(1, round(len(ids) * HERE_SHARE / jobs))
+        rest = ids[here:]
+        self.here = LocalAgents(cfg, ids[:here])
+        self.shares = [share for share in (rest[w::jobs - 1] for w in range(jobs - 1)) if share]
         self.owner = {i: w for w, share in enumerate(self.shares) for i in share}
         self.conns: list[Connection] = []
         self.procs: list[BaseProcess] = []

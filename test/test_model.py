@@ -51,8 +51,10 @@ def test_zero_input_prediction_flies_straight():
 
 @pytest.mark.parametrize('age', [1, 7, 64, 500])
 def test_a_state_flown_on_from_an_old_tick_is_the_rollouts_rows_bit_for_bit(age):
-    """zero_input_prediction(start=age): a relay's estimate of a UAV hundreds of hops away (core.scheme) is
-    rows age.. of the full rollout, to the last bit, without building that rollout's (age + Np)-step matrices."""
+    """A relay's estimate of a UAV hundreds of hops away (core.scheme) is the rollout's rows, to the last bit.
+
+    zero_input_prediction(start=age) builds none of that rollout's (age + Np)-step matrices.
+    """
     rng = np.random.default_rng(age)
     for dt in (0.2, 0.05):
         for scale in (1e-3, 1.0, 1e4):

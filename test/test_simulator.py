@@ -214,3 +214,26 @@ def test_agents_sharing_their_solvers_fly_as_agents_with_solvers_of_their_own(re
         for k, plans in first.plans.items():
             assert all((p.states == run.plans[k][i].states).all() and p.iterations == run.plans[k][i].iterations
                        for i, p in plans.items()), k
+
+
+KILLED_WORKER = '''
+import os, signal, sys
+from uav_dmpc.core.config import load_config
+from uav_dmpc.core.simulator import Simulator
+if __name__ == '__main__':
+    sim = Simulator(load_config(sys.argv[1]).with_overrides(ticks=20), jobs=2)
+    os.kill(sim.crew.procs[0].pid, signal.SIGKILL)
+    try:
+        sim.run()
+    except Exception as exc:
+        print(type(exc).__name__, exc)
+'''
+
+
+def test_a_simulator_worker_killed_is_an_error_not_a_hang(repo, tmp_path):
+    """With --jobs, the simulator's own copy of a worker's pipe end once kept a dead worker's pipe open forever."""
+    script = tmp_path / 'killed.py'
+    script.write_text(KILLED_WORKER)
+    proc = subprocess.run([sys.executable, str(script), str(repo / 'config' / 'paper.yaml')], capture_output=True,
+                          text=True, timeout=120, cwd=repo)
+    assert 'RunFailed a simulator worker process ended unexpectedly (exit code -9)' in proc.stdout, proc.stderr

@@ -57,8 +57,11 @@ def rollout(x0: ArrayLike, inputs: ArrayLike, dt: float) -> np.ndarray:
 
 
 def zero_input_prediction(x0: ArrayLike, horizon: int, dt: float, start: int = 0) -> np.ndarray:
-    """x(start..start + Np) with u = 0: a neighbour's assumed trajectory at k = 0 (no plan yet), or (``start``
-    > 0) a relayed leader state flown on from its tick (core.scheme), as rows start.. of the rollout."""
+    """x(start..start + Np) with u = 0: rows start.. of the rollout.
+
+    A neighbour's assumed trajectory at k = 0 (no plan yet), or (``start`` > 0) a relayed leader state
+    flown on from its tick (core.scheme).
+    """
     if start == 0:
         return rollout(x0, np.zeros((horizon, INPUT_DIM)), dt)
     # rows start..start + Np of Phi x0 (the inputs' term is 0): only those A^l, not the whole (start + Np)-step

@@ -274,7 +274,7 @@ class Scene:
         return dict(zip(ids, out, strict=True))
 
     def _turn(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """cos psi, sin psi and the turn rate omega along UAV 0's horizon (a heading frame)."""
+        """The cosine and sine of psi and the turn rate omega along UAV 0's horizon (a heading frame)."""
         key = (self.heading, self.dt, states.tobytes())
         known = _TURNS.get(key)
         if known is not None:      # every agent of a tick turns by the same leader horizon (the paper's scheme)

@@ -54,6 +54,17 @@ def death_problem(cfg: SwarmConfig, uav: int, tick: int) -> str | None:
     return None
 
 
+@dataclass(frozen=True)
+class _Scoring:
+    """A tick flown, not yet scored: its plans and the true states the metrics take."""
+
+    tick: int
+    plans: dict[int, Plan]
+    leader: Plan
+    scored: dict[int, np.ndarray]     # the true states of the UAVs the metrics count (not lost)
+    truth: dict[int, np.ndarray]      # every vehicle's, for the record
+
+
 class Simulator:
     def __init__(self, cfg: SwarmConfig, deaths: Mapping[int, int] | None = None, drop_rate: float = 0.0,
                  drop_seed: int = 0, jobs: int = 1) -> None:
@@ -119,41 +130,56 @@ class Simulator:
         return result
 
     def _fly(self, ticks: int, result: SimResult, on_tick: TickCallback | None) -> None:
-        for k in range(ticks + 1):
-            leader_plan = self.leader.plan(k)
-            plans = {0: leader_plan}
-            truth = {i: x.copy() for i, x in self.vehicles.state.items()}
-            self.announce_deaths(k)
-            flying = [i for i in self.ids if self.deaths.get(i, ticks + 1) > k]
-            given = {}
-            for i in flying:                               # Algorithm 1, step (2): all solve
-                book = self.books[i]
-                self.lose_neighbours(i, k)
-                self.take_back(i, k)
-                nbrs = self.flying_with[i]
-                given[i] = AgentTick(self.vehicles.odometry(i), nbrs, {j: book.assumed(j, k)[0] for j in nbrs},
-                                     [book.leader_estimate(j, k) for j in nbrs])
-            plans.update(self.crew.fly(k, leader_plan.states, given))   # each agent flies its own x*(1|k) too
-            for i in flying:                               # as the agent node, once it has solved tick k
-                self.books[i].forget_before(k)
-            for i in flying:                               # step (1) of the next tick: exchange plans
-                for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
-                    if j in plans:
-                        self.receive(i, plans[j])
-            self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
-            value = self.evaluator.evaluate(leader_plan.state, {i: truth[i] for i in self.scored.alive()}, k,
-                                            leader_plan.states)
-            for i, p in plans.items():
-                result.record.add_plan(p, truth.get(i))
-            result.record.add_metrics(k, value)
-            result.plans[k] = plans
-            result.metrics[k] = value
-            if on_tick:
-                on_tick(k, plans, value)
-            # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
-            self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in self.ids},
-                               {i: plans[i].state if i in plans else None for i in self.ids})
-            self.leader.advance()
+        # tick k's metrics and record are taken while the agents solve tick k + 1 (in the workers, with
+        # --jobs): nothing of the next tick depends on them, and the workers would wait for them otherwise
+        scoring: _Scoring | None = None
+        try:
+            for k in range(ticks + 1):
+                leader_plan = self.leader.plan(k)
+                plans = {0: leader_plan}
+                truth = {i: x.copy() for i, x in self.vehicles.state.items()}
+                self.announce_deaths(k)
+                flying = [i for i in self.ids if self.deaths.get(i, ticks + 1) > k]
+                given = {}
+                for i in flying:                               # Algorithm 1, step (2): all solve
+                    book = self.books[i]
+                    self.lose_neighbours(i, k)
+                    self.take_back(i, k)
+                    nbrs = self.flying_with[i]
+                    given[i] = AgentTick(self.vehicles.odometry(i), nbrs, {j: book.assumed(j, k)[0] for j in nbrs},
+                                         [book.leader_estimate(j, k) for j in nbrs])
+                self.crew.send(k, leader_plan.states, given)
+                if scoring is not None:
+                    self._score(scoring, result, on_tick)
+                    scoring = None
+                plans.update(self.crew.collect())   # each agent flies its own x*(1|k) too
+                for i in flying:                               # as the agent node, once it has solved tick k
+                    self.books[i].forget_before(k)
+                for i in flying:                               # step (1) of the next tick: exchange plans
+                    for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
+                        if j in plans:
+                            self.receive(i, plans[j])
+                self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
+                scoring = _Scoring(k, plans, leader_plan, {i: truth[i] for i in self.scored.alive()}, truth)
+                # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
+                self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in self.ids},
+                                   {i: plans[i].state if i in plans else None for i in self.ids})
+                self.leader.advance()
+        finally:        # the last tick, or the one flown when a stop came: in the record all the same
+            if scoring is not None:
+                self._score(scoring, result, on_tick)
+
+    def _score(self, scoring: _Scoring, result: SimResult, on_tick: TickCallback | None) -> None:
+        """A tick's metrics, its rows in the record, and the on_tick callback."""
+        k, plans = scoring.tick, scoring.plans
+        value = self.evaluator.evaluate(scoring.leader.state, scoring.scored, k, scoring.leader.states)
+        for i, p in plans.items():
+            result.record.add_plan(p, scoring.truth.get(i))
+        result.record.add_metrics(k, value)
+        result.plans[k] = plans
+        result.metrics[k] = value
+        if on_tick:
+            on_tick(k, plans, value)
 
     def announce_deaths(self, k: int) -> None:
         """The processes that die at tick k: every node hears of it (bringup's /swarm/exits)."""

@@ -20,6 +20,7 @@ import numpy as np
 from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import SolverShare
+from .errors import RunFailed
 from .plan import Plan
 from .scheme import LeaderEstimate
 
@@ -49,9 +50,22 @@ class LocalAgents:
     def __init__(self, cfg: SwarmConfig, ids: Sequence[int] | None = None) -> None:
         share = SolverShare()     # this run's agents here build each shape of local problem once
         self.agents = {i: TrackingAgent(cfg, i, share=share) for i in (cfg.ids if ids is None else ids)}
+        self._job: tuple[int, np.ndarray, Mapping[int, AgentTick]] | None = None
+
+    def send(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> None:
+        """Tick k's job: flown by ``collect``, here (in a worker process, the workers start on theirs now)."""
+        self._job = (tick, leader_states, given)
+
+    def collect(self) -> dict[int, Plan]:
+        """The plans of the job sent, in its order."""
+        assert self._job is not None, 'collect() before send()'
+        tick, leader_states, given = self._job
+        self._job = None
+        return {i: fly(self.agents[i], tick, leader_states, g) for i, g in given.items()}
 
     def fly(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> dict[int, Plan]:
-        return {i: fly(self.agents[i], tick, leader_states, g) for i, g in given.items()}
+        self.send(tick, leader_states, given)
+        return self.collect()
 
     def close(self) -> None:
         """Nothing to stop."""
@@ -73,25 +87,27 @@ def _work(conn: Connection, cfg: SwarmConfig, ids: Sequence[int]) -> None:
             conn.send(RuntimeError(f'worker of UAVs {list(ids)}, tick {tick}: {type(exc).__name__}: {exc}'))
 
 
-HERE_SHARE = 0.8   # of an even share of the agents, solved by the simulator's process (bench/sim_jobs.py)
+_LOOK = 1.0        # s between looks at a worker that has not answered yet: is it still alive?
+
+
+def _ended(proc: BaseProcess) -> RunFailed:
+    proc.join(timeout=_LOOK)
+    return RunFailed(f'a simulator worker process ended unexpectedly (exit code {proc.exitcode})')
 
 
 class WorkerAgents:
-    """The agents spread over ``jobs`` processes: this one (a smaller share) and jobs - 1 workers.
+    """The agents spread over ``jobs`` processes, UAV i to process i mod jobs.
 
-    This process solves its share while the workers solve theirs.
+    This process is one of them (it solves its share while the jobs - 1 workers solve theirs, and
+    the simulator scores the tick before while they do: Simulator._fly).
     """
 
     def __init__(self, cfg: SwarmConfig, jobs: int) -> None:
         context = mp.get_context('spawn')     # a clean interpreter: no solver or lock of this one inherited
         ids = list(cfg.ids)
-        jobs = min(jobs, len(ids))
-        # this process also does the simulator's own work of each tick (eq. 8, the metrics, the vehicles):
-        # it solves a smaller share, so that it and the workers finish their ticks together
-        here = max(1, round(len(ids) * HERE_SHARE / jobs))
-        rest = ids[here:]
-        self.here = LocalAgents(cfg, ids[:here])
-        self.shares = [share for share in (rest[w::jobs - 1] for w in range(jobs - 1)) if share]
+        shares = [ids[w::jobs] for w in range(min(jobs, len(ids)))]
+        self.here = LocalAgents(cfg, shares[0])
+        self.shares = shares[1:]
         self.owner = {i: w for w, share in enumerate(self.shares) for i in share}
         self.conns: list[Connection] = []
         self.procs: list[BaseProcess] = []
@@ -99,33 +115,50 @@ class WorkerAgents:
             mine, theirs = context.Pipe()
             proc = context.Process(target=_work, args=(theirs, cfg, share), daemon=True)
             proc.start()
+            theirs.close()     # the worker's end is the worker's alone: its exit then ends the pipe here
             self.conns.append(mine)
             self.procs.append(proc)
-        for conn in self.conns:
-            self._take(conn)
+        for conn, worker in zip(self.conns, self.procs, strict=True):
+            self._take(conn, worker)
 
-    def _take(self, conn: Connection) -> object:
+    def _take(self, conn: Connection, proc: BaseProcess) -> object:
         try:
+            while not conn.poll(_LOOK):
+                if not proc.is_alive():
+                    raise EOFError
             got = conn.recv()
-        except EOFError:
-            raise RuntimeError('a simulator worker process ended unexpectedly') from None
+        except (EOFError, OSError):
+            raise _ended(proc) from None
         if isinstance(got, Exception):
             raise got
         return got
 
-    def fly(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> dict[int, Plan]:
+    def send(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> None:
+        """Tick k's job: the workers start on their shares now; this process's share is flown by ``collect``."""
         parts: list[dict[int, AgentTick]] = [{} for _ in self.shares]
         for i, g in given.items():
             if i in self.owner:
                 parts[self.owner[i]][i] = g
-        for conn, part in zip(self.conns, parts, strict=True):
-            conn.send((tick, leader_states, part))
-        plans = self.here.fly(tick, leader_states, {i: g for i, g in given.items() if i in self.here.agents})
-        for conn in self.conns:
-            got = self._take(conn)
+        for conn, proc, part in zip(self.conns, self.procs, parts, strict=True):
+            try:
+                conn.send((tick, leader_states, part))
+            except OSError:         # its end gone: BrokenPipeError, ConnectionResetError
+                raise _ended(proc) from None
+        self.here.send(tick, leader_states, {i: g for i, g in given.items() if i in self.here.agents})
+        self._order = list(given)
+
+    def collect(self) -> dict[int, Plan]:
+        """The plans of the job sent, in its order, as one process answers."""
+        plans = self.here.collect()
+        for conn, proc in zip(self.conns, self.procs, strict=True):
+            got = self._take(conn, proc)
             assert isinstance(got, dict)
             plans.update(got)
-        return {i: plans[i] for i in given}      # in the order the simulator asked, as one process answers
+        return {i: plans[i] for i in self._order}
+
+    def fly(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> dict[int, Plan]:
+        self.send(tick, leader_states, given)
+        return self.collect()
 
     def close(self) -> None:
         for conn, proc in zip(self.conns, self.procs, strict=True):

@@ -88,6 +88,7 @@ class Supervisor:
         self.last_plans: dict[str, Any] = {}  # agent -> its last published plan (what a respawn goes on from)
         self.node: Any = None
         self.exits: Any = None                # /swarm/exits: which agents' processes ended
+        self.taken = 0     # messages taken by this node's callbacks: an empty turn of the executor takes none
         self.others: dict[tuple[int, str], Any] = {}   # (run id, node) -> the latest status of another run's node
         self.claim: Any = None                # bringup's own /swarm/status publisher
         self.started_ns = time.time_ns()
@@ -140,7 +141,12 @@ class Supervisor:
         msg.header.stamp = time_of(self.started_ns)
         self.claim.publish(msg)
 
+    def on_metrics(self, msg: Any) -> None:
+        self.taken += 1
+        self.progress.show(msg)
+
     def on_status(self, msg: Any) -> None:
+        self.taken += 1
         from uav_dmpc_msgs.msg import AgentStatus
         if msg.run_id != self.plan.run_id:
             # another run's node (a live run, a bringup starting beside this one, a replayed bag's status)
@@ -159,6 +165,7 @@ class Supervisor:
             self.timing.leader = msg.message
 
     def on_plan(self, name: str, msg: Any) -> None:
+        self.taken += 1
         if msg.run_id == self.plan.run_id and msg.tick >= getattr(self.last_plans.get(name), 'tick', -1):
             self.last_plans[name] = msg
 
@@ -332,7 +339,7 @@ class Supervisor:
         # RUNNING once in a clean clone (tick 0 unseen); the writers keep 20, the reader may keep more
         node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,
                                  interface.STATUS.reader_profile(STATUS_READER_DEPTH))
-        node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.progress.show,
+        node.create_subscription(interface.METRICS.msg_class, interface.METRICS.name, self.on_metrics,
                                  interface.METRICS.profile())
         self.exits = node.create_publisher(interface.EXITS.msg_class, interface.EXITS.name, interface.EXITS.profile())
         self.claim = node.create_publisher(interface.STATUS.msg_class, interface.STATUS.name,
@@ -354,7 +361,10 @@ class Supervisor:
             while code is None:
                 rclpy.spin_once(node, timeout_sec=0.05)
                 for _ in range(DRAIN_PER_LOOK):   # the callbacks already queued, before the next look
+                    taken = self.taken
                     rclpy.spin_once(node, timeout_sec=0.0)
+                    if self.taken == taken:   # none was queued: 50 empty turns a look cost a fifth of a core
+                        break
                 code = self.check()
         finally:
             self.timing.end = time.monotonic()

@@ -27,9 +27,6 @@ from .conversions import command_to_swarm_msg, config_to_msg, msg_to_formation, 
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
 
-WATCH_PERIOD = 0.05   # s between looks at the agents (lost ones) and, at --rate max, the start and the end
-MIN_WAIT = 1e-4       # s: a tick already due is published on the next turn of the executor
-
 
 class LeaderNode(SwarmNode):
     FLIES_A_VEHICLE = True
@@ -73,8 +70,7 @@ class LeaderNode(SwarmNode):
         # the configuration of the run, latched, so a bag holds what was flown
         self.config_pub = self.publisher(interface.CONFIG)
         self.config_pub.publish(config_to_msg(cfg))
-        self.timer = self.create_timer(WATCH_PERIOD, self.on_timer)
-        self.tick_timer: Any = None   # real time: fires once, at the next tick's time (arm_tick)
+        self.timer = self.create_timer(0.002 if self.rate == 'realtime' else 0.05, self.on_timer)
         self.started_at = time.monotonic()
 
     def on_path(self, msg: Any) -> None:
@@ -189,30 +185,10 @@ class LeaderNode(SwarmNode):
                 self.get_logger().info(f'all {len(self.expected_nodes)} nodes ready after '
                                        f'{time.monotonic() - self.started_at:.2f} s: tick 0')
                 self.maybe_publish()
-                self.arm_tick()
             return
         self.watch_agents()
         self.maybe_publish()
         self.maybe_finish()
-
-    def arm_tick(self) -> None:
-        """Real time: a timer that fires once, at the next tick's time on the node's clock.
-
-        Polling for it every 2 ms cost a 100-UAV leader a quarter of a core (each poll also watched
-        every agent); the tick is now published when due, and the agents watched at WATCH_PERIOD.
-        """
-        if self.tick_timer is not None:
-            self.destroy_timer(self.tick_timer)
-            self.tick_timer = None
-        if self.rate != 'realtime' or self.clock is None or self.next_tick > self.cfg.ticks:
-            return
-        wait = (self.clock.stamp_ns(self.next_tick) - self.now_ns()) / 1e9
-        self.tick_timer = self.create_timer(max(wait, MIN_WAIT), self.on_tick_time)
-
-    def on_tick_time(self) -> None:
-        self.maybe_publish()
-        self.maybe_finish()
-        self.arm_tick()
 
     def maybe_publish(self) -> None:
         k = self.next_tick

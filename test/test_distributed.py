@@ -66,10 +66,6 @@ def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(re
     assert code == 2 and stderr.strip().splitlines()[-1] == (
         f'python -m uav_dmpc.bringup: error: another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace /; '
         'start this one with --namespace NAME or --domain-id N')
-    # b's processes started while it looked (their imports overlap the look) and were stopped at the gate,
-    # before any joined DDS: not one logged a line
-    logs = list((tmp_path / 'b' / 'logs').glob('*.log'))
-    assert logs and all(log.read_text() == '' for log in logs), {log.name: log.read_text()[-300:] for log in logs}
     code, stdout, stderr = bringup(repo, tmp_path / 'c', domain, '--rate', 'max', '--ticks', '60',
                                    '--namespace', 'second')
     assert code == 0, stderr
@@ -81,23 +77,6 @@ def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(re
     topics = {t for t, _, _, _ in read_bag(tmp_path / 'c-bag')}
     assert '/second/uav3/predicted_trajectory' in topics and '/second/swarm/config' in topics
     assert not [t for t in topics if not t.startswith('/second/')]
-
-
-def test_a_gated_node_waits_at_its_gate_and_ends_quietly_without_a_go(repo, domain_factory):
-    """ros.environment.START_GATE: a node bringup started before its look imports, then waits for a line."""
-    from uav_dmpc.ros.environment import START_GATE
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_factory()), **{START_GATE: '1'})
-    proc = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.ros.world_node', '--ros-args', '-p',
-                             f'config:={repo / "config" / "paper.yaml"}'], env=env, stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=repo)
-    try:
-        with pytest.raises(subprocess.TimeoutExpired):
-            proc.wait(timeout=3.0)          # at its gate: neither run nor ended
-        out, _ = proc.communicate(timeout=30)   # its stdin closed without a line: bringup gone or refused
-    finally:
-        proc.kill()
-        proc.wait(timeout=30)
-    assert proc.returncode == 0 and out == b'', out
 
 
 def test_two_bringups_started_at_once_on_one_domain_one_flies_the_other_refuses(repo, tmp_path, sim60,

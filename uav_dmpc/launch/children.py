@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from ..ros.environment import START_GATE
 from .folder import RunFolder
 from .plan import AGENT_MODULE, GROUP_MODULE, RunPlan
 
@@ -41,12 +40,8 @@ class Child:
 
     def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
                  log_dir: Path, namespace: str = '/', log_name: str = '',
-                 group: tuple[tuple[int, ...], Path] | None = None, gated: bool = False) -> None:
-        """One process of the run.
-
-        ``group``: an agent group's UAVs and its params file of per-node sections (ros.agent_group);
-        ``gated``: the process imports, then waits for ``go()`` before it joins DDS (ros.environment.START_GATE).
-        """
+                 group: tuple[tuple[int, ...], Path] | None = None) -> None:
+        """``group``: an agent group's UAVs and its params file of per-node sections (ros.agent_group)."""
         self.name = name
         self.module = module
         self.nodes = (name,) if group is None else tuple(f'uav{i}' for i in group[0])   # its ROS nodes
@@ -60,23 +55,10 @@ class Child:
         for key, value in params.items():
             cmd += ['-p', f'{key}:={value}']
         self.log: IO[bytes] = open(self.log_path, 'wb')
-        if gated:
-            env = {**env, START_GATE: '1'}
         self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.PIPE if gated else subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
         self.state = ChildState.RUNNING
         self._reported = False
-
-    def go(self) -> None:
-        """Let a gated process join DDS (nothing to do for one that was not gated, or has ended)."""
-        if self.proc.stdin is None:
-            return
-        try:
-            self.proc.stdin.write(b'go\n')
-            self.proc.stdin.close()
-        except OSError:     # it ended meanwhile: its exit is seen like any other
-            pass
-        self.proc.stdin = None
 
     @property
     def flies_agents(self) -> bool:
@@ -130,8 +112,7 @@ class Children:
         self.all: list[Child] = []
         self.params_file: Path | None = None
 
-    def start(self, gated: bool = False) -> None:
-        """Start every process of this host; ``gated``: each waits for ``go()`` before it joins DDS."""
+    def start(self) -> None:
         plan, folder = self.plan, self.folder
         params_file = self.params_file = folder.write_config(plan)
         common = plan.common_parameters()
@@ -139,7 +120,7 @@ class Children:
         def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
             if plan.runs(name):
                 self.all.append(Child(name, module, params_file, {**common, **extra}, plan.env, folder.log_dir,
-                                      plan.namespace, gated=gated))
+                                      plan.namespace))
 
         if folder.bag is not None:
             spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(folder.bag.resolve())})
@@ -153,14 +134,9 @@ class Children:
             else:
                 group = (uavs, folder.write_group_parameters(plan, uavs))
                 self.all.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, plan.env,
-                                      folder.log_dir, plan.namespace, group=group, gated=gated))
+                                      folder.log_dir, plan.namespace, group=group))
         expected = [n for n in plan.nodes if n != 'leader' and not n.startswith('uav')]
         spawn('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
-
-    def go(self) -> None:
-        """The gated processes join DDS (Children.start(gated=True))."""
-        for child in self.all:
-            child.go()
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:
         """Start agent ``dead`` again from its last published plan (its injected crash is not repeated)."""

@@ -353,11 +353,9 @@ class Supervisor:
                                          topic.profile())
         code = None
         try:
-            # the processes import while bringup looks for another live run; they join DDS once it found none
-            self.children.start(gated=True)
             if self.plan.only is None:   # with --only the other hosts' nodes of this run are expected there
                 self.refuse_beside_another_run(node)
-            self.children.go()
+            self.children.start()
             while code is None:
                 rclpy.spin_once(node, timeout_sec=0.05)
                 for _ in range(DRAIN_PER_LOOK):   # the callbacks already queued, before the next look

@@ -29,8 +29,6 @@ def dds_environment(env: Mapping[str, str] | None = None, domain_id: int | None 
 
 
 SUPERVISOR_PID = 'UAV_DMPC_SUPERVISOR_PID'   # set by bringup for the processes it starts
-# set by bringup: the process imports, then waits for a line on stdin before it joins DDS (launch.children)
-START_GATE = 'UAV_DMPC_START_GATE'
 _PR_SET_PDEATHSIG = 1
 
 
@@ -47,17 +45,6 @@ def exit_with_supervisor() -> None:
     libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
     if os.getppid() != int(parent):   # the supervisor died before the request was made
         os.kill(os.getpid(), signal.SIGTERM)
-
-
-def pass_start_gate() -> bool:
-    """Wait for bringup's go (a line on stdin) where it gated this process; False: it said none (it refused).
-
-    bringup starts its processes before it has looked for another live run: their imports (most of a
-    node's start) overlap its look, and none joins DDS until it is done (none disturbs a live run).
-    """
-    if not os.environ.get(START_GATE):
-        return True
-    return bool(sys.stdin.readline())
 
 
 def apply_dds_environment(domain_id: int | None = None) -> None:

@@ -36,7 +36,7 @@ from ..core.scene import scene_problem
 from ..storage.share import find_config
 from . import interface
 from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
-from .environment import apply_dds_environment, exit_with_supervisor, pass_start_gate
+from .environment import apply_dds_environment, exit_with_supervisor
 from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
@@ -404,10 +404,8 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
 
     They spin until every one has finished; one that raises ends them all (they share a process).
     """
-    exit_with_supervisor()
-    if not pass_start_gate():     # bringup stopped before its go: this run is not starting
-        return 0
     apply_dds_environment()
+    exit_with_supervisor()
     rclpy.init(args=args)
     nodes: list[SwarmNode] = []
     executor: Executor | None = None

@@ -59,7 +59,10 @@ def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim6
 def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(repo, tmp_path, sim60,
                                                                                domain_factory):
     domain = domain_factory()
-    a = bringup(repo, tmp_path / 'a', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.05',
+    # a is slowed to 0.2 s a tick (12 s of ticks) so that it flies through b's refusal and all of c: with
+    # 0.05 s a's end fell in c's start, and twice in a clean clone one of c's agents never matched its
+    # recorder and world (60 s); a run starting while another leaves the domain is not what this tests
+    a = bringup(repo, tmp_path / 'a', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.2',
                 wait=False)
     wait_for_tick0(tmp_path / 'a', a, poll=0.05)
     code, _, stderr = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60')

@@ -124,16 +124,11 @@ def position_matching(errors: Mapping[int, np.ndarray]) -> float:
     return _matching(np.array([z[:3] for z in errors.values()]).reshape(-1, 3))
 
 
-def channel_capacity(p_i: ArrayLike, p_j: ArrayLike, comm: Communication) -> float:
-    """B_ij log2(1 + alpha_ij), alpha_ij = P h_ij^2 / sigma^2, h_ij^2 = rho / d^2 (eq. 20)."""
-    d = max(float(np.linalg.norm(np.asarray(p_i) - np.asarray(p_j))), _MIN_DISTANCE)
-    return comm.bandwidth_hz * math.log2(1.0 + comm.snr_at_1m / (d * d))
-
-
 def equilibrium_rows(p: np.ndarray, links: Links, comm: Communication) -> float:
     """E2 = 1/M sum_i e_i,c / e_i,max, eqs. (19), (20), over the rows' positions."""
     gap = p[links.src] - p[links.dst]
     d = np.maximum(np.sqrt((gap ** 2).sum(axis=1)), _MIN_DISTANCE)
+    # eq. (20): B_ij log2(1 + alpha_ij), alpha_ij = P h_ij^2 / sigma^2, h_ij^2 = rho / d^2, per link
     caps = comm.bandwidth_hz * np.log2(1.0 + comm.snr_at_1m / (d * d))
     best = np.full(len(links.ids), -np.inf)
     np.maximum.at(best, links.src, caps)
@@ -173,7 +168,11 @@ def _obstacle_rows(p: np.ndarray, obstacles: ArrayLike) -> np.ndarray:
 
 def swarm_safety(positions: States, obstacles: ArrayLike, safety: Safety, radii: ArrayLike = 0.0) -> float:
     """E3 = min_{i,h} S_ih (eq. 21) at the distances to the obstacles' surfaces (``radii``); 1 without obstacles."""
-    d = obstacle_distances(positions, obstacles) - np.asarray(radii, dtype=float)
+    return _worst_safety(obstacle_distances(positions, obstacles) - np.asarray(radii, dtype=float), safety)
+
+
+def _worst_safety(d: np.ndarray, safety: Safety) -> float:
+    """E3 of eq. (21) at the surface distances d (M, No): 1 without obstacles."""
     return float(safety_scores(d, safety).min()) if d.size else 1.0
 
 
@@ -264,7 +263,7 @@ class SwarmEvaluator:
             velocity_consistency=_matching(z[:, 3:]),
             position_matching=_matching(z[:, :3]),
             communication_equilibrium=equilibrium_rows(p, links, self.comm),
-            safety=float(safety_scores(d_obs, self.safety).min()) if d_obs.size else 1.0,
+            safety=_worst_safety(d_obs, self.safety),
             velocity_alignment_baseline=alignment_rows(v, links),
             position_matching_baseline=baseline_matching_rows(p, slots[:, :3], links),
             min_inter_uav_distance=min_pairwise_distance(np.vstack([leader[:3], p])),

@@ -33,15 +33,12 @@ def step(x: ArrayLike, u: ArrayLike, dt: float) -> np.ndarray:
 def prediction_matrices(dt: float, horizon: int) -> tuple[np.ndarray, np.ndarray]:
     """Phi, Gamma with [x(0); ...; x(N)] = Phi x(0) + Gamma [u(0); ...; u(N-1)] (eq. 14b stacked)."""
     a, b = system_matrices(dt)
-    phi = np.zeros(((horizon + 1) * STATE_DIM, STATE_DIM))
+    phi = np.vstack(_powers(float(dt), horizon))     # x(l) gets A^l x(0)
     gamma = np.zeros(((horizon + 1) * STATE_DIM, horizon * INPUT_DIM))
-    power = np.eye(STATE_DIM)
     for l in range(horizon + 1):
-        phi[l * STATE_DIM:(l + 1) * STATE_DIM] = power
         for j in range(l):   # x(l) gets A^(l-1-j) B u(j)
             gamma[l * STATE_DIM:(l + 1) * STATE_DIM, j * INPUT_DIM:(j + 1) * INPUT_DIM] = \
                 np.linalg.matrix_power(a, l - 1 - j) @ b
-        power = a @ power
     phi.setflags(write=False)
     gamma.setflags(write=False)
     return phi, gamma
@@ -70,15 +67,17 @@ def zero_input_prediction(x0: ArrayLike, horizon: int, dt: float, start: int = 0
     return (phi @ np.asarray(x0, dtype=float) + np.zeros(len(phi))).reshape(-1, STATE_DIM)
 
 
-_POWERS: dict[float, list[np.ndarray]] = {}   # per dt: A^0, A^1, ... as prediction_matrices builds them
+_POWERS: dict[float, list[np.ndarray]] = {}   # per dt: A^0, A^1, ... (read-only), Phi's blocks
 
 
 def _powers(dt: float, n: int) -> list[np.ndarray]:
-    """A^0..A^n of eq. (6), each the product prediction_matrices forms (A A^(l-1)), so its rows are Phi's."""
+    """A^0..A^n of eq. (6), each A A^(l-1): the blocks of prediction_matrices' Phi."""
     powers = _POWERS.setdefault(dt, [np.eye(STATE_DIM)])
     a, _ = system_matrices(dt)
     while len(powers) <= n:
-        powers.append(a @ powers[-1])
+        power = a @ powers[-1]
+        power.flags.writeable = False
+        powers.append(power)
     return powers[:n + 1]
 
 

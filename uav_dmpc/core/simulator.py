@@ -153,9 +153,8 @@ class Simulator:
                     self._score(scoring, result, on_tick)
                     scoring = None
                 plans.update(self.crew.collect())   # each agent flies its own x*(1|k) too
-                for i in flying:                               # as the agent node, once it has solved tick k
-                    self.books[i].forget_before(k)
                 for i in flying:                               # step (1) of the next tick: exchange plans
+                    self.books[i].forget_before(k)             # as the agent node, once it has solved tick k
                     for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
                         if j in plans:
                             self.receive(i, plans[j])

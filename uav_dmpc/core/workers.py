@@ -63,10 +63,6 @@ class LocalAgents:
         self._job = None
         return {i: fly(self.agents[i], tick, leader_states, g) for i, g in given.items()}
 
-    def fly(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> dict[int, Plan]:
-        self.send(tick, leader_states, given)
-        return self.collect()
-
     def close(self) -> None:
         """Nothing to stop."""
 
@@ -74,7 +70,7 @@ class LocalAgents:
 def _work(conn: Connection, cfg: SwarmConfig, ids: Sequence[int]) -> None:
     """A worker: its agents, then one (tick, leader states, {i: AgentTick}) -> {i: Plan} per message."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the simulator's: it stops its workers itself
-    agents = LocalAgents(cfg, ids).agents
+    crew = LocalAgents(cfg, ids)
     conn.send('ready')
     while True:
         job = conn.recv()
@@ -82,7 +78,8 @@ def _work(conn: Connection, cfg: SwarmConfig, ids: Sequence[int]) -> None:
             return
         tick, leader_states, given = job
         try:
-            conn.send({i: fly(agents[i], tick, leader_states, g) for i, g in given.items()})
+            crew.send(tick, leader_states, given)
+            conn.send(crew.collect())
         except Exception as exc:   # noqa: BLE001 - the simulator raises it, with what it was
             conn.send(RuntimeError(f'worker of UAVs {list(ids)}, tick {tick}: {type(exc).__name__}: {exc}'))
 
@@ -155,10 +152,6 @@ class WorkerAgents:
             assert isinstance(got, dict)
             plans.update(got)
         return {i: plans[i] for i in self._order}
-
-    def fly(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> dict[int, Plan]:
-        self.send(tick, leader_states, given)
-        return self.collect()
 
     def close(self) -> None:
         for conn, proc in zip(self.conns, self.procs, strict=True):

@@ -58,6 +58,7 @@ bench: setup
 	$(PY) bench/faults.py
 	$(PY) bench/message_loss.py
 	$(PY) bench/robustness.py
+	$(PY) bench/campaign_workers.py
 	$(PY) bench/engage.py
 
 reproduce: setup

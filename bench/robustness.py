@@ -15,46 +15,34 @@ fallback count, how far the speed and height bands were left, the ticks at which
 outside each constraint (speed, height, d_c,saf, d_o,saf), the largest slack per kind, and
 the p99 and max solve time with the same-run baseline's median beside them.
 
+The study is a campaign (config/campaigns/robustness.yaml) flown on a local Dask cluster of
+--jobs workers (uav_dmpc.launch.campaign); ROBUSTNESS_OUT=DIR keeps its folder and runs.parquet.
+
     python bench/robustness.py [--seeds 0 1 2] [--ticks 200] [--jobs 2]
 """
 import argparse
-import dataclasses
 import os
 import sys
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 from uav_dmpc.cli.common import Progress  # noqa: E402
-from uav_dmpc.core.checks import check_rows, ticks_outside  # noqa: E402
-from uav_dmpc.core.config import SLACK_KINDS, PlantModel, load_config  # noqa: E402
-from uav_dmpc.core.simulator import Simulator  # noqa: E402
+from uav_dmpc.core.campaign import campaign_from_mapping, expand  # noqa: E402
+from uav_dmpc.core.checks import SAFE_SET  # noqa: E402
+from uav_dmpc.core.config import SLACK_KINDS, load_config  # noqa: E402
+from uav_dmpc.launch.campaign import run_campaign  # noqa: E402
+from uav_dmpc.storage.share import find_config  # noqa: E402
 
-SWEEPS = (
-    ('ideal (baseline)', {}),
-    ('gusts 0.1 m/s^2', {'disturbance_std': 0.1}),
-    ('gusts 0.3 m/s^2', {'disturbance_std': 0.3}),
-    ('gusts 0.5 m/s^2', {'disturbance_std': 0.5}),
-    ('noise 0.05 m', {'position_std': 0.05, 'velocity_std': 0.05}),
-    ('noise 0.1 m', {'position_std': 0.1, 'velocity_std': 0.1}),
-    ('lag 0.1 s', {'model': 'lag', 'actuator_lag': 0.1}),
-    ('lag 0.3 s', {'model': 'lag', 'actuator_lag': 0.3}),
-)
-HOVER = 'hover'
-STARTS = (   # --initial-state overrides of test_engage.py's bad starts
-    ('start: all hovering', HOVER),
-    ('start: in d_o,saf', {3: [23.0, 10.5, 1.8, 0.0, 0.0, 0.0]}),
-    ('start: 0.4 m high', {5: [-2.0, 15.0, 2.9, 2.5, 0.0, 0.0]}),
-    ('start: 0.5 m low', {6: [-2.0, -15.0, 1.0, 2.5, 0.0, 0.0]}),
-    ('start: 5 m/s', {7: [-6.0, 20.0, 1.8, 5.0, 0.0, 0.0]}),
-    ('start: 0.8 m apart', {1: [6.0, 5.0, 1.8, 2.5, 0.0, 0.0], 3: [6.0, 5.8, 1.8, 2.5, 0.0, 0.0]}),
-)
+CAMPAIGN = REPO / 'config' / 'campaigns' / 'robustness.yaml'   # the settings, seeds and modes: this study's campaign
+BASELINE = 'ideal (baseline)'
 MODES = ('hard', 'soft')
-TOL = 1e-6
 
 
 def solve_figures(solves):
@@ -83,38 +71,34 @@ def fly_all(fly, jobs, workers, label):
     return runs
 
 
-def fly(job):
-    """One run: (setting name, plant changes, initial states, seed, ticks, mode) -> its figures."""
-    name, changes, starts, seed, ticks, mode = job
-    cfg = load_config(REPO / 'config' / 'paper.yaml')
-    if starts == HOVER:
-        starts = {i: [*cfg.uav(i).initial_state[:3], 0.0, 0.0, 0.0] for i in cfg.ids}
-    cfg = cfg.with_overrides(ticks=ticks, constraints=mode, initial_states=starts)
-    cfg = dataclasses.replace(cfg, plant=PlantModel(**changes, seed=seed))
-    start = time.perf_counter()
-    result = Simulator(cfg).run()
-    rows = result.record.sorted_trajectories()
-    report = check_rows(cfg, rows)
-    metrics = [result.metrics[k] for k in sorted(result.metrics)]
-    solves = np.array([r.solve_time for r in rows if r.uav])
-    return {'name': name, 'mode': mode, 'seed': seed, 'min_obstacle': report.min_obstacle,
-            'min_inter': report.min_inter_uav, 'min_e3': min(m.safety for m in metrics),
-            'e12': metrics[-1].position_matching, 'fallbacks': report.fallbacks,
-            'speed': report.worst['speed (14c)'], 'height': report.worst['height (14d)'],
-            'outside': [len(t) for t in ticks_outside(cfg, rows, TOL).values()],
-            'slack': np.max([r.slack for r in rows if r.uav], axis=0),
-            **solve_figures(solves), 'wall': time.perf_counter() - start}
+def campaign(seeds, ticks):
+    """config/campaigns/robustness.yaml with this command line's seeds (the random settings) and run length."""
+    spec = yaml.safe_load(CAMPAIGN.read_text())
+    spec['ticks'] = ticks
+    spec['vary'][0]['plant.seed'] = list(seeds)        # gusts and noise: every seed
+    spec['vary'][1]['plant.seed'] = list(seeds[:1])    # the ideal plant, a lag, a start: deterministic
+    return campaign_from_mapping(spec, CAMPAIGN, find_config)
 
 
 def main():
     ns = sweep_args()
-    settings = [(name, changes, None) for name, changes in SWEEPS] + [(name, {}, s) for name, s in STARTS]
-    jobs = [(name, changes, starts, seed, ns.ticks, mode) for name, changes, starts in settings
-            for seed in (ns.seeds if changes.keys() - {'model', 'actuator_lag'} else ns.seeds[:1]) for mode in MODES]
+    keep = os.environ.get('ROBUSTNESS_OUT')            # keep the campaign folder (its runs.parquet) there
+    c = campaign(ns.seeds, ns.ticks)
+    runs = expand(c)
+    progress = Progress()
     start = time.perf_counter()
-    runs = fly_all(fly, jobs, ns.jobs, lambda r: f'{r["name"]}, {r["mode"]}')
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(keep) if keep else Path(tmp)
+        rows = run_campaign(c, runs, out, workers=ns.jobs,
+                            on_progress=lambda t: progress.update(t.line()))
+    progress.end()
+    failed = [r for r in rows if r['status'] != 'ok']
+    if failed:
+        sys.exit(f'robustness: {len(failed)} runs failed, first: {failed[0]["case"]}: {failed[0]["error"]}')
+    cases = [a for g in c.grids for a in g.axes if a.labels]
+    names = [cases[1].labels[0], *cases[0].labels, *cases[1].labels[1:]]   # the baseline first, then as listed
     cfg = load_config(REPO / 'config' / 'paper.yaml')
-    base = {m: next(r for r in runs if r['name'] == SWEEPS[0][0] and r['mode'] == m) for m in MODES}
+    base = {m: next(r for r in rows if r['case'] == BASELINE and r['mpc.constraints'] == m) for m in MODES}
     print(f'scenario 1, {ns.ticks} ticks, seeds {ns.seeds}; d_o,saf {cfg.safety.obstacle_distance} m, '
           f'd_c,saf {cfg.safety.inter_uav_distance} m, E3 = 1 needs obstacle >= '
           f'{0.5 * (cfg.safety.obstacle_distance + cfg.safety.detection_range):g} m (eq. 21); bands '
@@ -126,23 +110,24 @@ def main():
     print(f'{"setting":20} {"mode":4} {"runs":>4} {"obst":>6} {"inter":>6} {"E3":>6} {"E1,2":>6} {"/ideal":>6} '
           f'{"fallb":>5} {"speed+":>7} {"height+":>8} {"ticks outside":>15} {"largest slack":>23} '
           f'{"p99":>6} {"max":>7}')
-    for name, _, _ in settings:
+    for name in names:
         for mode in MODES:
-            mine = [r for r in runs if r['name'] == name and r['mode'] == mode]
-            e12 = min(r['e12'] for r in mine)
-            outside = np.max([r['outside'] for r in mine], axis=0)
-            slack = np.max([r['slack'] for r in mine], axis=0)
-            print(f'{name:20} {mode:4} {len(mine):>4} {min(r["min_obstacle"] for r in mine):>6.3f} '
-                  f'{min(r["min_inter"] for r in mine):>6.3f} {min(r["min_e3"] for r in mine):>6.3f} {e12:>6.3f} '
-                  f'{e12 / base[mode]["e12"]:>6.3f} {max(r["fallbacks"] for r in mine):>5d} '
-                  f'{max(r["speed"] for r in mine):>7.3f} {max(r["height"] for r in mine):>8.3f} '
-                  f'{"/".join(str(int(x)) for x in outside):>15} {"/".join(f"{x:.2g}" for x in slack):>23} '
-                  f'{max(r["p99"] for r in mine) * 1e3:>6.2f} {max(r["max"] for r in mine) * 1e3:>7.1f}')
-    ratio = base['soft']['median'] / base['hard']['median']
-    print(f'baseline solve median (ideal plant, same run): hard {base["hard"]["median"] * 1e3:.3f} ms, '
-          f'soft {base["soft"]["median"] * 1e3:.3f} ms (soft / hard {ratio:.2f})')
-    print(f'{len(runs)} runs in {time.perf_counter() - start:.1f} s over {ns.jobs} processes '
-          f'({sum(r["wall"] for r in runs) / len(runs):.2f} s a run)')
+            mine = [r for r in rows if r['case'] == name and r['mpc.constraints'] == mode]
+            e12 = min(r['final_position_matching'] for r in mine)
+            outside = [max(int(r[f'ticks_outside_{k}']) for r in mine) for k in SAFE_SET]
+            slack = [max(r[f'slack_{k}'] for r in mine) for k in SLACK_KINDS]
+            print(f'{name:20} {mode:4} {len(mine):>4} {min(r["min_obstacle_distance"] for r in mine):>6.3f} '
+                  f'{min(r["min_inter_uav_distance"] for r in mine):>6.3f} {min(r["min_safety"] for r in mine):>6.3f} '
+                  f'{e12:>6.3f} {e12 / base[mode]["final_position_matching"]:>6.3f} '
+                  f'{max(int(r["fallbacks"]) for r in mine):>5d} '
+                  f'{max(r["speed_excursion"] for r in mine):>7.3f} {max(r["height_excursion"] for r in mine):>8.3f} '
+                  f'{"/".join(str(x) for x in outside):>15} {"/".join(f"{x:.2g}" for x in slack):>23} '
+                  f'{max(r["solve_p99"] for r in mine) * 1e3:>6.2f} {max(r["solve_max"] for r in mine) * 1e3:>7.1f}')
+    ratio = base['soft']['solve_median'] / base['hard']['solve_median']
+    print(f'baseline solve median (ideal plant, same run): hard {base["hard"]["solve_median"] * 1e3:.3f} ms, '
+          f'soft {base["soft"]["solve_median"] * 1e3:.3f} ms (soft / hard {ratio:.2f})')
+    print(f'{len(rows)} runs in {time.perf_counter() - start:.1f} s over {ns.jobs} processes '
+          f'({sum(r["wall_time"] for r in rows) / len(rows):.2f} s a run)')
 
 
 if __name__ == '__main__':

@@ -78,7 +78,8 @@ def test_unknown_option_is_one_line(tool):
             'bringup': ('paper.yaml', '--nope'), 'replay': ('bag', '--nope'), 'export': ('bag', '--out', 'x', '--nope'),
             'plot': ('run', '--out', 'x', '--nope'), 'reproduce': ('--nope',),
             'evaluate': ('bag', '--config', 'paper.yaml', '--nope'), 'stability': ('paper.yaml', '--nope'),
-            'report': ('run', '--out', 'x.html', '--nope'), 'command': ('stop', '--nope')}[tool]
+            'report': ('run', '--out', 'x.html', '--nope'), 'command': ('stop', '--nope'),
+            'campaign': ('c.yaml', '--out', 'x', '--nope')}[tool]
     assert_bad_input(run_tool(tool, *args), tool, '--nope', '--help')
 
 
@@ -94,6 +95,20 @@ def test_out_that_is_a_file_or_read_only(tool, paths, read_only_dir):
     assert_bad_input(run_tool(tool, 'paper.yaml', '--ticks', 1, '--out', paths['file']), tool, 'not a directory')
     assert_bad_input(run_tool(tool, 'paper.yaml', '--ticks', 1, '--out', f'{read_only_dir}/run'), tool,
                      'cannot write there')
+
+
+def test_campaign_argument_errors(repo, paths):
+    example = repo / 'config' / 'campaigns' / 'example.yaml'
+    assert_bad_input(run_tool('campaign', paths['missing'], '--out', paths['missing']), 'campaign',
+                     'no such campaign file')
+    assert_bad_input(run_tool('campaign', example, '--out', paths['file']), 'campaign', 'not a directory')
+    assert_bad_input(run_tool('campaign', example), 'campaign', '--out DIR is required')
+    assert_bad_input(run_tool('campaign', example, '--out', paths['missing'], '--workers', 0), 'campaign',
+                     '--workers must be >= 1')
+    assert_bad_input(run_tool('tune', '--campaign', example), 'tune', '--campaign needs --out DIR')
+    assert_bad_input(run_tool('tune', '--campaign', example, '--out', paths['missing']), 'tune',
+                     'varies mpc.obstacle_weight, the weight tune searches')
+    assert not paths['missing'].exists()
 
 
 def test_command_argument_errors():

@@ -1,6 +1,5 @@
 """Issue 11: the stability tool, the relay scheme, agent groups, one run over two hosts."""
 import os
-import shutil
 import subprocess
 import sys
 
@@ -95,42 +94,6 @@ def test_only_and_groups_refuse_what_they_cannot_do_in_one_line(repo, tmp_path, 
     for extra, words in cases:
         code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), *extra)
         assert code == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
-
-
-def _netns_available():
-    if os.geteuid() != 0 or shutil.which('ip') is None:
-        return 'needs root and iproute2 (ip netns)'
-    probe = subprocess.run(['ip', 'netns', 'add', f'uavdmpc-probe{os.getpid()}'], capture_output=True, text=True)
-    if probe.returncode:
-        return f'ip netns is not permitted here: {probe.stderr.strip()}'
-    subprocess.run(['ip', 'netns', 'del', f'uavdmpc-probe{os.getpid()}'], check=True)
-    return None
-
-
-@pytest.fixture
-def two_hosts():
-    """Two network namespaces joined by a veth pair, multicast routed: two hosts on one LAN."""
-    why = _netns_available()
-    if why:
-        pytest.skip(why)
-    tag = os.getpid() % 10000
-    a, b = f'uavdmpc-a{tag}', f'uavdmpc-b{tag}'
-    net = f'10.{200 + tag % 50}.{tag // 50 % 250}'
-    steps = [['ip', 'netns', 'add', a], ['ip', 'netns', 'add', b],
-             ['ip', 'link', 'add', f'ua{tag}', 'type', 'veth', 'peer', 'name', f'ub{tag}'],
-             ['ip', 'link', 'set', f'ua{tag}', 'netns', a], ['ip', 'link', 'set', f'ub{tag}', 'netns', b],
-             ['ip', '-n', a, 'addr', 'add', f'{net}.1/24', 'dev', f'ua{tag}'],
-             ['ip', '-n', b, 'addr', 'add', f'{net}.2/24', 'dev', f'ub{tag}']]
-    for ns, dev in ((a, f'ua{tag}'), (b, f'ub{tag}')):
-        steps += [['ip', '-n', ns, 'link', 'set', 'lo', 'up'], ['ip', '-n', ns, 'link', 'set', dev, 'up'],
-                  ['ip', '-n', ns, 'route', 'add', '224.0.0.0/4', 'dev', dev]]
-    try:
-        for step in steps:
-            subprocess.run(step, check=True, capture_output=True)
-        yield a, b
-    finally:
-        for ns in (a, b):
-            subprocess.run(['ip', 'netns', 'del', ns], capture_output=True)
 
 
 def test_one_run_over_two_hosts_equals_the_single_host_run(repo, tmp_path, domain_factory, two_hosts):

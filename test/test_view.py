@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from helpers.browser import find_chromium, free_port, render
+from helpers.browser import PROBE, find_chromium, free_port, render
 from helpers.procs import reap, start_helper
 from helpers.runs import bringup
 
@@ -267,18 +267,6 @@ def test_the_shipped_foxglove_layout_is_the_generated_one(repo):
     for needed in ('/swarm/markers', '/swarm/metrics.velocity_consistency', '/swarm/metrics.safety',
                    '/swarm/status'):
         assert needed in text
-
-
-PROBE = '''(() => {
-  if (document.body.dataset.drawn !== 'all') return null;
-  return [...document.querySelectorAll('.js-plotly-plot')].map(p => {
-    const r = p.getBoundingClientRect();
-    return {id: p.id, traces: p.data.length, frames: (p._transitionData._frames || []).length,
-            paths: p.querySelectorAll('.scatterlayer path.js-line').length,
-            canvases: p.querySelectorAll('canvas').length,
-            box: [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height]};
-  });
-})()'''
 
 
 def test_report_renders_in_headless_chromium(repo, tmp_path, domain_factory):

@@ -9,6 +9,7 @@ reads this file without importing the package). A tool NAME is the module uav_dm
 TOOLS: dict[str, str] = {
     'sim': 'fly the whole swarm in one process (Algorithm 1)',
     'tune': 'the smallest lambda that keeps E3 = 1 (Section 5.3)',
+    'campaign': 'sweeps and Monte-Carlo studies of many simulator runs, on Dask',
     'bringup': 'one process per UAV over ROS 2, supervised',
     'topic': 'echo, list or hz a live run topic (ros2 topic, without ros2cli)',
     'replay': 'play a recorded bag back onto the graph',

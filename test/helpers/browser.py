@@ -14,6 +14,18 @@ import time
 import urllib.request
 from base64 import b64decode
 
+# what a plotly page drew, once it says all is drawn: per figure its traces, frames, lines, canvases, box
+PROBE = '''(() => {
+  if (document.body.dataset.drawn !== 'all') return null;
+  return [...document.querySelectorAll('.js-plotly-plot')].map(p => {
+    const r = p.getBoundingClientRect();
+    return {id: p.id, traces: p.data.length, frames: (p._transitionData._frames || []).length,
+            paths: p.querySelectorAll('.scatterlayer path.js-line').length,
+            canvases: p.querySelectorAll('canvas').length,
+            box: [r.left + window.scrollX, r.top + window.scrollY, r.width, r.height]};
+  });
+})()'''
+
 CANDIDATES = ('chromium', 'chromium-browser', 'google-chrome', 'google-chrome-stable')
 
 

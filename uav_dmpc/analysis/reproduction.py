@@ -2,11 +2,13 @@
 
 Section 5.1 (without and with
 obstacles), 5.2 (Table 3 scenarios 1-4) and 5.3 (Table 4 lambda cases and the tuned
-lambda) of Drones 2025, 9, 366, each claim of the paper beside the value measured
-here, plus one distributed run compared with the in-process simulator.
+lambda, flown as the campaign config/campaigns/lambda.yaml) of Drones 2025, 9, 366, each
+claim of the paper beside the value measured here, plus one distributed run compared with the
+in-process simulator.
 """
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -16,20 +18,25 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
+from ..core.campaign import campaign_from_mapping, expand
 from ..core.config import SwarmConfig, load_config
 from ..core.errors import RunFailed
 from ..core.records import METRICS_COLUMNS
 from ..core.simulator import Simulator, TickCallback
 from ..core.summary import solve_time_stats
 from ..core.tuning import bisect
+from ..launch.campaign import WEIGHT, run_campaign
+from ..storage.campaign import run_dir
 from ..storage.records import read_record
-from ..storage.runs import Run
+from ..storage.runs import Run, load_folder
 from ..storage.share import SOURCE_TREE
 from .figures import plot_comparison, plot_metrics, plot_speeds, plot_trajectories_2d, plot_trajectories_3d
 
 REPO = SOURCE_TREE
 SCEN = REPO / 'config' / 'scenarios'
+LAMBDA_CAMPAIGN = REPO / 'config' / 'campaigns' / 'lambda.yaml'
 STATE_FIELDS = ('px', 'py', 'pz', 'vx', 'vy', 'vz')
 Log = Callable[[str], None]
 ProgressFor = Callable[[str, int], TickCallback]    # (label, ticks) -> a simulation's on_tick
@@ -39,6 +46,23 @@ def simulate(path: Path, label: str, weight: float | None = None, progress: Prog
     cfg = load_config(path).with_overrides(obstacle_weight=weight)
     result = Simulator(cfg).run(on_tick=progress(label, cfg.ticks) if progress else None)
     return Run(label, cfg, result.record)
+
+
+def lambda_runs(tuned: float, log: Log = print) -> list[Run]:
+    """Table 4's weights and the tuned one: the campaign config/campaigns/lambda.yaml on a local Dask cluster."""
+    spec = yaml.safe_load(LAMBDA_CAMPAIGN.read_text())
+    weights = list(spec['vary']['mpc.obstacle_weight'])
+    spec['vary']['mpc.obstacle_weight'] = weights + ([] if tuned in weights else [tuned])
+    c = campaign_from_mapping(spec, LAMBDA_CAMPAIGN)
+    runs = expand(c)
+    with tempfile.TemporaryDirectory() as tmp:
+        log(f'  the lambda cases as a campaign ({LAMBDA_CAMPAIGN.relative_to(REPO)}, {len(runs)} runs) ...')
+        rows = run_campaign(c, runs, Path(tmp), workers=min(len(runs), os.cpu_count() or 1))
+        failed = [r for r in rows if r['status'] != 'ok']
+        if failed:
+            raise RunFailed(f'lambda case {failed[0]["mpc.obstacle_weight"]}: {failed[0]["error"]}')
+        return [load_folder(run_dir(Path(tmp), r.key), f'lambda = {r.values[WEIGHT]:g}' +
+                            ('' if r.values[WEIGHT] in weights else ' (tuned)')) for r in runs]
 
 
 # m: a UAV this close to d_det is on it, not within. With a large lambda the optimum sits on the
@@ -165,9 +189,7 @@ def run_study(skip_distributed: bool, log: Log = print, progress: ProgressFor | 
     tuned, _ = bisect(obst.cfg, 0.0, 100.0, 1.0, log=log, progress=progress)
     if tuned is None:
         raise RunFailed('no lambda up to 100 keeps E3 = 1 on the paper scenario')
-    lambdas = [simulate(REPO / 'config' / 'paper.yaml', f'lambda = {w:g}', w, progress) for w in (42, 43, 100)]
-    if tuned not in (42, 43, 100):
-        lambdas.append(simulate(REPO / 'config' / 'paper.yaml', f'lambda = {tuned:g} (tuned)', tuned, progress))
+    lambdas = lambda_runs(tuned, log)
     distributed: tuple[float | None, list[str]] = (None, ['skipped']) if skip_distributed else \
         distributed_check(REPO / 'config' / 'paper.yaml', obst.cfg.ticks)
     return Study(free, obst, scenarios, lambdas, tuned, distributed)

@@ -138,6 +138,19 @@ def parser(prog: str, doc: str | None) -> ArgumentParser:
                           formatter_class=argparse.RawDescriptionHelpFormatter)
 
 
+def add_table(ap: argparse.ArgumentParser, option: str, table: Callable[[], str], help: str) -> None:
+    """``option`` prints ``table()`` and exits, like --version: before the tool's positional arguments are asked for."""
+    class PrintTable(argparse.Action):
+        def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+            super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=help)
+
+        def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
+                     option_string: str | None = None) -> None:
+            print(table(), end='')
+            parser.exit(0)
+    ap.add_argument(option, action=PrintTable)
+
+
 def add_config(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('config', help='YAML configuration: a path, or a name of the installed configurations '
                                    '(paper.yaml, scenarios/scenario2.yaml, ...)')

@@ -24,6 +24,7 @@ from .common import (
     add_lambda,
     add_run_length,
     add_scheme,
+    add_table,
     initial_states,
     tool,
     uav_values,
@@ -49,20 +50,8 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--inject-crash', action='append', default=[], metavar='UAV:TICK',
                     help="testing: UAV's agent dies at TICK, as with bringup --inject-crash: the others fly on "
                          'without it, as the nodes do')
-    ap.add_argument('--list-keys', action=_ListKeys,
-                    help='print every configuration key (the table of docs/configuration.md) and exit')
-
-
-class _ListKeys(argparse.Action):
-    """Like --version: prints and exits before CONFIG is asked for."""
-
-    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
-        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, help=str(kwargs.get('help', '')))
-
-    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: object,
-                 option_string: str | None = None) -> None:
-        print(key_table(), end='')
-        parser.exit(0)
+    add_table(ap, '--list-keys', key_table,
+              'print every configuration key (the table of docs/configuration.md) and exit')
 
 
 @tool(PROG, __doc__, build)

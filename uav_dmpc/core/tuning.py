@@ -40,17 +40,30 @@ def probe(cfg: SwarmConfig, weight: float, ticks: int | None = None, on_tick: Ti
 def bisect(cfg: SwarmConfig, low: float, high: float, resolution: float, ticks: int | None = None,
            log: Callable[[str], None] = print,
            progress: Callable[[str, int], TickCallback] | None = None) -> tuple[float | None, dict[float, Probe]]:
-    """The smallest safe lambda in [low, high] to ``resolution``, assuming safety is monotone in lambda.
+    """The smallest safe lambda in [low, high] to ``resolution``, each probe one simulation of ``cfg``.
 
     ``progress(label, ticks)`` gives each probe's on_tick (a tool's live progress line).
     """
-    probes: dict[float, Probe] = {}
     total = cfg.ticks if ticks is None else ticks
+    count = [0]
+
+    def at(w: float) -> Probe:
+        count[0] += 1
+        return probe(cfg, w, ticks, progress(f'probe {count[0]}, lambda {w:g}', total) if progress else None)
+    return bisect_probes(at, low, high, resolution, log)
+
+
+def bisect_probes(probe_at: Callable[[float], Probe], low: float, high: float, resolution: float,
+                  log: Callable[[str], None] = print) -> tuple[float | None, dict[float, Probe]]:
+    """The smallest lambda in [low, high], to ``resolution``, whose probe is safe; safety assumed monotone in lambda.
+
+    ``probe_at(w)`` flies lambda = w: one run (``probe``) or every run of a campaign (launch.campaign).
+    """
+    probes: dict[float, Probe] = {}
 
     def run(w: float) -> Probe:
         if w not in probes:
-            on_tick = progress(f'probe {len(probes) + 1}, lambda {w:g}', total) if progress else None
-            probes[w] = probe(cfg, w, ticks, on_tick)
+            probes[w] = probe_at(w)
             log(f'  lambda {w:8.3f}: min E3 {probes[w].min_safety:.4f} ({"safe" if probes[w].safe else "unsafe"})')
         return probes[w]
 

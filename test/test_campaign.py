@@ -139,6 +139,15 @@ def _rows_done(out):
     return {p.parent.name: p.read_bytes() for p in (out / 'runs').glob('*/row.json')}
 
 
+def _wait_for_rows(out, proc, count, timeout):
+    """Until ``count`` runs of the campaign ``proc`` are done; fails if it exits first or ``timeout`` s pass."""
+    deadline = time.monotonic() + timeout
+    while len(_rows_done(out)) < count:
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline, f'no {count} runs done within {timeout} s'
+        time.sleep(0.05)
+
+
 def test_a_killed_campaign_started_again_flies_only_the_rest(tmp_path):
     path = write(tmp_path, 'base: BASE\nticks: 60\nvary:\n  plant.seed: {range: [0, 10]}\n'
                            '  plant.disturbance.std: [0.2]\n')
@@ -146,11 +155,7 @@ def test_a_killed_campaign_started_again_flies_only_the_rest(tmp_path):
     proc = subprocess.Popen([sys.executable, '-m', 'uav_dmpc.campaign', str(path), '--out', str(out), '--workers', '1'],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     try:
-        deadline = time.monotonic() + 180
-        while len(_rows_done(out)) < 3:
-            assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, 'no 3 runs done within 180 s'
-            time.sleep(0.05)
+        _wait_for_rows(out, proc, 3, 180)
         os.killpg(proc.pid, signal.SIGKILL)      # the campaign and its local cluster, at once
     finally:
         if proc.poll() is None:
@@ -204,11 +209,7 @@ def test_a_dask_cluster_on_two_hosts_loses_a_worker_and_no_run(tmp_path, two_hos
                                 '--out', str(out), '--scheduler', scheduler], cwd=REPO, env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         procs.append(run)
-        deadline = time.monotonic() + 180
-        while len(_rows_done(out)) < 3:
-            assert run.poll() is None, run.stderr.read()
-            assert time.monotonic() < deadline, 'no 3 runs done within 180 s'
-            time.sleep(0.05)
+        _wait_for_rows(out, run, 3, 180)
         procs[2].kill()                          # worker wb, SIGKILL, with a run in flight
         stdout, stderr = run.communicate(timeout=300)
         assert run.returncode == 0, stderr
@@ -233,11 +234,7 @@ def test_ctrl_c_stops_the_campaign_with_what_finished_in_the_table(tmp_path):
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     try:
-        deadline = time.monotonic() + 180
-        while len(_rows_done(out)) < 2:
-            assert proc.poll() is None, proc.stderr.read()
-            assert time.monotonic() < deadline, 'no 2 runs done within 180 s'
-            time.sleep(0.05)
+        _wait_for_rows(out, proc, 2, 180)
         os.killpg(proc.pid, signal.SIGINT)        # Ctrl-C reaches the whole foreground group
         _, stderr = proc.communicate(timeout=120)
     finally:

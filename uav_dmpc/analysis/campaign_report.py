@@ -16,12 +16,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..core.campaign import MEASURES, Flown, measure
-from ..core.config import load_config
+from ..core.campaign import MEASURES, fly
 from ..core.errors import InputError
-from ..core.simulator import Simulator
-from ..storage.campaign import CONFIG, RUNS, CampaignTable, Row, read_table
-from ..storage.records import write_record
+from ..storage.campaign import CONFIG, RUNS, CampaignTable, Row, read_table, write_run_folder
+from ..storage.records import write_atomic
 from ..storage.runs import load_folder
 from .report import CONFIG as PLOT_CONFIG
 from .report import DRAW, _script_safe
@@ -103,13 +101,13 @@ def worst_run_report(folder: Path, row: Row) -> Path:
     if page.is_file():
         return page
     if not (folder / 'trajectories.csv').is_file():
-        cfg = load_config(folder / CONFIG)
-        result = Simulator(cfg).run()
-        flown = Flown(cfg, result.record.sorted_trajectories(), result.record.sorted_metrics())
-        again = measure(flown, [m for m in MEASURES if not MEASURES[m].timing and m in row])
-        if any(again[m] != row[m] for m in again):   # the simulator is deterministic: this would be a bug
-            raise InputError(f'{folder}: the run flown again differs from its row ({again} against the table)')
-        write_record(result.record, folder)
+        exact = [m for m in MEASURES if not MEASURES[m].timing and m in row]
+        again = fly(row['key'], (folder / CONFIG).read_text(), exact, keep_trajectories=True)
+        if again.status != 'ok':
+            raise InputError(f'{folder}: the run flown again failed: {again.error}')
+        if any(again.measures[m] != row[m] for m in exact):   # the simulator is deterministic: this would be a bug
+            raise InputError(f'{folder}: the run flown again differs from its row ({again.measures} against the table)')
+        write_run_folder(folder, again)
     from .report import write_report
     return write_report([load_folder(folder, f'run {row["key"]}')], page, f'campaign run {row["key"]}')
 
@@ -161,8 +159,4 @@ def write_campaign_report(source: str | Path, out: str | Path | None = None, wor
             run = folder / RUNS / row['key']
             if (run / CONFIG).is_file():
                 links[row['key']] = os.path.relpath(worst_run_report(run, row).resolve(), page.parent.resolve())
-    text = render(table, links, f'uav_dmpc campaign: {folder.name}')
-    tmp = page.with_name(f'.{page.name}.tmp')
-    tmp.write_text(text, encoding='utf-8')
-    tmp.replace(page)
-    return page
+    return write_atomic(page, render(table, links, f'uav_dmpc campaign: {folder.name}'))

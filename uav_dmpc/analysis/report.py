@@ -22,6 +22,7 @@ from ..core.parameters import config_text
 from ..core.records import TrajectoryRow
 from ..core.summary import SLACK_UNITS, format_summary
 from ..storage.bag import is_bag
+from ..storage.records import write_atomic
 from ..storage.runs import Run
 
 MAX_FRAMES = 200          # slider positions: a long run is sampled (the file stays small and opens fast)
@@ -397,9 +398,4 @@ def render(runs: Sequence[Run], title: str) -> str:
 
 def write_report(runs: Sequence[Run], out: str | Path, title: str | None = None) -> Path:
     """Write the report of ``runs`` to ``out`` (an .html file) through a temporary file: never half written."""
-    out = Path(out)
-    text = render(runs, title or f'uav_dmpc report: {", ".join(r.label for r in runs)}')
-    tmp = out.with_name(f'.{out.name}.tmp')
-    tmp.write_text(text, encoding='utf-8')
-    tmp.replace(out)
-    return out
+    return write_atomic(Path(out), render(runs, title or f'uav_dmpc report: {", ".join(r.label for r in runs)}'))

@@ -472,12 +472,6 @@ def _seed(*parts: object) -> int:
     return int.from_bytes(digest[:8], 'little')
 
 
-def _plain(value: object) -> Value:
-    if isinstance(value, np.generic):
-        return value.item()
-    return cast(Value, value)
-
-
 def draw_value(d: Draw, rng: np.random.Generator, data: Mapping[str, Any]) -> Value:
     """One value of a random key."""
     if d.form == 'choice':
@@ -581,7 +575,7 @@ def expand(c: Campaign) -> list[RunSpec]:
                     except ValueError as exc:
                         problem = f'{d.key}: {exc}'
                         break
-                    run_values[d.key] = _plain(v)
+                    run_values[d.key] = v
                     set_key(run_data, d.key, v)
                 label = ', '.join(f'{k}={_short(v)}' for k, v in run_values.items())
                 text = ''

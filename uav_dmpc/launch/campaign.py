@@ -107,8 +107,7 @@ def run_campaign(c: Campaign, runs: Sequence[RunSpec], out: Path, *, workers: in
     from distributed import as_completed
     from distributed.client import FutureCancelledError
 
-    by_key = {r.key: r for r in runs}
-    rows = done_rows(out, by_key, c.measures)
+    rows = done_rows(out, [r.key for r in runs], c.measures)
     if retry_failed:
         rows = {k: r for k, r in rows.items() if r.get('status') != 'failed'}
     tally = Tally(len(runs), skipped=len(rows))
@@ -136,7 +135,7 @@ def run_campaign(c: Campaign, runs: Sequence[RunSpec], out: Path, *, workers: in
     try:
         futures = [client.submit(fly_task, s.key, s.text, c.measures, c.keep_trajectories, key=f'{TASK}{s.key}',
                                  pure=False) for s in todo]
-        spec_of = {f.key: by_key[str(f.key).removeprefix(TASK)] for f in futures}
+        spec_of = {f.key: s for f, s in zip(futures, todo, strict=True)}
         last = time.monotonic()
         if on_progress:
             on_progress(tally)

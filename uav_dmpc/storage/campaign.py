@@ -8,15 +8,14 @@
     DIR/runs.parquet               one row per run: key, status, error, the varied keys, the measures,
                                    config_hash, worker, wall_time
 
-Every file is written to a temporary name and renamed, so a campaign killed at any instant leaves
-each run either whole or not there, and a table that is the previous one or the new one.
+Every file is written to a temporary name and renamed (storage.records.write_atomic), so a
+campaign killed at any instant leaves each run either whole or not there, and a table that is the
+previous one or the new one.
 """
 from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,7 +27,7 @@ import pyarrow.parquet as pq
 from ..core.campaign import Outcome, RunSpec, Value, configuration_hash
 from ..core.errors import InputError
 from ..core.records import MetricsRow, RunRecord
-from .records import write_record
+from .records import write_atomic, write_record
 
 RUNS = 'runs'
 TABLE = 'runs.parquet'
@@ -41,27 +40,6 @@ AFTER = ('config_hash', 'worker', 'wall_time', 'grid', 'draw')
 Row = dict[str, Any]   # a table row: its cells' types are its columns', which only the campaign file says
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_MODE = 0o666 & ~_umask()   # a file as open() would make it (mkstemp's are 0600)
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', dir=path.parent)
-    try:
-        with os.fdopen(fd, 'wb') as f:
-            f.write(data)
-        os.chmod(tmp, _MODE)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def run_dir(out: Path, key: str) -> Path:
     return out / RUNS / key
 
@@ -71,7 +49,7 @@ def prepare(out: Path, spec: RunSpec) -> None:
     folder = run_dir(out, spec.key)
     folder.mkdir(parents=True, exist_ok=True)
     if spec.text:
-        _write_atomic(folder / CONFIG, spec.text.encode())
+        write_atomic(folder / CONFIG, spec.text.encode())
 
 
 def _cell(value: Value) -> Value:
@@ -96,12 +74,17 @@ def write_outcome(out: Path, spec: RunSpec, outcome: Outcome, measures: Sequence
         table = pa.Table.from_pylist([{'key': spec.key, **r._asdict()} for r in outcome.metrics])
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink)
-        _write_atomic(folder / METRICS, sink.getvalue().to_pybytes())
+        write_atomic(folder / METRICS, sink.getvalue().to_pybytes())
     if outcome.trajectories:   # keep: [trajectories]: a whole run folder (sim's), for plot and report
-        write_record(RunRecord(0.0, outcome.trajectories, outcome.metrics), folder)
+        write_run_folder(folder, outcome)
     row = make_row(spec, outcome, measures)
-    _write_atomic(folder / ROW, json.dumps(row, allow_nan=True).encode())
+    write_atomic(folder / ROW, json.dumps(row, allow_nan=True).encode())
     return row
+
+
+def write_run_folder(folder: Path, outcome: Outcome) -> None:
+    """trajectories.csv and metrics.csv of a run flown with its trajectories kept: the folder sim writes."""
+    write_record(RunRecord(0.0, outcome.trajectories, outcome.metrics), folder)   # dt: only read back
 
 
 def done_rows(out: Path, keys: Iterable[str], measures: Sequence[str]) -> dict[str, Row]:
@@ -138,7 +121,7 @@ def write_table(out: Path, rows: Sequence[Row], columns: Sequence[str], measures
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     path = out / TABLE
-    _write_atomic(path, sink.getvalue().to_pybytes())
+    write_atomic(path, sink.getvalue().to_pybytes())
     return path
 
 

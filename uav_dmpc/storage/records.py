@@ -97,13 +97,28 @@ def read_record(folder: str | Path, dt: float) -> RunRecord:
 
 
 def _write(path: Path, columns: Sequence[str], rows: Iterable[Sequence[object]]) -> None:
-    tmp = path.with_name(path.name + '.part')
+    tmp = _part(path)
     with open(tmp, 'w', newline='') as f:
         w = csv.writer(f, lineterminator='\n')
         w.writerow(columns)
         for row in rows:
             w.writerow([_fmt(x) for x in row])
     tmp.replace(path)
+
+
+def _part(path: Path) -> Path:
+    return path.with_name(path.name + '.part')
+
+
+def write_atomic(path: Path, data: bytes | str) -> Path:
+    """``path`` written whole or not at all: to PATH.part, then renamed (a reader never sees half a file)."""
+    tmp = _part(path)
+    if isinstance(data, str):
+        tmp.write_text(data, encoding='utf-8')
+    else:
+        tmp.write_bytes(data)
+    tmp.replace(path)
+    return path
 
 
 def read_csv(path: str | Path) -> list[dict[str, int | float | str]]:

@@ -48,6 +48,35 @@ def test_rate_max_run_equals_the_simulator(repo, tmp_path, sim60, domain_factory
     assert timing.processes == 14 and timing.startup_s > 0 and 0 < timing.span_s < timing.ticking_s
 
 
+def test_nodes_spawned_as_new_interpreters_fly_the_same_run(repo, tmp_path, sim60, domain_factory):
+    """--start-method spawn: no fork server, each process a new interpreter (and bringup's fallback)."""
+    code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
+                              '--agents-per-process', '5', '--start-method', 'spawn')
+    assert code == 0, stderr
+    assert not (tmp_path / 'run' / 'logs' / 'forkserver.log').exists()
+    assert_same_run(sim60, tmp_path / 'run')
+
+
+def test_a_fork_server_killed_mid_run_is_said_and_the_run_stopped(repo, tmp_path, domain_factory):
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', '--agents-per-process', '5',
+                   wait=False)
+    wait_for_tick0(tag, proc)
+    children = subprocess.run(['pgrep', '-P', str(proc.pid), '-f', 'uav_dmpc.launch.forkserver'],
+                              capture_output=True, text=True, timeout=10).stdout.split()
+    assert len(children) == 1
+    nodes = [p for p in live_children(tag) if p != proc.pid]
+    assert len(nodes) == 6                       # leader, world, metrics, recorder, two agent groups
+    os.kill(int(children[0]), signal.SIGKILL)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert re.search(r'the fork server \(pid \d+\) ended with exit code -9 while the run flew: its nodes stop '
+                     r'with it', stderr), stderr
+    # they stopped (SIGTERM from the kernel as their parent died), orphans now: at most zombies until reaped
+    assert not [p for p in nodes if os.path.exists(f'/proc/{p}') and Path(f'/proc/{p}/stat').read_text().split()[2]
+                != 'Z']
+
+
 def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim60, domain_factory):
     # UAV 3 takes 60 ms longer per solve: with the tick barrier the others wait, the result is unchanged
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
@@ -253,7 +282,8 @@ def test_start_up_that_does_not_complete_is_reported_not_waited_on(repo, tmp_pat
     assert code == 1 and time.monotonic() - start < 30
     assert 'tick 0 did not start within 0.5 s; not READY' in stderr and 'uav1' in stderr
     assert not live_children(str(tmp_path))
-    # the children were stopped while still importing: quietly, no traceback in any log
+    # the children were stopped while still starting: quietly, no traceback in any log (the fork server, silent,
+    # leaves none)
     logs = list((tmp_path / 'run' / 'logs').glob('*.log'))
     assert len(logs) == 14 and not [p.name for p in logs if 'Traceback' in p.read_text()]
 

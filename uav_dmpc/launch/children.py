@@ -9,9 +9,10 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any
+from typing import Any, Protocol
 
 from .folder import RunFolder
+from .forkserver import ForkServer, ForkServerGone
 from .plan import AGENT_MODULE, GROUP_MODULE, RunPlan
 
 STOP_GRACE = 3.0   # s between SIGTERM and SIGKILL; with the shm clean-up the whole stop stays under 5 s
@@ -35,13 +36,38 @@ class ChildExit:
         return self.child.name
 
 
+class Process(Protocol):
+    """What bringup needs of a child's process: a ``subprocess.Popen``, or a fork server's child."""
+
+    @property
+    def pid(self) -> int: ...
+
+    def poll(self) -> int | None: ...
+
+    def wait(self, timeout: float | None = None) -> int: ...
+
+
+class Starter(Protocol):
+    def __call__(self, cmd: list[str], env: dict[str, str], log_path: Path) -> Process: ...
+
+
+def spawn(cmd: list[str], env: dict[str, str], log_path: Path) -> Process:
+    """Start ``cmd`` as a new interpreter in its own session, its output to ``log_path``."""
+    with open(log_path, 'wb') as log:
+        return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                start_new_session=True)
+
+
 class Child:
     """One node's process (or an agent group's), its output going to LOG_DIR/<name>.log."""
 
     def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
                  log_dir: Path, namespace: str = '/', log_name: str = '',
-                 group: tuple[tuple[int, ...], Path] | None = None) -> None:
-        """``group``: an agent group's UAVs and its params file of per-node sections (ros.agent_group)."""
+                 group: tuple[tuple[int, ...], Path] | None = None, start: Starter = spawn) -> None:
+        """``group``: an agent group's UAVs and its params file of per-node sections (ros.agent_group).
+
+        ``start`` starts its process: ``spawn``, or a fork server's.
+        """
         self.name = name
         self.module = module
         self.nodes = (name,) if group is None else tuple(f'uav{i}' for i in group[0])   # its ROS nodes
@@ -54,9 +80,7 @@ class Child:
                    '-r', f'__ns:={namespace}', '--params-file', str(params_file), '--params-file', str(group[1])]
         for key, value in params.items():
             cmd += ['-p', f'{key}:={value}']
-        self.log: IO[bytes] = open(self.log_path, 'wb')
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        self.proc = start(cmd, env, self.log_path)
         self.state = ChildState.RUNNING
         self._reported = False
 
@@ -104,39 +128,81 @@ class Child:
 
 
 class Children:
-    """The run's processes on this host, started in order; an agent respawned in its place."""
+    """The run's processes on this host, started in order; an agent respawned in its place.
+
+    With ``--start-method fork`` (the default) they are forked from one fork server
+    (launch.forkserver), which ``prepare`` starts so that its imports overlap bringup's look for
+    another run; with ``spawn`` each is a new interpreter.
+    """
 
     def __init__(self, plan: RunPlan, folder: RunFolder) -> None:
         self.plan = plan
         self.folder = folder
         self.all: list[Child] = []
         self.params_file: Path | None = None
+        self.server: ForkServer | None = None
+
+    def modules(self) -> list[str]:
+        """The modules this host's children run (what the fork server imports)."""
+        plan = self.plan
+        names = [n for n in ('recorder', 'foxglove', 'metrics', 'world', 'leader')
+                 if plan.runs(n) and (n != 'recorder' or self.folder.bag is not None)]
+        groups = plan.agent_groups()
+        return ([f'uav_dmpc.ros.{n}_node' for n in names]
+                + ([AGENT_MODULE] if any(len(g) == 1 for g in groups) or plan.respawns else [])
+                + ([GROUP_MODULE] if any(len(g) > 1 for g in groups) else []))
+
+    def prepare(self) -> None:
+        """Start the fork server (``--start-method fork``): it imports while bringup looks for another run."""
+        if self.plan.ns.start_method == 'fork' and self.server is None:
+            self.server = ForkServer(self.modules(), self.plan.env, self.folder.log_dir / 'forkserver.log')
+
+    def _start(self, cmd: list[str], env: dict[str, str], log_path: Path) -> Process:
+        if self.server is not None:
+            try:
+                return self.server.start(cmd, log_path)
+            except ForkServerGone as exc:
+                print(f'uav_dmpc.bringup: warning: {exc}; starting the nodes as new processes'
+                      f'{self.server.said()}', file=sys.stderr)
+                self.server.close()
+                self.server = None
+        return spawn(cmd, env, log_path)
+
+    def server_lost(self) -> str | None:
+        """What to say when the fork server ended while the run flies (its children stop with it), else None."""
+        server = self.server
+        code = None if server is None else server.ended()
+        if server is None or code is None:
+            return None
+        return (f'the fork server (pid {server.proc.pid}) ended with exit code {code} while the run flew: '
+                f'its nodes stop with it{server.said()}')
 
     def start(self) -> None:
         plan, folder = self.plan, self.folder
         params_file = self.params_file = folder.write_config(plan)
         common = plan.common_parameters()
+        self.prepare()
 
-        def spawn(name: str, module: str, extra: dict[str, Any]) -> None:
+        def add(name: str, module: str, extra: dict[str, Any]) -> None:
             if plan.runs(name):
                 self.all.append(Child(name, module, params_file, {**common, **extra}, plan.env, folder.log_dir,
-                                      plan.namespace))
+                                      plan.namespace, start=self._start))
 
         if folder.bag is not None:
-            spawn('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(folder.bag.resolve())})
-        spawn('foxglove', 'uav_dmpc.ros.foxglove_node', {'port': plan.ns.foxglove, 'host': plan.ns.foxglove_host})
-        spawn('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(folder.out.resolve()),
-                                                       'ground_truth': 'true' if 'world' in plan.nodes else 'false'})
-        spawn('world', 'uav_dmpc.ros.world_node', {})
+            add('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(folder.bag.resolve())})
+        add('foxglove', 'uav_dmpc.ros.foxglove_node', {'port': plan.ns.foxglove, 'host': plan.ns.foxglove_host})
+        add('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(folder.out.resolve()),
+                                                     'ground_truth': 'true' if 'world' in plan.nodes else 'false'})
+        add('world', 'uav_dmpc.ros.world_node', {})
         for uavs in plan.agent_groups():
             if len(uavs) == 1:
-                spawn(f'uav{uavs[0]}', AGENT_MODULE, plan.agent_parameters(uavs[0]))
+                add(f'uav{uavs[0]}', AGENT_MODULE, plan.agent_parameters(uavs[0]))
             else:
                 group = (uavs, folder.write_group_parameters(plan, uavs))
                 self.all.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, plan.env,
-                                      folder.log_dir, plan.namespace, group=group))
+                                      folder.log_dir, plan.namespace, group=group, start=self._start))
         expected = [n for n in plan.nodes if n != 'leader' and not n.startswith('uav')]
-        spawn('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
+        add('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:
         """Start agent ``dead`` again from its last published plan (its injected crash is not repeated)."""
@@ -146,8 +212,7 @@ class Children:
                   'resume_plan': '[' + ', '.join(repr(float(x)) for x in resume_plan) + ']'}
         params.pop('debug_crash_tick', None)
         child = Child(dead.name, AGENT_MODULE, self.params_file, params, self.plan.env, self.folder.log_dir,
-                      self.plan.namespace, log_name=f'{dead.name}.respawn{count}.log')
-        dead.log.close()
+                      self.plan.namespace, log_name=f'{dead.name}.respawn{count}.log', start=self._start)
         self.all[self.all.index(dead)] = child
         return child
 
@@ -169,6 +234,7 @@ class Children:
             if c.poll() is None:
                 c.kill_now()
                 killed.append(c.name)
-        for c in self.all:
-            c.log.close()
+        if self.server is not None:
+            self.server.close()
+            self.server = None
         return killed

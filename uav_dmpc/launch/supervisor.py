@@ -305,6 +305,10 @@ class Supervisor:
             return 128 + self.stop_signal
         if self.plan.only is None and self.timing.tick0 is None:
             self.refuse_if_second()      # a bringup that started first, discovered only now
+        lost = self.children.server_lost()
+        if lost is not None:
+            self.say(lost)
+            return RunFailed.exit_code
         now = time.monotonic()
         self.kill_hangs(now)
         self.stop_stragglers(now)
@@ -324,6 +328,7 @@ class Supervisor:
 
     def run(self) -> int:
         """Start the children and watch them until the run ends; every child is gone when this returns."""
+        self.children.prepare()   # the fork server imports while this process imports and looks for another run
         import rclpy
         from rclpy.signals import SignalHandlerOptions
 

@@ -370,6 +370,25 @@ def shutdown_rclpy(node: Node | Sequence[Node] | None, executor: Executor | None
             faulthandler.cancel_dump_traceback_later()
 
 
+def preload() -> None:
+    """Load the type support of every message and service a node uses: what a node forked after this need not repeat.
+
+    For the fork server (launch.forkserver): rclpy loads a type's C support on its first publisher,
+    subscription or service, about 1-2 ms a type, in every process.
+    """
+    from rcl_interfaces import srv as parameter_services
+    from std_srvs.srv import Trigger
+    from type_description_interfaces.srv import GetTypeDescription
+    topics = (*interface.run_topics([1]), interface.PATH, interface.FORMATION, interface.OBSTACLES,
+              interface.SWARM_COMMANDS)
+    services = (Trigger, GetTypeDescription, parameter_services.DescribeParameters,
+                parameter_services.GetParameters, parameter_services.GetParameterTypes,
+                parameter_services.ListParameters, parameter_services.SetParameters,
+                parameter_services.SetParametersAtomically)   # the ones every rclpy node serves
+    for kind in (*(t.msg_class for t in topics), *services):
+        kind.__class__.__import_type_support__()
+
+
 EXECUTORS = ('events', 'single')
 EXECUTOR_VARIABLE = 'UAV_DMPC_EXECUTOR'
 

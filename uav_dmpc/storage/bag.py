@@ -5,10 +5,11 @@ registered from their installed .msg files), so `ros2 bag info/play` and Foxglov
 """
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import rosbags.rosbag2.writer as _rosbags_writer
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -18,6 +19,36 @@ from ..core.errors import BagError
 from .share import share_dirs
 
 MSG_PACKAGE = 'uav_dmpc_msgs'
+
+
+class _QosDump:
+    """A rosbags QoS dumper, memoised per distinct list: the same text, once.
+
+    rosbags renders a connection's QoS list through ruamel.yaml, ~8 ms each, when it is added and
+    again at close: 0.4 s of a recorder's start (48 topics) and as much of its end, for 4 distinct
+    lists. The writer looks the dumper up in its module at each call, so it is replaced there.
+    """
+
+    def __init__(self, dump: Callable[[list[Qos]], str]) -> None:
+        self.dump = dump
+        self.texts: dict[tuple[Qos, ...], str] = {}
+
+    def __call__(self, qos: Sequence[Qos]) -> str:
+        key = tuple(qos)
+        if key not in self.texts:
+            self.texts[key] = self.dump(list(key))
+        return self.texts[key]
+
+
+def _memoise_qos_dumps() -> None:
+    for name in ('dump_qos_v8', 'dump_qos_v9'):
+        dump = getattr(_rosbags_writer, name, None)
+        if dump is not None and not isinstance(dump, _QosDump):
+            setattr(_rosbags_writer, name, _QosDump(dump))
+
+
+_memoise_qos_dumps()
+
 _TYPESTORE: Typestore | None = None
 
 

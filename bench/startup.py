@@ -1,8 +1,8 @@
 """Start-up of the paper's swarm with the recorder (issue 20, item 5), beside the cost of one cold import.
 
 bringup of config/paper.yaml at --rate max for 5 ticks, with its bag, --repeat times each with one
-process per UAV and with --agents-per-process 5, each with --start-method fork (the default: the
-nodes forked from one process that imported once) and spawn (a new interpreter per process), all
+process per UAV and with --agents-per-process 5, each with --start-method fork (the nodes forked
+from one process that imported once) and spawn (the default: a new interpreter per process), all
 alternated, and as often the baseline: one cold ``python -c 'import rclpy, casadi,
 uav_dmpc.ros.agent_node'`` (the page cache warm, the interpreter new). Start-up is bringup's own
 figure: from its start to the leader's tick 0 (processes + discovery).

@@ -48,19 +48,19 @@ def test_rate_max_run_equals_the_simulator(repo, tmp_path, sim60, domain_factory
     assert timing.processes == 14 and timing.startup_s > 0 and 0 < timing.span_s < timing.ticking_s
 
 
-def test_nodes_spawned_as_new_interpreters_fly_the_same_run(repo, tmp_path, sim60, domain_factory):
-    """--start-method spawn: no fork server, each process a new interpreter (and bringup's fallback)."""
+def test_nodes_forked_from_one_server_fly_the_same_run(repo, tmp_path, sim60, domain_factory):
+    """--start-method fork: the nodes forked from one process that imported once; the same run, to 0 m."""
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
-                              '--agents-per-process', '5', '--start-method', 'spawn')
+                              '--agents-per-process', '5', '--start-method', 'fork')
     assert code == 0, stderr
-    assert not (tmp_path / 'run' / 'logs' / 'forkserver.log').exists()
+    assert 'warning' not in stderr       # forked, not the fallback
     assert_same_run(sim60, tmp_path / 'run')
 
 
 def test_a_fork_server_killed_mid_run_is_said_and_the_run_stopped(repo, tmp_path, domain_factory):
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', '--agents-per-process', '5',
-                   wait=False)
+                   '--start-method', 'fork', wait=False)
     wait_for_tick0(tag, proc)
     children = subprocess.run(['pgrep', '-P', str(proc.pid), '-f', 'uav_dmpc.launch.forkserver'],
                               capture_output=True, text=True, timeout=10).stdout.split()

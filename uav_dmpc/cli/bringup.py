@@ -59,9 +59,10 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--agents-per-process', type=int, default=1, metavar='N',
                     help='run N agent nodes on one executor per process (ROS 2 composition; default 1, one process '
                          'per UAV): the same topics and results in less memory and start-up')
-    ap.add_argument('--start-method', choices=('fork', 'spawn'), default='fork',
-                    help='fork (default): the nodes\' processes are forked from one that imported rclpy and CasADi '
-                         'once (a faster start); spawn: each is a new interpreter, python -m MODULE')
+    ap.add_argument('--start-method', choices=('spawn', 'fork'), default='spawn',
+                    help='spawn (default): each node process is a new interpreter, python -m MODULE; fork: they are '
+                         'forked from one process that imported rclpy and CasADi once, a start about 2x faster but '
+                         'not yet reliable (see docs/scale.md)')
     ap.add_argument('--only', default=None, metavar='SELECTION',
                     help='start only these nodes of the run, e.g. uav1-5 or uav6-10,leader,metrics,recorder,world: '
                          'one run over several hosts, each given the same command and --run-id and its own part '

@@ -130,9 +130,9 @@ class Child:
 class Children:
     """The run's processes on this host, started in order; an agent respawned in its place.
 
-    With ``--start-method fork`` (the default) they are forked from one fork server
-    (launch.forkserver), which ``prepare`` starts so that its imports overlap bringup's look for
-    another run; with ``spawn`` each is a new interpreter.
+    With ``--start-method spawn`` (the default) each is a new interpreter; with ``fork`` they are
+    forked from one fork server (launch.forkserver), which ``prepare`` starts so that its imports
+    overlap bringup's look for another run.
     """
 
     def __init__(self, plan: RunPlan, folder: RunFolder) -> None:

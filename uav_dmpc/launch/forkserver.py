@@ -18,6 +18,7 @@ without DDS threads, and each child makes its own participant. The server dies w
 from __future__ import annotations
 
 import ctypes
+import gc
 import importlib
 import json
 import os
@@ -185,6 +186,46 @@ def _alive(pid: int) -> bool:
 
 # ---- the server process -------------------------------------------------------------------------
 
+class _Tracer:
+    """LTTng-UST's fork protocol, which its liblttng-ust-fork.so runs around fork() when preloaded.
+
+    rclpy loads the tracer (ros2_tracing), whose listener threads take its lock: a fork while one
+    holds it would leave the child's copy locked for good. Before the fork the tracer's lock is
+    taken and its signals blocked; after it the parent goes on and the child starts its own
+    listeners.
+    """
+
+    def __init__(self, lib: ctypes.CDLL | None) -> None:
+        self.lib = lib
+        self.sigset = ctypes.create_string_buffer(128)    # a glibc sigset_t
+
+    @classmethod
+    def loaded(cls) -> _Tracer:
+        """The tracer this process loaded (a wheel's bundled liblttng-ust), or none."""
+        try:
+            maps = Path('/proc/self/maps').read_text().splitlines()
+        except OSError:
+            return cls(None)
+        paths = {line.split()[-1] for line in maps if '/liblttng-ust-' in line and 'tracepoint' not in line}
+        for path in sorted(paths):
+            lib = ctypes.CDLL(path)
+            if all(hasattr(lib, f'ust_{step}') for step in ('before_fork', 'after_fork_parent', 'after_fork_child')):
+                return cls(lib)
+        return cls(None)
+
+    def fork(self) -> int:
+        if self.lib is None:
+            return os.fork()
+        self.lib.ust_before_fork(self.sigset)
+        try:
+            pid = os.fork()
+        except OSError:
+            self.lib.ust_after_fork_parent(self.sigset)
+            raise
+        (self.lib.ust_after_fork_child if pid == 0 else self.lib.ust_after_fork_parent)(self.sigset)
+        return pid
+
+
 def _argv_area() -> tuple[int, int] | None:
     """Where this process's argv lies in its memory (fields arg_start, arg_end of /proc/self/stat)."""
     try:
@@ -258,6 +299,10 @@ def serve(modules: list[str]) -> int:
         importlib.import_module(module)
     from ..ros.swarm_node import preload
     preload()
+    # the imported objects to a generation the collector never visits: a child's collections then
+    # neither scan them nor write to their pages, which would copy each page the fork shares
+    gc.freeze()
+    tracer = _Tracer.loaded()
     wakeup = os.pipe()
     os.set_blocking(wakeup[0], False)
     os.set_blocking(wakeup[1], False)
@@ -294,7 +339,7 @@ def serve(modules: list[str]) -> int:
             request = Request.parse(line)
             out.flush()
             try:
-                pid = os.fork()
+                pid = tracer.fork()
             except OSError as exc:
                 say({'error': f'fork failed: {exc}'})
                 continue

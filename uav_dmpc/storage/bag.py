@@ -24,9 +24,9 @@ MSG_PACKAGE = 'uav_dmpc_msgs'
 class _QosDump:
     """A rosbags QoS dumper, memoised per distinct list: the same text, once.
 
-    rosbags renders a connection's QoS list through ruamel.yaml, ~8 ms each, when it is added and
-    again at close: 0.4 s of a recorder's start (48 topics) and as much of its end, for 4 distinct
-    lists. The writer looks the dumper up in its module at each call, so it is replaced there.
+    rosbags renders a connection's QoS list through ruamel.yaml when it is added and again at close:
+    0.41 s of a recorder's 0.63 s start under cProfile (48 topics), for 4 distinct lists. The writer
+    looks the dumper up in its module at each call, so it is replaced there.
     """
 
     def __init__(self, dump: Callable[[list[Qos]], str]) -> None:

@@ -15,6 +15,8 @@ from .folder import RunFolder
 from .forkserver import ForkServer, ForkServerGone
 from .plan import AGENT_MODULE, GROUP_MODULE, RunPlan
 
+# the run's nodes other than the agents, in the order they start (the leader last), and their modules
+NODE_MODULES = {n: f'uav_dmpc.ros.{n}_node' for n in ('recorder', 'foxglove', 'metrics', 'world', 'leader')}
 STOP_GRACE = 3.0   # s between SIGTERM and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 
 
@@ -145,10 +147,9 @@ class Children:
     def modules(self) -> list[str]:
         """The modules this host's children run (what the fork server imports)."""
         plan = self.plan
-        names = [n for n in ('recorder', 'foxglove', 'metrics', 'world', 'leader')
-                 if plan.runs(n) and (n != 'recorder' or self.folder.bag is not None)]
+        names = [n for n in NODE_MODULES if plan.runs(n) and (n != 'recorder' or self.folder.bag is not None)]
         groups = plan.agent_groups()
-        return ([f'uav_dmpc.ros.{n}_node' for n in names]
+        return ([NODE_MODULES[n] for n in names]
                 + ([AGENT_MODULE] if any(len(g) == 1 for g in groups) or plan.respawns else [])
                 + ([GROUP_MODULE] if any(len(g) > 1 for g in groups) else []))
 
@@ -189,11 +190,11 @@ class Children:
                                       plan.namespace, start=self._start))
 
         if folder.bag is not None:
-            add('recorder', 'uav_dmpc.ros.recorder_node', {'bag': str(folder.bag.resolve())})
-        add('foxglove', 'uav_dmpc.ros.foxglove_node', {'port': plan.ns.foxglove, 'host': plan.ns.foxglove_host})
-        add('metrics', 'uav_dmpc.ros.metrics_node', {'out_dir': str(folder.out.resolve()),
+            add('recorder', NODE_MODULES['recorder'], {'bag': str(folder.bag.resolve())})
+        add('foxglove', NODE_MODULES['foxglove'], {'port': plan.ns.foxglove, 'host': plan.ns.foxglove_host})
+        add('metrics', NODE_MODULES['metrics'], {'out_dir': str(folder.out.resolve()),
                                                      'ground_truth': 'true' if 'world' in plan.nodes else 'false'})
-        add('world', 'uav_dmpc.ros.world_node', {})
+        add('world', NODE_MODULES['world'], {})
         for uavs in plan.agent_groups():
             if len(uavs) == 1:
                 add(f'uav{uavs[0]}', AGENT_MODULE, plan.agent_parameters(uavs[0]))
@@ -202,7 +203,7 @@ class Children:
                 self.all.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, plan.env,
                                       folder.log_dir, plan.namespace, group=group, start=self._start))
         expected = [n for n in plan.nodes if n != 'leader' and not n.startswith('uav')]
-        add('leader', 'uav_dmpc.ros.leader_node', {'expected_nodes': f'[{", ".join(expected)}]'})
+        add('leader', NODE_MODULES['leader'], {'expected_nodes': f'[{", ".join(expected)}]'})
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:
         """Start agent ``dead`` again from its last published plan (its injected crash is not repeated)."""

@@ -46,18 +46,23 @@ class ForkServerGone(RuntimeError):
 
 @dataclass(frozen=True)
 class Request:
-    """One child to fork: ``python -m MODULE *ARGV`` with its output to LOG, shown as TITLE."""
+    """One child to fork: ``cmd`` (``[python, '-m', MODULE, *ARGS]``, what it shows as), its output to ``log``."""
 
-    module: str
-    argv: list[str]
-    title: list[str]
+    cmd: list[str]
     log: str
+
+    @property
+    def module(self) -> str:
+        return self.cmd[2]
+
+    @property
+    def argv(self) -> list[str]:
+        return self.cmd[3:]
 
     @classmethod
     def parse(cls, line: bytes) -> Request:
         data = json.loads(line)
-        return cls(str(data['module']), [str(a) for a in data['argv']], [str(a) for a in data['title']],
-                   str(data['log']))
+        return cls([str(a) for a in data['cmd']], str(data['log']))
 
 
 class ForkedProcess:
@@ -120,7 +125,7 @@ class ForkServer:
         """Fork ``cmd`` (``[python, '-m', MODULE, *ARGS]``) with its output to ``log_path``."""
         if self.gone or self.proc.stdin is None:
             raise ForkServerGone('the fork server has ended')
-        request = json.dumps(asdict(Request(cmd[2], cmd[3:], cmd, str(log_path))))
+        request = json.dumps(asdict(Request(cmd, str(log_path))))
         try:
             self.proc.stdin.write(request.encode() + b'\n')
             self.proc.stdin.flush()
@@ -142,7 +147,6 @@ class ForkServer:
 
     def said(self) -> str:
         """' (log PATH)' if the server printed anything, else ''."""
-        self.log.flush()
         return f' (log {self.log_path})' if self.log_path.stat().st_size else ''
 
     def ended(self) -> int | None:
@@ -176,12 +180,17 @@ class ForkServer:
             self.log_path.unlink()     # it had nothing to say: the run's logs are the nodes' own
 
 
-def _alive(pid: int) -> bool:
+def _stat(pid: int | str) -> list[str]:
+    """The fields of /proc/PID/stat after the command name (field 3, the state, first); [] if gone."""
     try:
-        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     except (OSError, IndexError):
-        return False
-    return state != 'Z'
+        return []
+
+
+def _alive(pid: int) -> bool:
+    state = _stat(pid)[:1]
+    return bool(state) and state[0] != 'Z'
 
 
 # ---- the server process -------------------------------------------------------------------------
@@ -229,9 +238,9 @@ class _Tracer:
 def _argv_area() -> tuple[int, int] | None:
     """Where this process's argv lies in its memory (fields arg_start, arg_end of /proc/self/stat)."""
     try:
-        fields = Path('/proc/self/stat').read_text().rsplit(')', 1)[1].split()
+        fields = _stat('self')
         return int(fields[45]), int(fields[46])
-    except (OSError, IndexError, ValueError):
+    except (IndexError, ValueError):
         return None
 
 
@@ -270,7 +279,7 @@ def _child(request: Request, area: tuple[int, int] | None, wakeup: tuple[int, in
         os.dup2(log, 2)
         os.close(log)
         os.close(null)
-        _set_cmdline(area, request.title)
+        _set_cmdline(area, request.cmd)
         # PR_SET_NAME: ps -o comm, top and pgrep show the child by its name (its log's, e.g. uav3, agents1-5)
         ctypes.CDLL(None).prctl(15, Path(request.log).name.split('.')[0].encode()[:15], 0, 0, 0)
         mod = importlib.import_module(request.module)
@@ -337,7 +346,6 @@ def serve(modules: list[str]) -> int:
         while b'\n' in pending:
             line, pending = pending.split(b'\n', 1)
             request = Request.parse(line)
-            out.flush()
             try:
                 pid = tracer.fork()
             except OSError as exc:

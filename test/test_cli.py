@@ -237,3 +237,27 @@ def test_tune_that_finds_no_safe_lambda_fails_with_1():
     proc = run_tool('tune', 'paper.yaml', '--low', 0, '--high', 1, '--ticks', 100, timeout=300)
     assert proc.returncode == 1, proc.stderr
     assert 'no lambda up to 1 keeps E3 = 1' in proc.stderr and 'Traceback' not in proc.stderr
+
+
+STOP_ON_IMPORT = '''
+import importlib.abc, os, runpy, signal, sys
+SIGNAL = int(sys.argv[2])
+class StopOnImport(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name == 'uav_dmpc.cli.common':       # every tool imports it, with its own modules
+            os.kill(os.getpid(), SIGNAL)
+        return None
+sys.meta_path.insert(0, StopOnImport())
+sys.argv = [sys.argv[1], '--help']
+runpy.run_module(sys.argv[0], run_name='__main__', alter_sys=True)
+'''
+
+
+@pytest.mark.parametrize('name', sorted(TOOLS))
+def test_a_stop_while_a_tool_imports_is_a_clean_stop(name):
+    # a clean clone's SIGINT landed while bringup imported (1-2 s on a slow day): a traceback, exit -2
+    sig = (signal.SIGINT, signal.SIGTERM)[sorted(TOOLS).index(name) % 2]
+    proc = subprocess.run([sys.executable, '-c', STOP_ON_IMPORT, f'uav_dmpc.{name}', str(int(sig))],
+                          capture_output=True, text=True, timeout=60)
+    assert (proc.returncode, proc.stderr.strip()) == (128 + sig, f'python -m uav_dmpc.{name}: stopped by {sig.name}')
+    assert proc.stdout == ''      # stopped before main() printed its help

@@ -304,6 +304,9 @@ def test_a_child_that_finished_but_hangs_on_exit_is_killed_and_the_run_kept(repo
                                    '--inject-exit-hang', '6')
     assert code == 0, stderr
     assert 'uav6 finished its run but hung in DDS shutdown (killed); its results are complete' in stderr
+    # before the kill, its threads' stacks went to its log: where it hung, for whoever looks
+    log = (tmp_path / 'run' / 'logs' / 'uav6.log').read_text()
+    assert re.search(r'File ".*agent_node\.py", line \d+ in on_exit', log), log
     assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) == 11
     assert not live_children(str(tmp_path))
 
@@ -970,3 +973,26 @@ def test_commands_sent_live_apply_at_the_next_tick_and_a_bad_one_is_refused_and_
     from uav_dmpc.storage.records import read_node_counts
     nodes, _ = read_node_counts(tmp_path / 'run')
     assert nodes['leader'].dropped == 1
+
+
+def test_an_agent_stopped_for_good_is_killed_the_grace_after_the_others_and_said(repo, tmp_path, domain_factory):
+    # a node that never finishes (SIGSTOP here, a deadlock elsewhere) is killed EXIT_GRACE after the leader
+    # and the metrics finished, and bringup says what it last saw of it: state T, no DONE, its last plan
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '20', '--on-agent-exit', 'respawn',
+                   '--no-record', wait=False)
+    try:
+        wait_for_tick0(tag, proc, poll=0.1)
+        time.sleep(1.0)                              # ~5 ticks flown
+        os.kill(pid_of(tag, 'uav7'), signal.SIGSTOP)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        stop(proc)
+    assert proc.returncode == 3, stderr          # completed, degraded: the swarm flew on without uav7
+    said = re.search(r'uav7 did not finish its run 10 s after the others \((.*)\): killed; log (\S+), with its stacks',
+                     stderr)
+    assert said, stderr
+    assert re.fullmatch(r'state T, [\d.]+ s of CPU; uav7 plan of tick \d+; DONE from none of its nodes',
+                        said.group(1)), said.group(1)
+    assert said.group(2) == str(tmp_path / 'run' / 'logs' / 'uav7.log')
+    assert not live_children(tag)

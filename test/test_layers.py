@@ -91,7 +91,9 @@ def test_imports_point_down(module, path):
 def test_a_tools_python_m_name_only_runs_it(name):
     tree = ast.parse((PACKAGE / f'{name}.py').read_text())
     imports = [n for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
-    assert [(n.module, n.level, [a.name for a in n.names]) for n in imports] == [(f'cli.{name}', 1, ['main'])]
+    # the package's stop handler for the import, then the tool's main()
+    assert [(n.module, n.level, [a.name for a in n.names]) for n in imports] == [
+        (None, 1, ['exit_on_stop_while_importing']), (f'cli.{name}', 1, ['main'])]
     assert (PACKAGE / 'cli' / f'{name}.py').exists()
 
 

@@ -11,8 +11,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
+from ..ros.environment import STACKS_SIGNAL
 from .folder import RunFolder
-from .forkserver import ForkServer, ForkServerGone
+from .forkserver import ForkServer, ForkServerGone, proc_stat
 from .plan import AGENT_MODULE, GROUP_MODULE, RunPlan
 
 # the run's nodes other than the agents, in the order they start (the leader last), and their modules
@@ -114,12 +115,31 @@ class Child:
         except ProcessLookupError:
             pass
 
+    def dump_stacks(self, wait: float = 0.5) -> None:
+        """Have a node write its threads' stacks to its log (ros.environment.STACKS_SIGNAL), for the kill's reason.
+
+        A stopped process (SIGSTOP) holds the signal pending and writes nothing: its state says so.
+        """
+        if self.proc.poll() is None:
+            try:
+                os.kill(self.proc.pid, STACKS_SIGNAL)
+            except ProcessLookupError:
+                return
+            time.sleep(wait)
+
     def kill_now(self) -> None:
         """SIGKILL the child's process group and reap it."""
         if self.proc.poll() is None:
             self.state = ChildState.KILLED
         self.signal(signal.SIGKILL)
         self.proc.wait()
+
+    def process_state(self) -> str:
+        """'state S, 12.3 s of CPU' from /proc: a stopped (T) or a busy process, told apart from a waiting one."""
+        fields = proc_stat(self.proc.pid)
+        if len(fields) < 13:
+            return 'gone'
+        return f'state {fields[0]}, {(int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK"):.1f} s of CPU'
 
     def tail(self, lines: int = 6) -> str:
         try:

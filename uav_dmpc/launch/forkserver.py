@@ -180,7 +180,7 @@ class ForkServer:
             self.log_path.unlink()     # it had nothing to say: the run's logs are the nodes' own
 
 
-def _stat(pid: int | str) -> list[str]:
+def proc_stat(pid: int | str) -> list[str]:
     """The fields of /proc/PID/stat after the command name (field 3, the state, first); [] if gone."""
     try:
         return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
@@ -189,7 +189,7 @@ def _stat(pid: int | str) -> list[str]:
 
 
 def _alive(pid: int) -> bool:
-    state = _stat(pid)[:1]
+    state = proc_stat(pid)[:1]
     return bool(state) and state[0] != 'Z'
 
 
@@ -238,7 +238,7 @@ class _Tracer:
 def _argv_area() -> tuple[int, int] | None:
     """Where this process's argv lies in its memory (fields arg_start, arg_end of /proc/self/stat)."""
     try:
-        fields = _stat('self')
+        fields = proc_stat('self')
         return int(fields[45]), int(fields[46])
     except (IndexError, ValueError):
         return None

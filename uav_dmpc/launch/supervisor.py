@@ -31,6 +31,7 @@ from .policy import ExitPolicy, Verdict
 # and only a start with nothing else there waits it all (the run id still keeps two runs apart)
 DISCOVERY_WINDOW = 0.5
 STATUS_READER_DEPTH = 1000   # statuses bringup's reader may hold: 14 nodes at 10 Hz for over 7 s of a stall
+STACK_LINES = 40             # of a straggler's log shown: the end of its threads' stacks
 DRAIN_PER_LOOK = 50          # queued callbacks taken between two looks at the children
 
 
@@ -197,9 +198,11 @@ class Supervisor:
         """A child that finished its run but still runs after the grace hangs in DDS shutdown: killed, run kept."""
         for c in self.children.all:
             if c.name not in self.excused and c.proc.poll() is None and self.policy.hung(self.finished_at(c), now):
+                c.dump_stacks()
                 c.kill_now()
                 self.excused.add(c.name)
-                self.say(f'{c.name} finished its run but hung in DDS shutdown (killed); its results are complete')
+                self.say(f'{c.name} finished its run but hung in DDS shutdown (killed); its results are complete; '
+                         f'its stacks are in {c.log_path}')
 
     def stop_stragglers(self, now: float) -> None:
         """Once the leader and the metrics are done, a child that still has not finished is lost: killed."""
@@ -207,9 +210,18 @@ class Supervisor:
             return
         for c in self.children.all:
             if c.proc.poll() is None and self.finished_at(c) is None:
+                seen = self.last_seen(c)   # before the kill, which changes its state
+                c.dump_stacks()
                 c.kill_now()
                 self.lost[c.name] = 'did not finish its run (frozen?): killed'
-                self.say(f'{c.name} did not finish its run {self.policy.grace:g} s after the others: killed')
+                self.say(f'{c.name} did not finish its run {self.policy.grace:g} s after the others ({seen}): '
+                         f'killed; log {c.log_path}, with its stacks:\n{c.tail(STACK_LINES)}')
+
+    def last_seen(self, c: Child) -> str:
+        """What bringup last saw of a child: its process's state and CPU time, its nodes' last plans and DONEs."""
+        done = [n for n in c.nodes if n in self.done]
+        plans = [f'{n} plan of tick {int(self.last_plans[n].tick)}' for n in c.nodes if n in self.last_plans]
+        return '; '.join([c.process_state(), *plans, f'DONE from {", ".join(done) if done else "none"} of its nodes'])
 
     def judge(self, exit: ChildExit) -> Verdict:
         c = exit.child

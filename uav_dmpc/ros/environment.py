@@ -32,6 +32,17 @@ SUPERVISOR_PID = 'UAV_DMPC_SUPERVISOR_PID'   # set by bringup for the processes 
 _PR_SET_PDEATHSIG = 1
 
 
+# The signal on which a node writes every thread's Python stack to its log (faulthandler, in C: it
+# answers while a call blocks holding the GIL): bringup sends it to a node it is about to kill as hung.
+STACKS_SIGNAL = signal.SIGUSR1
+
+
+def dump_stacks_on_signal() -> None:
+    """Write every thread's stack to stderr (the node's log under bringup) on STACKS_SIGNAL."""
+    import faulthandler
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)
+
+
 def exit_with_supervisor() -> None:
     """Have the kernel send this process SIGTERM when its supervisor dies, even by SIGKILL.
 

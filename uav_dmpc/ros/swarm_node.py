@@ -36,7 +36,7 @@ from ..core.scene import scene_problem
 from ..storage.share import find_config
 from . import interface
 from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
-from .environment import apply_dds_environment, exit_with_supervisor
+from .environment import apply_dds_environment, dump_stacks_on_signal, exit_with_supervisor
 from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
@@ -425,6 +425,7 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
     """
     apply_dds_environment()
     exit_with_supervisor()
+    dump_stacks_on_signal()
     rclpy.init(args=args)
     nodes: list[SwarmNode] = []
     executor: Executor | None = None

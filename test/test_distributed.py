@@ -16,6 +16,7 @@ from helpers.procs import read_line, reap, start_helper
 from helpers.runs import (
     assert_bag_opens,
     assert_same_run,
+    assert_same_start,
     bringup,
     live_children,
     pid_of,
@@ -88,22 +89,29 @@ def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim6
 def test_two_runs_on_one_domain_are_refused_or_run_side_by_side_in_namespaces(repo, tmp_path, sim60,
                                                                                domain_factory):
     domain = domain_factory()
-    # a is slowed to 0.2 s a tick (12 s of ticks) so that it flies through b's refusal and all of c: with
-    # 0.05 s a's end fell in c's start, and twice in a clean clone one of c's agents never matched its
-    # recorder and world (60 s); a run starting while another leaves the domain is not what this tests
-    a = bringup(repo, tmp_path / 'a', domain, '--rate', 'max', '--ticks', '60', '--inject-delay', '3:0.2',
+    # a flies beside b's refusal and all of c, by construction: it is slowed to 0.4 s a tick for up to
+    # 150 ticks (60 s) and stopped once c is done. With a 60-tick run slowed to 0.2 s, a slow day's a ended during
+    # c's start-up (seen every time on 2026-12-17), and in clean clones one of c's nodes then never matched
+    # its peers; a run starting while another leaves the domain is not what this tests
+    a = bringup(repo, tmp_path / 'a', domain, '--rate', 'max', '--ticks', '150', '--inject-delay', '3:0.4',
                 wait=False)
-    wait_for_tick0(tmp_path / 'a', a, poll=0.05)
-    code, _, stderr = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60')
-    assert code == 2 and stderr.strip().splitlines()[-1] == (
-        f'python -m uav_dmpc.bringup: error: another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in namespace /; '
-        'start this one with --namespace NAME or --domain-id N')
-    code, stdout, stderr = bringup(repo, tmp_path / 'c', domain, '--rate', 'max', '--ticks', '60',
-                                   '--namespace', 'second')
-    assert code == 0, stderr
-    _, stderr = a.communicate(timeout=300)
-    assert a.returncode == 0, stderr
-    assert_same_run(sim60, tmp_path / 'a')        # each with exactly its solo result
+    try:
+        wait_for_tick0(tmp_path / 'a', a, poll=0.05)
+        code, _, stderr = bringup(repo, tmp_path / 'b', domain, '--rate', 'max', '--ticks', '60')
+        assert code == 2 and stderr.strip().splitlines()[-1] == (
+            f'python -m uav_dmpc.bringup: error: another uav_dmpc run is live on ROS_DOMAIN_ID={domain} in '
+            'namespace /; start this one with --namespace NAME or --domain-id N')
+        code, stdout, stderr = bringup(repo, tmp_path / 'c', domain, '--rate', 'max', '--ticks', '60',
+                                       '--namespace', 'second')
+        assert code == 0, stderr
+        assert a.poll() is None, 'a ended before c did: it did not fly beside all of c'
+        a.send_signal(signal.SIGINT)
+        _, stderr = a.communicate(timeout=60)
+    finally:
+        stop(a)
+    assert a.returncode == 130, stderr
+    simulate(repo, tmp_path / 'sim150', 150)
+    assert_same_start(tmp_path / 'sim150', tmp_path / 'a', least=10)   # each with exactly its solo result
     assert_same_run(sim60, tmp_path / 'c')
     from uav_dmpc.storage.bag import read_bag
     topics = {t for t, _, _, _ in read_bag(tmp_path / 'c-bag')}

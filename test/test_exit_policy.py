@@ -38,3 +38,33 @@ def test_a_hang_and_stragglers_are_judged_on_the_given_clock():
     assert not policy.hung(100.0, 110.0) and policy.hung(100.0, 110.1)
     assert not policy.stragglers_due(100.0, None, 1e9)
     assert not policy.stragglers_due(100.0, 105.0, 114.9) and policy.stragglers_due(100.0, 105.0, 115.0)
+
+
+LEAVE = '''
+import sys, time
+from uav_dmpc.cli.common import Progress
+from uav_dmpc.launch import supervisor
+from uav_dmpc.ros import shm, swarm_node
+
+supervisor.LEAVE_TIMEOUT = 0.5
+swarm_node.shutdown_rclpy = lambda node: time.sleep(3600 if sys.argv[1] == 'hang' else 0)
+shm.clean_after_exit = lambda: []
+s = supervisor.Supervisor.__new__(supervisor.Supervisor)
+s.node, s.progress = object(), Progress(enabled=False)
+s.close(3)
+print('closed', flush=True)
+'''
+
+
+@pytest.mark.parametrize('leave', ['hang', 'leave'])
+def test_a_bringup_whose_own_dds_shutdown_hangs_exits_with_the_runs_code(leave):
+    # a clean clone's bringup hung leaving DDS after a complete run; its watchdog's exit 1 said nothing
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, '-c', LEAVE, leave], capture_output=True, text=True, timeout=60)
+    if leave == 'hang':
+        assert (proc.returncode, proc.stdout) == (3, ''), proc.stderr
+        assert proc.stderr.strip() == ('uav_dmpc.bringup: its own DDS shutdown hung for 0.5 s after the run; '
+                                       'exiting without it')
+    else:
+        assert (proc.returncode, proc.stdout, proc.stderr) == (0, 'closed\n', '')

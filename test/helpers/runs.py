@@ -74,6 +74,19 @@ def assert_same_run(a, b):
             assert x[c] == y[c] or abs(x[c] - y[c]) <= 1e-9, (x['tick'], c, x[c], y[c])
 
 
+def assert_same_start(a, b, least):
+    """The run in ``b``, stopped early, flew its ticks as the longer run in ``a``: ``least`` ticks or more, whole."""
+    ta = {(r['tick'], r['uav']): r for r in read_csv(a / 'trajectories.csv')}
+    tb = {(r['tick'], r['uav']): r for r in read_csv(b / 'trajectories.csv')}
+    uavs = {u for _, u in ta}
+    whole = sorted(k for k in {k for k, _ in tb} if all((k, u) in tb for u in uavs))
+    assert len(whole) >= least and whole == list(range(len(whole))), (least, whole)
+    flown = {(k, u): ta[k, u] for k in whole for u in uavs}
+    worst = max(abs(flown[k][c] - tb[k][c]) for k in flown for c in STATE_COLUMNS)
+    assert worst <= 1e-9, divergence(flown, tb, b, worst)
+    assert all(flown[k]['status'] == tb[k]['status'] for k in flown)
+
+
 def divergence(ta, tb, folder, worst):
     """What a failed equality says: how far, from which (tick, uav), and what the run's nodes counted."""
     first = min(k for k in ta if max(abs(ta[k][c] - tb[k][c]) for c in STATE_COLUMNS) > 1e-9)

@@ -12,7 +12,7 @@ import argparse
 import signal
 import sys
 
-from ..core.errors import EXIT_DEGRADED
+from ..core.errors import EXIT_DEGRADED, RunFailed
 from ..core.records import RunTiming
 from ..core.summary import format_summary
 from ..launch.children import Children
@@ -122,19 +122,23 @@ def main(ns: argparse.Namespace) -> int:
     print(f'uav_dmpc.bringup: {plan.process_count} processes, ticks 0..{plan.cfg.ticks}, rate {ns.rate}, '
           f'ROS_DOMAIN_ID={plan.env.get("ROS_DOMAIN_ID", "0 (default)")}, run id {plan.run_id:#x}, '
           f'logs in {folder.log_dir}', flush=True)
-    code = supervisor.run()
-    if supervisor.reports:     # what the nodes counted, typed, for the benches and for whoever looks
-        write_node_counts(*supervisor.node_counts(), folder.out)
-        t = supervisor.timing
-        leader = supervisor.reports.get('leader')
-        write_timing(RunTiming(plan.process_count, t.startup(), t.ticking(),
-                               float(leader.span_seconds) if leader is not None else float('nan')), folder.out)
-    if code in (0, EXIT_DEGRADED):
-        report(plan, folder, supervisor)
-    if folder.bag is not None and (folder.bag / 'metadata.yaml').exists():
-        print(f'  bag: {folder.bag}')
-    if code in (0, EXIT_DEGRADED) and not ns.no_report and plan.runs('metrics'):
-        write_run_report(folder)
+    code = RunFailed.exit_code     # if the run raised: what close() exits with should DDS hang
+    try:
+        code = supervisor.run()
+        if supervisor.reports:     # what the nodes counted, typed, for the benches and for whoever looks
+            write_node_counts(*supervisor.node_counts(), folder.out)
+            t = supervisor.timing
+            leader = supervisor.reports.get('leader')
+            write_timing(RunTiming(plan.process_count, t.startup(), t.ticking(),
+                                   float(leader.span_seconds) if leader is not None else float('nan')), folder.out)
+        if code in (0, EXIT_DEGRADED):
+            report(plan, folder, supervisor)
+        if folder.bag is not None and (folder.bag / 'metadata.yaml').exists():
+            print(f'  bag: {folder.bag}')
+        if code in (0, EXIT_DEGRADED) and not ns.no_report and plan.runs('metrics'):
+            write_run_report(folder)
+    finally:
+        supervisor.close(code)   # after the results are written: a hang in DDS loses none of them
     return code
 
 

@@ -12,6 +12,7 @@ import functools
 import os
 import signal
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from types import FrameType
@@ -31,6 +32,7 @@ from .policy import ExitPolicy, Verdict
 # and only a start with nothing else there waits it all (the run id still keeps two runs apart)
 DISCOVERY_WINDOW = 0.5
 STATUS_READER_DEPTH = 1000   # statuses bringup's reader may hold: 14 nodes at 10 Hz for over 7 s of a stall
+LEAVE_TIMEOUT = 5.0          # s bringup waits for its own DDS shutdown: less than its watchdog's (ros.swarm_node)
 STACK_LINES = 40             # of a straggler's log shown: the end of its threads' stacks
 DRAIN_PER_LOOK = 50          # queued callbacks taken between two looks at the children
 
@@ -345,8 +347,7 @@ class Supervisor:
         from rclpy.signals import SignalHandlerOptions
 
         from ..ros import interface
-        from ..ros.shm import clean_after_exit, clean_zombies
-        from ..ros.swarm_node import shutdown_rclpy
+        from ..ros.shm import clean_zombies
 
         os.environ.update(self.plan.env)
         clean_zombies()   # what an earlier run left when it was killed (files in use are kept)
@@ -384,10 +385,34 @@ class Supervisor:
         finally:
             self.timing.end = time.monotonic()
             killed = self.children.stop_all()
-            shutdown_rclpy(node)
-            # a killed child, and now and then two participants closing at once, leave Fast DDS files behind
-            clean_after_exit()
         if killed:
             print(f'uav_dmpc.bringup: killed after {STOP_GRACE:g} s: {", ".join(killed)}', file=sys.stderr)
         self.progress.end()
         return code
+
+    def close(self, code: int) -> None:
+        """Leave DDS once the run's results are written; if that hangs, exit with the run's ``code`` all the same.
+
+        Fast DDS now and then deadlocks destroying a participant while its peers leave (the children
+        just did): a clean clone's bringup hung there, and its shutdown watchdog's exit 1 came before
+        nodes.csv was written, with nothing said. The leave runs in a thread, so a hang that lets go
+        of the GIL is outwaited here; one that holds it still meets the watchdog (ros.swarm_node).
+        """
+        from ..ros.shm import clean_after_exit
+        from ..ros.swarm_node import shutdown_rclpy
+        if self.node is None:
+            return
+        left = threading.Event()
+
+        def leave() -> None:
+            shutdown_rclpy(self.node)
+            left.set()
+        threading.Thread(target=leave, name='leave-dds', daemon=True).start()
+        if not left.wait(LEAVE_TIMEOUT):
+            self.say(f'its own DDS shutdown hung for {LEAVE_TIMEOUT:g} s after the run; exiting without it')
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
+        self.node = None
+        # a killed child, and now and then two participants closing at once, leave Fast DDS files behind
+        clean_after_exit()

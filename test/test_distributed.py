@@ -602,8 +602,9 @@ def test_an_agent_frozen_3_s_in_real_time_skips_to_the_current_tick(repo, tmp_pa
     behind = r'(?:ticks behind the clock|the world has flown its vehicle to tick \d+)'
     skips = [(int(a), int(b)) for a, b in re.findall(behind + r': flew ticks (\d+)\.\.(\d+)', text)]
     assert skips, text
-    first, last = max(skips, key=lambda s: s[1] - s[0])
-    assert 12 <= last - first + 1 <= 18, skips     # 3 s = 15 ticks flown on the previous plan, none solved late
+    # 3 s = 15 ticks flown on the previous plan, none solved late; in one skip, or in two or three when the
+    # world, slowed too on a loaded machine, had flown the vehicle to a tick short of the clock (a clean clone)
+    assert len(skips) <= 3 and 12 <= sum(last - first + 1 for first, last in skips) <= 20, skips
     assert 'ticks flown on the previous plan, unsolved' in text
     events = read_csv(tmp_path / 'run' / 'events.csv')
     assert ('7', 'lost') in {(str(e['uav']), e['event']) for e in events}

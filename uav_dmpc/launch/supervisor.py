@@ -394,14 +394,14 @@ class Supervisor:
         """Leave DDS once the run's results are written; if that hangs, exit with the run's ``code`` all the same.
 
         Fast DDS now and then deadlocks destroying a participant while its peers leave (the children
-        just did): a clean clone's bringup hung there, and its shutdown watchdog's exit 1 came before
-        nodes.csv was written, with nothing said. The leave runs in a thread, so a hang that lets go
-        of the GIL is outwaited here; one that holds it still meets the watchdog (ros.swarm_node).
+        just did). A clean clone's bringup exited 1 after a complete run with nothing said and no
+        nodes.csv, which is what the shutdown watchdog does when it fires before they are written.
+        The leave runs in a thread, so a hang that lets go of the GIL is outwaited here; one that
+        holds it still meets the watchdog (ros.swarm_node), with the results already written.
+        Without a node (run() failed early) it shuts rclpy down if it is up.
         """
         from ..ros.shm import clean_after_exit
         from ..ros.swarm_node import shutdown_rclpy
-        if self.node is None:
-            return
         left = threading.Event()
 
         def leave() -> None:

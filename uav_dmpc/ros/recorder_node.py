@@ -4,8 +4,9 @@ Serialized messages as received (raw subscriptions, nothing re-encoded), closed 
 a normal end, Ctrl-C, SIGTERM or a crashed peer. Only this run's messages enter the bag: plans,
 metrics and status carry the run id; the markers must bear one of this run's tick stamps (the
 leader's epoch + k dt) and the configuration must be the one this run flies. It ends by itself once every per-tick topic
-holds its K+1 messages, or a second after /swarm/metrics holds them (a lost UAV sends no
-more), and logs the counts it wrote.
+holds its K+1 messages, or a second after /swarm/metrics holds them or the metrics node said DONE
+(a lost UAV sends no more plans; a tick with nothing to score has no metrics), and logs the counts
+it wrote.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from .conversions import config_to_msg
 from .swarm_node import SwarmNode, run_node
 from .validation import DropKind, Problem
 
-GRACE = 1.0   # s after the last tick's metrics for the plans still in flight
+GRACE = 1.0   # s after the last tick's metrics (or the metrics' DONE) for the plans still in flight
 
 
 class RecorderNode(SwarmNode):
@@ -46,6 +47,8 @@ class RecorderNode(SwarmNode):
             self.per_tick = [full[t.name] for t in run_topics if t.per_tick]
             self.plan_topics = {full[interface.trajectory(i).name]: i for i in (0, *self.cfg.ids)}
             self.metrics_topic = full[interface.METRICS.name]
+            self.status_topic = full[interface.STATUS.name]
+            self.ending = False                        # the grace for the plans in flight has begun
             self.taken: set[tuple[str, int]] = set()   # (topic, tick) of every plan written
             self.clock: TickClock | None = None        # of this run's tick stamps, from the leader's first plan
             self.started_ns = self.now_ns()     # the stamps' clock (use_sim_time: /clock, 0 before the first)
@@ -129,12 +132,26 @@ class RecorderNode(SwarmNode):
         # the latched /swarm/config may come earlier and must not end the heartbeat
         if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
             self.publish_status(AgentStatus.STATE_RUNNING)
-        if topic not in self.per_tick or self.finished:
+        if self.finished:
+            return
+        if topic == self.status_topic:
+            # the metrics node is done with every tick, also those it had nothing to score and so did
+            # not publish (a clean clone's slowed sim-time run: 32 of 41, and this recorder waited for good)
+            msg = self.decode(topic, AgentStatus, data)
+            if msg is not None and msg.node_name == 'metrics' and msg.state == AgentStatus.STATE_DONE:
+                self.end_after_grace()
+            return
+        if topic not in self.per_tick:
             return
         if all(self.writer.counts[t] >= self.cfg.ticks + 1 for t in self.per_tick):
             self.finish(f'{self.cfg.ticks + 1} ticks recorded', [])
         elif topic == self.metrics_topic and self.writer.counts[topic] >= self.cfg.ticks + 1:
-            # the last tick is scored; plans still in flight get a grace period, lost UAVs send none
+            self.end_after_grace()
+
+    def end_after_grace(self) -> None:
+        """The last tick is scored: plans still in flight get GRACE, lost UAVs send none."""
+        if not self.ending:
+            self.ending = True
             self.create_timer(GRACE, self.finish_incomplete)
 
     def finish_incomplete(self) -> None:

@@ -148,11 +148,13 @@ def test_two_runs_on_different_domains_do_not_see_each_other(repo, tmp_path, sim
 
 
 def test_with_use_sim_time_a_real_time_run_follows_the_published_clock(repo, tmp_path, domain_factory):
-    # issue 18 item 1: the nodes take time from their clock, so a simulated clock (/clock, here 2x
-    # wall time from t = 1000 s) sets the ticks' pace, their stamps, the deadlines and the catch-up rule
+    # issue 18 item 1: the nodes take time from their clock, so a simulated clock (/clock, here half
+    # wall time from t = 1000 s) sets the ticks' pace, their stamps, the deadlines and the catch-up rule.
+    # Half, not twice: at 2x a slow day's clean clone (cold import 1.7-2.9 s) had every agent behind the
+    # clock from tick 0 and ticks with nothing to score; a simulator slower than real time is common too
     domain = domain_factory()
-    clock = start_helper([sys.executable, str(Path(__file__).resolve().parent / 'helpers' / 'clock.py'), '1000', '2'],
-                         'PUBLISHING', dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+    clock = start_helper([sys.executable, str(Path(__file__).resolve().parent / 'helpers' / 'clock.py'), '1000',
+                          '0.5'], 'PUBLISHING', dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     try:
         code, _, stderr = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', '--use-sim-time')
     finally:
@@ -163,10 +165,10 @@ def test_with_use_sim_time_a_real_time_run_follows_the_published_clock(repo, tmp
     plans = read_bag(tmp_path / 'run-bag', {'/uav0/predicted_trajectory'})
     leader = [(t, deserialize(raw, m)) for _, m, t, raw in plans]
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in leader]
-    assert len(leader) == 41 and 1000 < stamps[0] < 1000 + 2 * 120      # ROS time, not the wall clock (~1.8e9 s)
+    assert len(leader) == 41 and 1000 < stamps[0] < 1000 + 0.5 * 120    # ROS time, not the wall clock (~1.8e9 s)
     assert stamps[-1] - stamps[0] == pytest.approx(40 * 0.2, abs=1e-6)
     wall = (leader[-1][0] - leader[0][0]) * 1e-9                       # when the recorder received them
-    assert 8.0 / wall > 1.4, wall                                      # 8 s of ROS time in about 4 s of wall time
+    assert wall / 8.0 > 1.4, wall                                      # 8 s of ROS time in about 16 s of wall time
     nodes, _ = read_node_counts(tmp_path / 'run')
     assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) == 41 and nodes['recorder'].dropped == 0
 
@@ -548,10 +550,11 @@ def assert_respawned_and_rejoined(run, cfg, uav, ticks, lockstep=True):
 
 def test_respawn_restarts_a_crashed_agent_from_its_last_plan_at_max_rate(repo, tmp_path, domain_factory):
     from uav_dmpc.core.config import load_config
-    # UAV 1's 50 ms per solve holds every tick to >= 50 ms: the 80 ticks after the crash last ~4 s,
-    # time for the new process to start and match (~1.5 s) whatever this machine's speed
+    # UAV 1's 200 ms per solve holds every tick to >= 200 ms: the 80 ticks after the crash last >= 16 s, time
+    # for the new process to start and match (~1.5 s on a fast day; 8.5 s in a slow day's clean clone, when 50 ms
+    # a tick left it 4 s and it came after the run's end)
     code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '100',
-                                   '--inject-crash', '4:20', '--on-agent-exit', 'respawn', '--inject-delay', '1:0.05')
+                                   '--inject-crash', '4:20', '--on-agent-exit', 'respawn', '--inject-delay', '1:0.2')
     assert code == 3, stderr         # completed, degraded
     assert 'uav4 (pid' in stderr and 'respawned (pid' in stderr and 'from its plan of tick 19' in stderr
     assert 'uav4: died with exit code 3, respawned from its plan of tick 19' in stdout, stdout

@@ -123,3 +123,23 @@ def test_a_tilted_vehicles_odometry_carries_its_twist_in_the_body_frame():
     np.testing.assert_allclose(odometry_to_state(msg), x, atol=1e-12)
     level = state_to_odometry(3, x, Time())
     assert level.pose.pose.orientation.w == 1.0 and odometry_to_state(level).tolist() == x.tolist()
+
+
+def test_a_plan_longer_than_any_of_the_run_is_dropped_by_its_byte_count(repo):
+    # the recorder drops them undecoded: a flood of 500-point plans once made it lose the run's own
+    import copy
+
+    from geometry_msgs.msg import Point
+    from rclpy.serialization import serialize_message
+
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.ros.validation import DropKind, plan_bytes_problem
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    traj, _ = sample_messages()
+    traj.late_neighbours = list(range(len(cfg.uavs)))
+    traj.solver_status = 'time budget: stopped after 12.3 ms; ' * 40      # a long status (1.4 kB) still fits
+    assert plan_bytes_problem(len(serialize_message(traj)), cfg) is None
+    big = copy.deepcopy(traj)
+    big.positions = [Point() for _ in range(500)]
+    problem = plan_bytes_problem(len(serialize_message(big)), cfg)
+    assert problem is not None and problem.kind == DropKind.SHAPE and 'more than a plan of this run' in problem.reason

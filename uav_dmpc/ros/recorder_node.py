@@ -27,7 +27,7 @@ from ..storage.bag import BagWriter
 from . import interface
 from .conversions import config_to_msg
 from .swarm_node import SwarmNode, run_node
-from .validation import DropKind, Problem
+from .validation import DropKind, Problem, plan_bytes_problem
 
 GRACE = 1.0   # s after the last tick's metrics (or the metrics' DONE) for the plans still in flight
 
@@ -76,6 +76,10 @@ class RecorderNode(SwarmNode):
         cls = PredictedTrajectory if topic in self.plan_topics else self.classes.get(topic)
         if cls is None:
             return True
+        too_long = plan_bytes_problem(len(data), self.cfg) if cls is PredictedTrajectory else None
+        if too_long:
+            self.drop(topic, too_long)
+            return False
         msg = self.decode(topic, cls, data)
         if msg is None:
             return False

@@ -67,6 +67,23 @@ def run_problem(msg: Any, run_id: int) -> Problem | None:
     return None
 
 
+PLAN_TEXT_BYTES = 4096    # what a plan's strings (frame id, solver status) may take: their texts are ~20-400 bytes
+
+
+def plan_bytes_problem(size: int, cfg: SwarmConfig) -> Problem | None:
+    """A serialized PredictedTrajectory longer than any of this run's can be: dropped before it is decoded.
+
+    Decoding builds a Python object per point: a flood of 500-point plans kept a slow day's recorder
+    so busy that its queue overflowed and lost the run's own plans. CDR: 3 x 8 bytes a point, 4 a
+    late neighbour, about 200 for the fixed fields, and PLAN_TEXT_BYTES for the strings.
+    """
+    n = cfg.horizon
+    most = 24 * (2 * (n + 1) + n) + 4 * (len(cfg.uavs) + 1) + 200 + PLAN_TEXT_BYTES
+    if size > most:
+        return Problem(DropKind.SHAPE, f'{size} bytes, more than a plan of this run can have ({most})')
+    return None
+
+
 def plan_problem(msg: Any, cfg: SwarmConfig, uav_id: int, ticks: tuple[int, int],
                  run_id: int = 0) -> Problem | None:
     """Why a PredictedTrajectory on UAV ``uav_id``'s topic must be dropped, or None if it may be used.

@@ -23,7 +23,7 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from uav_dmpc.core import agent, controller, fleet, metrics, neighbours, records, simulator  # noqa: E402
+from uav_dmpc.core import agent, controller, fleet, metrics, neighbours, records, simulator, workers  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 
 SOLVE = 'solve: the NLP solver calls'
@@ -97,9 +97,11 @@ def instrument() -> None:
         (agent.TrackingAgent, 'fly_with', 'agent: odometry, advance'),
         (neighbours.NeighbourBook, 'assumed', 'eq. (8) assumptions, exchange'),
         (neighbours.NeighbourBook, 'leader_estimate', 'eq. (8) assumptions, exchange'),
-        (simulator.Simulator, 'receive', 'eq. (8) assumptions, exchange'),
-        (simulator.Simulator, 'lose_neighbours', 'eq. (8) assumptions, exchange'),
-        (simulator.Simulator, 'take_back', 'eq. (8) assumptions, exchange'),
+        (workers.Seat, 'exchange', 'eq. (8) assumptions, exchange'),
+        (workers.Seat, 'receive', 'eq. (8) assumptions, exchange'),
+        (workers.Seat, 'lose_neighbours', 'eq. (8) assumptions, exchange'),
+        (workers.Seat, 'take_back', 'eq. (8) assumptions, exchange'),
+        (workers.Seat, 'fly', 'eq. (8) assumptions, exchange'),
         (metrics.SwarmEvaluator, 'evaluate', 'metrics'),
         (records.RunRecord, 'add_plan', 'run record'),
         (records.RunRecord, 'add_metrics', 'run record'),

@@ -176,10 +176,19 @@ def test_lost_plans_are_extrapolated_a_silent_link_loses_the_neighbour_and_its_n
 @pytest.mark.parametrize('config, extra', [('paper.yaml', {'deaths': {4: 12}, 'drop_rate': 0.5, 'drop_seed': 2}),
                                            ('scenarios/mission.yaml', {})])
 def test_the_agents_solved_in_worker_processes_are_the_same_run_to_0_m(repo, config, extra):
-    """Sim --jobs N (issue 20 item 3): a death, lossy links, an obstacle set that grows the problems."""
+    """Sim --jobs N (issue 20 item 3): a death, lossy links, an obstacle set that grows the problems.
+
+    Each agent's exchange of plans (eq. 8, its links' losses, lost and rejoined neighbours) is done
+    in its own worker: the links' account after the run is the one-process run's too.
+    """
     from uav_dmpc.core.simulator import Simulator
     cfg = load_config(repo / 'config' / config).with_overrides(ticks=45)
-    one, two = Simulator(cfg, **extra).run(), Simulator(cfg, jobs=2, **extra).run()
+    a, b = Simulator(cfg, **extra), Simulator(cfg, jobs=2, **extra)
+    one, two = a.run(), b.run()
+    assert (a.injected_drops, a.link_summary()) == (b.injected_drops, b.link_summary())
+    assert {i: live.events for i, live in a.neighbours.items()} == {i: live.events for i, live in b.neighbours.items()}
+    if extra:
+        assert a.injected_drops > 0 and 'neighbours lost' in a.link_summary()
     assert one.plans.keys() == two.plans.keys()
     for k, plans in one.plans.items():
         assert plans.keys() == two.plans[k].keys()

@@ -18,7 +18,6 @@ last one (flagged late), a neighbour silent for run.neighbour_timeout of the run
 """
 from __future__ import annotations
 
-import random
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -32,10 +31,9 @@ from .controller import Solution
 from .fleet import fleet
 from .liveness import Liveness, silence_limit
 from .metrics import MetricsValue, SwarmEvaluator
-from .neighbours import NeighbourBook
 from .plan import Plan
 from .records import RunRecord
-from .workers import AgentTick, LocalAgents, WorkerAgents
+from .workers import Links, LocalAgents, TickJob, WorkerAgents
 
 TickCallback = Callable[[int, dict[int, Plan], MetricsValue], None]
 
@@ -80,25 +78,21 @@ class Simulator:
             if problem:
                 raise ValueError(f'a death of UAV {uav} at tick {tick}: {problem}')
         self.leader = cfg.leader()
-        self.crew: LocalAgents | WorkerAgents = LocalAgents(cfg) if jobs == 1 else WorkerAgents(cfg, jobs)
-        # the agents themselves, in this process only (jobs = 1)
-        self.agents: dict[int, TrackingAgent] = self.crew.agents if isinstance(self.crew, LocalAgents) else {}
-        self.ids = cfg.ids
-        self.flying_with = {i: cfg.graph.neighbours(i) for i in self.ids}   # N_i less the lost neighbours
-        self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
-        self.books = {i: NeighbourBook({j: cfg.uav(j).initial_state for j in self.flying_with[i]}, cfg.dt,
-                                       cfg.horizon) for i in self.ids}
-        self.evaluator = SwarmEvaluator(cfg)
         # who each node still waits for, as the nodes decide it, on the run's time (k dt): at --rate max
         # only the dead are lost; with lost plans (real time) also a neighbour silent for its timeout
         limit = silence_limit(cfg, 'realtime' if drop_rate else 'max')
-        self.neighbours = {i: Liveness(self.flying_with[i], limit) for i in self.ids}
-        self.rejoining: dict[int, set[int]] = {i: set() for i in self.ids}   # back, not yet flown with
+        # the agents' links lose plans from the agents' own generators (ros.agent_node), seeded by the
+        # seed and the receiving UAV; each agent's exchange of plans is its process's (core.workers.Seat)
+        self.crew: LocalAgents | WorkerAgents = (LocalAgents(cfg, limit, drop_rate, drop_seed) if jobs == 1
+                                                 else WorkerAgents(cfg, jobs, limit, drop_rate, drop_seed))
+        # the agents themselves, in this process only (jobs = 1)
+        self.agents: dict[int, TrackingAgent] = self.crew.agents if isinstance(self.crew, LocalAgents) else {}
+        self.ids = cfg.ids
+        self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
+        self.evaluator = SwarmEvaluator(cfg)
         self.scored = Liveness(cfg.ids, limit)
         self.drop_rate = drop_rate
-        # the agents' own generators (ros.agent_node): seeded by the seed and the receiving UAV
-        self.drop_rngs = {i: random.Random(drop_seed * 1000 + i) for i in self.ids} if drop_rate else {}
-        self.injected_drops = 0
+        self.links: dict[int, Links] = {}   # every agent's, once run() has flown its last tick (jobs > 1)
         self.partial_record = RunRecord(cfg.dt)   # the ticks completed so far, even if interrupted
         self.wall_time: float | None = None      # s, of the last run()
 
@@ -133,37 +127,28 @@ class Simulator:
         # tick k's metrics and record are taken while the agents solve tick k + 1 (in the workers, with
         # --jobs): nothing of the next tick depends on them, and the workers would wait for them otherwise
         scoring: _Scoring | None = None
+        flown = -1
         try:
             for k in range(ticks + 1):
                 leader_plan = self.leader.plan(k)
                 plans = {0: leader_plan}
                 truth = {i: x.copy() for i, x in self.vehicles.state.items()}
-                self.announce_deaths(k)
+                deaths = self.announce_deaths(k)
                 flying = [i for i in self.ids if self.deaths.get(i, ticks + 1) > k]
-                given = {}
-                for i in flying:                               # Algorithm 1, step (2): all solve
-                    book = self.books[i]
-                    self.lose_neighbours(i, k)
-                    self.take_back(i, k)
-                    nbrs = self.flying_with[i]
-                    given[i] = AgentTick(self.vehicles.odometry(i), nbrs, {j: book.assumed(j, k)[0] for j in nbrs},
-                                         [book.leader_estimate(j, k) for j in nbrs])
-                self.crew.send(k, leader_plan.states, given)
+                # Algorithm 1, step (2): all solve (step (1), the exchange of tick k-1's plans, is the crew's)
+                self.crew.send(TickJob(k, leader_plan.states, {i: self.vehicles.odometry(i) for i in flying}, deaths))
                 if scoring is not None:
                     self._score(scoring, result, on_tick)
                     scoring = None
                 plans.update(self.crew.collect())   # each agent flies its own x*(1|k) too
-                for i in flying:                               # step (1) of the next tick: exchange plans
-                    self.books[i].forget_before(k)             # as the agent node, once it has solved tick k
-                    for j in self.cfg.graph.neighbours(i):        # a lost neighbour still sends: it may come back
-                        if j in plans:
-                            self.receive(i, plans[j])
                 self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
                 scoring = _Scoring(k, plans, leader_plan, {i: truth[i] for i in self.scored.alive()}, truth)
                 # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
                 self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in self.ids},
                                    {i: plans[i].state if i in plans else None for i in self.ids})
                 self.leader.advance()
+                flown = k
+            self.links = self.crew.finish(flown)
         finally:        # the last tick, or the one flown when a stop came: in the record all the same
             if scoring is not None:
                 self._score(scoring, result, on_tick)
@@ -180,43 +165,26 @@ class Simulator:
         if on_tick:
             on_tick(k, plans, value)
 
-    def announce_deaths(self, k: int) -> None:
+    def announce_deaths(self, k: int) -> list[tuple[int, str]]:
         """The processes that die at tick k: every node hears of it (bringup's /swarm/exits)."""
-        for uav, tick in self.deaths.items():
-            if tick == k:
-                for liveness in (*self.neighbours.values(), self.scored):
-                    liveness.died(uav, f'died at tick {k}')
+        deaths = [(uav, f'died at tick {k}') for uav, tick in self.deaths.items() if tick == k]
+        for uav, how in deaths:
+            self.scored.died(uav, how)
+        return deaths
 
-    def receive(self, i: int, plan: Plan) -> None:
-        """Agent i receives neighbour j's plan (or its link loses it): ros.agent_node.on_neighbour's rules."""
-        rng, j = self.drop_rngs.get(i), plan.uav_id
-        if rng is not None and rng.random() < self.drop_rate:
-            self.injected_drops += 1
-            return
-        liveness, book = self.neighbours[i], self.books[i]
-        liveness.heard(j)
-        if j in liveness.lost:
-            liveness.rejoin(j, plan.tick)
-            book.follow(j, plan.tick, plan.states, plan.leader_estimate)
-            self.rejoining[i].add(j)
-        else:
-            book.receive(j, plan.tick, plan.states, plan.leader_estimate)
+    @property
+    def neighbours(self) -> dict[int, Liveness]:
+        """Each agent's view of its neighbours (core.liveness): live with jobs = 1, after run() with more."""
+        if isinstance(self.crew, LocalAgents):
+            return {i: seat.liveness for i, seat in self.crew.seats.items()}
+        return {i: links.liveness for i, links in self.links.items()}
 
-    def lose_neighbours(self, i: int, k: int) -> None:
-        """Agent i re-plans without the neighbours whose tick k-1 plan it waits for and that are lost."""
-        book = self.books[i]
-        missing = [j for j in self.flying_with[i] if not book.has(j, k - 1)]
-        for j in self.neighbours[i].newly_lost(k * self.cfg.dt, missing, k - 1):
-            self.flying_with[i] = tuple(n for n in self.flying_with[i] if n != j)
-            book.forget(j)
-
-    def take_back(self, i: int, k: int) -> None:
-        """Agent i flies again with the rejoined neighbours whose plans serve tick k."""
-        for j in sorted(self.rejoining[i]):
-            if self.books[i].serves(j, k):
-                self.rejoining[i].discard(j)
-                back = {*self.flying_with[i], j}
-                self.flying_with[i] = tuple(n for n in self.cfg.graph.neighbours(i) if n in back)
+    @property
+    def injected_drops(self) -> int:
+        """The neighbour plans the drop rate threw away so far (jobs > 1: after run())."""
+        if isinstance(self.crew, LocalAgents):
+            return sum(seat.injected_drops for seat in self.crew.seats.values())
+        return sum(links.injected_drops for links in self.links.values())
 
     def link_summary(self) -> str:
         """'N neighbour plans lost to the drop rate; neighbours lost 3 times, rejoined 2' (or '')."""

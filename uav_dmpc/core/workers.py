@@ -1,17 +1,21 @@
 """The tracking agents of a simulation, solved in this process or spread over worker processes (sim --jobs N).
 
 Algorithm 1 solves every agent's tick k from the leader's tick-k prediction and the neighbours'
-tick k-1 plans, so the agents of a tick are independent: each worker holds its share of the
-agents (their solvers, states, previous plans, estimators) and flies them tick by tick from what
-the simulator sends it. A worker runs the very calls the in-process agents run (``fly``), so a run
-with N workers is the run with one, to 0 m.
+tick k-1 plans, so the agents of a tick are independent. Each agent sits in one process with all
+that is its own: its solvers, state, previous plan and estimator (TrackingAgent), and what it
+knows of its neighbours (``Seat``: the plans received, eq. (8), who is lost and who rejoins, its
+link's drop rate). A process is sent, per tick, its agents' odometry and the other processes'
+plans its agents hear; it answers with its agents' plans. So the exchange of plans is done in
+parallel too, and a worker runs the very calls the in-process agents run: a run with N workers
+is the run with one, to 0 m.
 """
 from __future__ import annotations
 
 import multiprocessing as mp
+import random
 import signal
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
@@ -21,66 +25,188 @@ from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import SolverShare
 from .errors import RunFailed
+from .liveness import Liveness
+from .neighbours import NeighbourBook
 from .plan import Plan
 from .scheme import LeaderEstimate
 
 
 @dataclass(frozen=True)
-class AgentTick:
-    """What agent i flies tick k from: its vehicle's odometry, its neighbours now, their x^_j(.|k), the relay's."""
+class Heard:
+    """What a neighbour's plan carries to agent i: eq. (8)'s x*_j(.|k) and the relay scheme's leader estimate."""
 
-    odometry: np.ndarray
-    neighbours: tuple[int, ...]          # of the graph's N_i, those not lost
-    assumed: Mapping[int, np.ndarray]    # j -> x^_j(0..Np|k), eq. (8)
-    heard: Sequence[LeaderEstimate]      # the leader estimates of the neighbours' plans (relay scheme)
+    uav_id: int
+    tick: int
+    states: np.ndarray
+    leader_estimate: LeaderEstimate
+
+    @classmethod
+    def of(cls, plan: Plan) -> Heard:
+        return cls(plan.uav_id, plan.tick, plan.states, plan.leader_estimate)
 
 
-def fly(agent: TrackingAgent, tick: int, leader_states: np.ndarray, given: AgentTick) -> Plan:
-    """Agent i's tick k: take x_i(k) from odometry, solve (13)-(14), and apply u*(0|k) to its own state."""
-    agent.observe(given.odometry)
-    agent.fly_with(given.neighbours)
-    plan = agent.plan(tick, leader_states, given.assumed, heard=given.heard)
-    agent.advance()     # its own x*(1|k): the vehicles' step does not enter it
-    return plan
+@dataclass(frozen=True)
+class Links:
+    """An agent's links over a run: its neighbours' losses and rejoins, and the plans its drop rate threw away."""
+
+    liveness: Liveness
+    injected_drops: int
+
+
+class Seat:
+    """Agent i and what it knows of its neighbours, by ros.agent_node's rules (on_neighbour, watch_neighbours).
+
+    ``limit``: s behind after which a neighbour is lost (core.liveness), on the run's time k dt;
+    ``drop_rate``: the fraction of neighbour plans its links lose, from its own generator, seeded
+    by the seed and the receiving UAV as the agent node's.
+    """
+
+    def __init__(self, cfg: SwarmConfig, agent: TrackingAgent, limit: float, drop_rate: float = 0.0,
+                 drop_seed: int = 0) -> None:
+        i = agent.uav_id
+        self.agent, self.dt = agent, cfg.dt
+        self.graph_neighbours = cfg.graph.neighbours(i)
+        self.flying_with = self.graph_neighbours      # N_i less the lost neighbours
+        self.book = NeighbourBook({j: cfg.uav(j).initial_state for j in self.flying_with}, cfg.dt, cfg.horizon)
+        self.liveness = Liveness(self.flying_with, limit)
+        self.rejoining: set[int] = set()              # back, not yet flown with
+        self.drop_rate = drop_rate
+        self.rng = random.Random(drop_seed * 1000 + i) if drop_rate else None
+        self.injected_drops = 0
+
+    def exchange(self, tick: int, plans: Mapping[int, Heard]) -> None:
+        """Step (1) after agent i solved ``tick``: its old plans dropped, its neighbours' plans of ``tick`` received.
+
+        A lost neighbour still sends: it may come back.
+        """
+        self.book.forget_before(tick)
+        for j in self.graph_neighbours:
+            plan = plans.get(j)
+            if plan is not None:
+                self.receive(plan)
+
+    def receive(self, plan: Heard) -> None:
+        """Neighbour j's plan arrives (or its link loses it)."""
+        if self.rng is not None and self.rng.random() < self.drop_rate:
+            self.injected_drops += 1
+            return
+        j, liveness, book = plan.uav_id, self.liveness, self.book
+        liveness.heard(j)
+        if j in liveness.lost:
+            liveness.rejoin(j, plan.tick)
+            book.follow(j, plan.tick, plan.states, plan.leader_estimate)
+            self.rejoining.add(j)
+        else:
+            book.receive(j, plan.tick, plan.states, plan.leader_estimate)
+
+    def lose_neighbours(self, tick: int) -> None:
+        """Re-plan without the neighbours whose tick k-1 plan agent i waits for and that are lost."""
+        book = self.book
+        missing = [j for j in self.flying_with if not book.has(j, tick - 1)]
+        for j in self.liveness.newly_lost(tick * self.dt, missing, tick - 1):
+            self.flying_with = tuple(n for n in self.flying_with if n != j)
+            book.forget(j)
+
+    def take_back(self, tick: int) -> None:
+        """Fly again with the rejoined neighbours whose plans serve tick k."""
+        for j in sorted(self.rejoining):
+            if self.book.serves(j, tick):
+                self.rejoining.discard(j)
+                back = {*self.flying_with, j}
+                self.flying_with = tuple(n for n in self.graph_neighbours if n in back)
+
+    def fly(self, tick: int, leader_states: np.ndarray, odometry: np.ndarray) -> Plan:
+        """Agent i's tick k: x_i(k) from odometry, its neighbours now and eq. (8), (13)-(14) solved, u*(0|k) applied."""
+        self.lose_neighbours(tick)
+        self.take_back(tick)
+        book, nbrs, agent = self.book, self.flying_with, self.agent
+        agent.observe(odometry)
+        agent.fly_with(nbrs)
+        plan = agent.plan(tick, leader_states, {j: book.assumed(j, tick)[0] for j in nbrs},
+                          heard=[book.leader_estimate(j, tick) for j in nbrs])
+        agent.advance()     # its own x*(1|k): the vehicles' step does not enter it
+        return plan
+
+    def links(self) -> Links:
+        return Links(self.liveness, self.injected_drops)
+
+
+@dataclass(frozen=True)
+class TickJob:
+    """Tick k for the agents of one process."""
+
+    tick: int
+    leader_states: np.ndarray
+    odometry: Mapping[int, np.ndarray]    # the process's agents that fly tick k: their vehicles' odometry
+    deaths: Sequence[tuple[int, str]]     # the UAVs whose process dies at tick k, and how (every node hears it)
+    # tick k-1's plans of the other processes' agents that its agents hear (the crew's to fill)
+    heard: Mapping[int, Heard] = field(default_factory=dict)
 
 
 class LocalAgents:
     """The agents in this process: every one (jobs = 1), or this process's share."""
 
-    def __init__(self, cfg: SwarmConfig, ids: Sequence[int] | None = None) -> None:
+    def __init__(self, cfg: SwarmConfig, limit: float, drop_rate: float = 0.0, drop_seed: int = 0,
+                 ids: Sequence[int] | None = None) -> None:
         share = SolverShare()     # this run's agents here build each shape of local problem once
-        self.agents = {i: TrackingAgent(cfg, i, share=share) for i in (cfg.ids if ids is None else ids)}
-        self._job: tuple[int, np.ndarray, Mapping[int, AgentTick]] | None = None
+        ids = cfg.ids if ids is None else ids
+        self.seats = {i: Seat(cfg, TrackingAgent(cfg, i, share=share), limit, drop_rate, drop_seed) for i in ids}
+        self.agents = {i: seat.agent for i, seat in self.seats.items()}
+        self.hears = {j for seat in self.seats.values() for j in seat.graph_neighbours} - set(self.seats)
+        self._flown: dict[int, Heard] = {}      # the plans of the last tick flown here, by the agents that flew it
+        self._job: TickJob | None = None
 
-    def send(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> None:
+    def send(self, job: TickJob) -> None:
         """Tick k's job: flown by ``collect``, here (in a worker process, the workers start on theirs now)."""
-        self._job = (tick, leader_states, given)
+        self._job = job
 
     def collect(self) -> dict[int, Plan]:
         """The plans of the job sent, in its order."""
-        assert self._job is not None, 'collect() before send()'
-        tick, leader_states, given = self._job
+        job = self._job
+        assert job is not None, 'collect() before send()'
         self._job = None
-        return {i: fly(self.agents[i], tick, leader_states, g) for i, g in given.items()}
+        self._exchange(job.tick - 1, job.heard)
+        for uav, how in job.deaths:
+            for seat in self.seats.values():
+                seat.liveness.died(uav, how)
+        plans = {i: self.seats[i].fly(job.tick, job.leader_states, odometry) for i, odometry in job.odometry.items()}
+        self._flown = {i: Heard.of(p) for i, p in plans.items()}
+        return plans
+
+    def _exchange(self, tick: int, heard: Mapping[int, Heard]) -> None:
+        """Step (1) of the tick after ``tick``: the agents that flew it receive their neighbours' plans of it."""
+        plans = {**heard, **self._flown}
+        for i in self._flown:
+            self.seats[i].exchange(tick, plans)
+
+    def finish(self, tick: int, heard: Mapping[int, Heard] | None = None) -> dict[int, Links]:
+        """After the last tick: its plans received as after any other, and every agent's links."""
+        self._exchange(tick, heard or {})
+        self._flown = {}
+        return {i: seat.links() for i, seat in self.seats.items()}
 
     def close(self) -> None:
         """Nothing to stop."""
 
 
-def _work(conn: Connection, cfg: SwarmConfig, ids: Sequence[int]) -> None:
-    """A worker: its agents, then one (tick, leader states, {i: AgentTick}) -> {i: Plan} per message."""
+def _work(conn: Connection, cfg: SwarmConfig, limit: float, drop_rate: float, drop_seed: int,
+          ids: Sequence[int]) -> None:
+    """A worker: its agents, then a TickJob -> {i: Plan} per message; (tick, heard) -> their links at the end."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the simulator's: it stops its workers itself
-    crew = LocalAgents(cfg, ids)
-    conn.send('ready')
+    crew = LocalAgents(cfg, limit, drop_rate, drop_seed, ids)
+    conn.send(sorted(crew.hears))
     while True:
         job = conn.recv()
         if job is None:
             return
-        tick, leader_states, given = job
         try:
-            crew.send(tick, leader_states, given)
-            conn.send(crew.collect())
+            if isinstance(job, TickJob):
+                crew.send(job)
+                conn.send(crew.collect())
+            else:
+                conn.send(crew.finish(*job))
         except Exception as exc:   # noqa: BLE001 - the simulator raises it, with what it was
+            tick = job.tick if isinstance(job, TickJob) else job[0]
             conn.send(RuntimeError(f'worker of UAVs {list(ids)}, tick {tick}: {type(exc).__name__}: {exc}'))
 
 
@@ -92,6 +218,10 @@ def _ended(proc: BaseProcess) -> RunFailed:
     return RunFailed(f'a simulator worker process ended unexpectedly (exit code {proc.exitcode})')
 
 
+def _heard(plans: Mapping[int, Heard], ids: Iterable[int]) -> dict[int, Heard]:
+    return {j: plans[j] for j in ids if j in plans}
+
+
 class WorkerAgents:
     """The agents spread over ``jobs`` processes, UAV i to process i mod jobs.
 
@@ -99,24 +229,25 @@ class WorkerAgents:
     the simulator scores the tick before while they do: Simulator._fly).
     """
 
-    def __init__(self, cfg: SwarmConfig, jobs: int) -> None:
+    def __init__(self, cfg: SwarmConfig, jobs: int, limit: float, drop_rate: float = 0.0, drop_seed: int = 0) -> None:
         context = mp.get_context('spawn')     # a clean interpreter: no solver or lock of this one inherited
         ids = list(cfg.ids)
         shares = [ids[w::jobs] for w in range(min(jobs, len(ids)))]
-        self.here = LocalAgents(cfg, shares[0])
+        self.here = LocalAgents(cfg, limit, drop_rate, drop_seed, shares[0])
         self.shares = shares[1:]
         self.owner = {i: w for w, share in enumerate(self.shares) for i in share}
         self.conns: list[Connection] = []
         self.procs: list[BaseProcess] = []
         for share in self.shares:
             mine, theirs = context.Pipe()
-            proc = context.Process(target=_work, args=(theirs, cfg, share), daemon=True)
+            proc = context.Process(target=_work, args=(theirs, cfg, limit, drop_rate, drop_seed, share), daemon=True)
             proc.start()
             theirs.close()     # the worker's end is the worker's alone: its exit then ends the pipe here
             self.conns.append(mine)
             self.procs.append(proc)
-        for conn, worker in zip(self.conns, self.procs, strict=True):
-            self._take(conn, worker)
+        # the plans each process's agents hear from the others': only those cross
+        self.hears = [self._take(conn, proc) for conn, proc in zip(self.conns, self.procs, strict=True)]
+        self._last: dict[int, Heard] = {}       # the last tick's plans of every process's agents
 
     def _take(self, conn: Connection, proc: BaseProcess) -> object:
         try:
@@ -130,19 +261,25 @@ class WorkerAgents:
             raise got
         return got
 
-    def send(self, tick: int, leader_states: np.ndarray, given: Mapping[int, AgentTick]) -> None:
+    def _send(self, conn: Connection, proc: BaseProcess, message: object) -> None:
+        try:
+            conn.send(message)
+        except OSError:         # its end gone: BrokenPipeError, ConnectionResetError
+            raise _ended(proc) from None
+
+    def send(self, job: TickJob) -> None:
         """Tick k's job: the workers start on their shares now; this process's share is flown by ``collect``."""
-        parts: list[dict[int, AgentTick]] = [{} for _ in self.shares]
-        for i, g in given.items():
+        parts: list[dict[int, np.ndarray]] = [{} for _ in self.shares]
+        for i, odometry in job.odometry.items():
             if i in self.owner:
-                parts[self.owner[i]][i] = g
-        for conn, proc, part in zip(self.conns, self.procs, parts, strict=True):
-            try:
-                conn.send((tick, leader_states, part))
-            except OSError:         # its end gone: BrokenPipeError, ConnectionResetError
-                raise _ended(proc) from None
-        self.here.send(tick, leader_states, {i: g for i, g in given.items() if i in self.here.agents})
-        self._order = list(given)
+                parts[self.owner[i]][i] = odometry
+        for conn, proc, part, hears in zip(self.conns, self.procs, parts, self.hears, strict=True):
+            assert isinstance(hears, list)
+            self._send(conn, proc, TickJob(job.tick, job.leader_states, part, job.deaths, _heard(self._last, hears)))
+        self.here.send(TickJob(job.tick, job.leader_states, {i: x for i, x in job.odometry.items()
+                                                              if i in self.here.agents}, job.deaths,
+                               _heard(self._last, self.here.hears)))
+        self._order = list(job.odometry)
 
     def collect(self) -> dict[int, Plan]:
         """The plans of the job sent, in its order, as one process answers."""
@@ -151,7 +288,20 @@ class WorkerAgents:
             got = self._take(conn, proc)
             assert isinstance(got, dict)
             plans.update(got)
+        self._last = {i: Heard.of(p) for i, p in plans.items()}
         return {i: plans[i] for i in self._order}
+
+    def finish(self, tick: int) -> dict[int, Links]:
+        """After the last tick: every agent's links (its plans received first, as after any other tick)."""
+        for conn, proc, hears in zip(self.conns, self.procs, self.hears, strict=True):
+            assert isinstance(hears, list)
+            self._send(conn, proc, (tick, _heard(self._last, hears)))
+        links = self.here.finish(tick, _heard(self._last, self.here.hears))
+        for conn, proc in zip(self.conns, self.procs, strict=True):
+            got = self._take(conn, proc)
+            assert isinstance(got, dict)
+            links.update(got)
+        return links
 
     def close(self) -> None:
         for conn, proc in zip(self.conns, self.procs, strict=True):

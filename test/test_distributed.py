@@ -2,6 +2,7 @@
 
 Equal to the simulator, robust to delays, crashes and signals, isolated by domain id.
 """
+import csv
 import os
 import re
 import signal
@@ -251,22 +252,32 @@ def test_bad_config_is_one_clear_line(repo, tmp_path, domain_factory):
 
 
 def test_topic_echo_once_during_a_run(repo, tmp_path, domain_factory):
+    # both echoes are started before the run: each waits for the metrics node's publisher, so on a slow
+    # day neither can come after the run's last tick (one started after the first echo once did)
     domain = domain_factory()
-    run = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', wait=False)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    cmd = [sys.executable, '-m', 'uav_dmpc.topic', 'echo', '/swarm/metrics', '--once', '--timeout', '120']
+    echoes = [subprocess.Popen(c, cwd=repo, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+              for c in (cmd, [*cmd, '--field', 'num_uavs_expected'])]
     try:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-        echo = subprocess.run([sys.executable, '-m', 'uav_dmpc.topic', 'echo', '/swarm/metrics', '--once',
-                               '--timeout', '60'], cwd=repo, env=env, capture_output=True, text=True, timeout=90)
-        assert echo.returncode == 0, echo.stderr
-        assert echo.stdout.count('---') == 1
-        assert 'velocity_consistency: ' in echo.stdout and 'frame_id: world' in echo.stdout
-        field = subprocess.run([sys.executable, '-m', 'uav_dmpc.topic', 'echo', '/swarm/metrics', '--once',
-                                '--field', 'num_uavs', '--timeout', '60'], cwd=repo, env=env,
-                               capture_output=True, text=True, timeout=90)
-        assert field.stdout.strip().splitlines()[0] == '10'
+        run = bringup(repo, tmp_path / 'run', domain, '--ticks', '40', wait=False)
+        try:
+            (whole, whole_err), (field, _) = (e.communicate(timeout=180) for e in echoes)
+        finally:
+            _, stderr = run.communicate(timeout=120)
     finally:
-        _, stderr = run.communicate(timeout=120)
+        for e in echoes:
+            reap(e)
     assert run.returncode == 0, stderr
+    assert echoes[0].returncode == 0, whole_err
+    assert whole.count('---') == 1
+    assert 'velocity_consistency: ' in whole and 'frame_id: world' in whole
+    # the message echoed is the run's own: its E1,1 is metrics.csv's at its tick
+    tick = int(re.search(r'^tick: (\d+)$', whole, re.M).group(1))
+    echoed = float(re.search(r'^velocity_consistency: (\S+)$', whole, re.M).group(1))
+    row = next(r for r in csv.DictReader((tmp_path / 'run' / 'metrics.csv').open()) if int(r['tick']) == tick)
+    assert echoed == pytest.approx(float(row['velocity_consistency']), abs=1e-9)
+    assert field.strip().splitlines()[0] == '10'
 
 
 def test_node_parameters_come_from_the_run_params_file(repo, tmp_path, domain_factory):

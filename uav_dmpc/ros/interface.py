@@ -71,6 +71,9 @@ def _profile(depth: int, latched: bool) -> QoSProfile:
 
 # Per-tick plans and metrics: nothing may be lost (a --rate max run must equal the simulator's).
 TICK_QOS = TopicQos(depth=100, latched=False)
+# The recorder's queue per topic, shared by all of a topic's publishers: a flood from a foreign one
+# (80 a second in the hostile-publisher test) must not push the run's own plans out while it lags
+RECORDER_DEPTH = 2000
 # /swarm/status: latched, so a subscriber that matches late (the leader waiting for READY, a
 # recorder) still gets each node's latest states instead of missing a one-off transition.
 STATUS_QOS = TopicQos(depth=20, latched=True)

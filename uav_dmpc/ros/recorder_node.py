@@ -62,7 +62,7 @@ class RecorderNode(SwarmNode):
                 self.classes[full[t.name]] = t.msg_class
             self.leader_topic = full[interface.trajectory(0).name]
             for topic in run_topics:
-                sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True)
+                sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True, depth=interface.RECORDER_DEPTH)
                 # the vehicles may be external and start at any time: their topics are recorded, not waited for
                 if topic not in interface.UNAWAITED and topic not in vehicle_topics:
                     self.expect(sub, topic)

@@ -122,9 +122,14 @@ class SwarmNode(Node):
         """A publisher of ``topic`` with the interface's type and QoS."""
         return self.create_publisher(topic.msg_class, topic.name, topic.profile())
 
-    def subscribe(self, topic: interface.Topic, callback: Callable[[Any], None], raw: bool = False) -> Subscription:
-        """A subscription to ``topic`` with the interface's type and QoS (``raw``: the serialized bytes)."""
-        return self.create_subscription(topic.msg_class, topic.name, callback, topic.profile(), raw=raw)
+    def subscribe(self, topic: interface.Topic, callback: Callable[[Any], None], raw: bool = False,
+                  depth: int | None = None) -> Subscription:
+        """A subscription to ``topic`` with the interface's type and QoS (``raw``: the serialized bytes).
+
+        ``depth``: a deeper queue than the topic's (its publishers' QoS is unchanged).
+        """
+        profile = topic.profile() if depth is None else topic.reader_profile(depth)
+        return self.create_subscription(topic.msg_class, topic.name, callback, profile, raw=raw)
 
     def ticks_around(self, tick: int) -> tuple[int, int]:
         """The ticks a node expecting ``tick`` takes: TICK_WINDOW either side, within the run."""

@@ -156,7 +156,7 @@ def solve_split(ticks):
 
     def timed_call(self, solver, w0, p):
         t = time.perf_counter()
-        out = solver(x0=w0, p=p, **self._bounds)
+        out = solver(w0, p)       # core.controller._Fast: the bounds are set in it once
         calls[-1] += time.perf_counter() - t
         return call(self, _Replay(out, solver), w0, p)
 
@@ -181,7 +181,7 @@ class _Replay:
     def __init__(self, out, solver):
         self.out, self.solver = out, solver
 
-    def __call__(self, **_):
+    def __call__(self, *_):
         return self.out
 
     def stats(self):

@@ -20,9 +20,10 @@ def v_chain(repo, tmp_path, count, graph='chain', scheme='paper', duration=200.0
 def fly(cfg):
     """Final metrics, the largest input jump of the last 50 ticks, the tick E1,2 stays >= 0.999 from, the checks.
 
-    The tick is None when E1,2 is below 0.999 at the end.
+    The tick is None when E1,2 is below 0.999 at the end. Flown with two processes (sim --jobs 2,
+    the same run to 0 m: test_simulator): these long chains are a good part of the suite's time.
     """
-    result = Simulator(cfg).run()
+    result = Simulator(cfg, jobs=2).run()
     last = max(result.plans)
     jumps = max(float(np.abs(result.plans[k][i].applied_input - result.plans[k - 1][i].applied_input).max())
                 for k in range(last - 50, last + 1) for i in result.plans[k] if i)

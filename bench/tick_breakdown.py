@@ -84,6 +84,17 @@ def conversion_costs(plan):
     }
 
 
+def marker_costs(cfg, plans):
+    """Seconds per tick for the metrics node's MarkerArray: rclpy's message serialized, its bytes written directly."""
+    from std_msgs.msg import Header
+
+    from uav_dmpc.ros.markers import swarm_markers, swarm_markers_cdr
+    scene = cfg.scene()
+    args = (Header(frame_id='world'), plans, scene.obstacle_positions(0)[:, 0], cfg.safety)
+    return {'markers out (rclpy)': per_call(lambda: serialize_message(swarm_markers(*args, radii=scene.radii)), 200),
+            'markers out (written, as published)': per_call(lambda: swarm_markers_cdr(*args, radii=scene.radii), 200)}
+
+
 def agent_conversions_per_tick(cfg, cost):
     """CPU s per tick the agents spend converting messages.
 
@@ -218,6 +229,10 @@ def main():
     print('conversion, per message (encode + serialize / deserialize + decode): ' +
           ', '.join(f'{k} {v * 1e6:.0f} us' for k, v in cost.items()) +
           f'; the agents convert {conv * 1e3:.2f} ms per tick in all')
+    markers = marker_costs(cfg, result.plans[10])
+    (typed, a), (written, b) = markers.items()
+    print(f'the metrics node\'s markers of a tick: {typed} {a * 1e6:.0f} us, {written} {b * 1e6:.0f} us '
+          f'({a / b:.1f}x less)')
     print(f'transport: one hop of a plan between two processes {hop * 1e3:.3f} ms (half the median round trip)')
     progress = Progress()
     for executor, per_process in (('single', 1), ('events', 1), ('events', 5), ('events', 10)):

@@ -143,3 +143,40 @@ def test_a_plan_longer_than_any_of_the_run_is_dropped_by_its_byte_count(repo):
     big.positions = [Point() for _ in range(500)]
     problem = plan_bytes_problem(len(serialize_message(big)), cfg)
     assert problem is not None and problem.kind == DropKind.SHAPE and 'more than a plan of this run' in problem.reason
+
+
+def test_the_markers_written_directly_are_the_bytes_rclpy_serializes(repo):
+    """ros.markers.swarm_markers_cdr, which the metrics node publishes, against rclpy's serializer.
+
+    Lengths, ids, namespaces and frame ids of every length (each string moves the alignment of what
+    follows), horizons and none, obstacles shown, gone and deleted. CDR's padding bytes are left
+    unset by rclpy, so the bytes are compared through the message they decode to.
+    """
+    import numpy as np
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Header
+    from visualization_msgs.msg import MarkerArray
+
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.core.plan import Plan
+    from uav_dmpc.ros.markers import swarm_markers, swarm_markers_cdr
+    cfg = load_config(repo / 'config' / 'paper.yaml')
+    rng = np.random.default_rng(7)
+    cases = 0
+    for count in (0, 1, 4, 11):
+        for horizon in (0, 1, 20):
+            plans = {i: Plan(i, 3, rng.normal(size=(horizon + 1, 6)) * 30, np.zeros((horizon, 3)))
+                     for i in range(count)}
+            for frame in ('', 'w', 'world', 'map_0'):
+                obstacles = rng.uniform(-50, 50, size=(int(rng.integers(0, 4)), 2))
+                radii = rng.uniform(0, 2, size=len(obstacles))
+                header = Header(stamp=Time(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9))),
+                                frame_id=frame)
+                gone = int(rng.integers(0, 6))
+                typed = serialize_message(swarm_markers(header, plans, obstacles, cfg.safety, radii=radii, gone=gone))
+                mine = swarm_markers_cdr(header, plans, obstacles, cfg.safety, radii=radii, gone=gone)
+                assert len(mine) == len(typed), (count, horizon, frame)
+                assert deserialize_message(mine, MarkerArray) == deserialize_message(typed, MarkerArray)
+                cases += 1
+    assert cases == 48

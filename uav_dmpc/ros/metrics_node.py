@@ -30,7 +30,7 @@ from ..core.ticks import TickClock
 from ..storage.records import write_events, write_record
 from . import interface
 from .conversions import metrics_to_msg, msg_to_plan, odometry_to_state, stamp_ns
-from .markers import swarm_markers
+from .markers import swarm_markers_cdr
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import TICK_WINDOW, DropKind, Problem
 
@@ -179,7 +179,8 @@ class MetricsNode(SwarmNode):
         msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs), run_id=self.run_id)
         msg.header.stamp = hdr.stamp
         self.pub.publish(msg)
-        self.marker_pub.publish(swarm_markers(hdr, plans, scene.obstacle_positions(tick)[:, 0], self.cfg.safety,
+        # serialized here (ros.cdr): rclpy's message of 22 markers and 231 points cost ~9x as much
+        self.marker_pub.publish(swarm_markers_cdr(hdr, plans, scene.obstacle_positions(tick)[:, 0], self.cfg.safety,
                                               radii=scene.radii, gone=self.obstacle_markers))
         self.obstacle_markers = max(self.obstacle_markers, len(scene.obstacles))
         for uav, p in plans.items():

@@ -180,3 +180,41 @@ def test_the_markers_written_directly_are_the_bytes_rclpy_serializes(repo):
                 assert deserialize_message(mine, MarkerArray) == deserialize_message(typed, MarkerArray)
                 cases += 1
     assert cases == 48
+
+
+def test_a_plan_read_from_its_bytes_is_the_plan_rclpy_decodes_and_broken_bytes_are_an_error():
+    """ros.cdr.read_trajectory, which every node's plan subscription uses, against rclpy's deserializer."""
+    import numpy as np
+    import pytest
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from uav_dmpc.core.plan import Plan
+    from uav_dmpc.core.scheme import LeaderEstimate
+    from uav_dmpc.ros.cdr import CdrError, read_trajectory
+    from uav_dmpc.ros.conversions import msg_to_plan, plan_to_msg
+    from uav_dmpc_msgs.msg import PredictedTrajectory
+    rng = np.random.default_rng(3)
+    fields = ('uav_id', 'tick', 'status', 'solver_status', 'solve_time', 'cost', 'iterations', 'fallback_count',
+              'late_neighbours', 'late_count', 'slack', 'disturbance', 'command_count')
+    for horizon in (0, 1, 20):
+        for late in ((), (3,), (1, 2, 7)):
+            for text in ('', 'Solve_Succeeded', 'x' * 13):
+                estimate = LeaderEstimate(int(rng.integers(0, 99)), rng.normal(size=6)) if late else LeaderEstimate()
+                plan = Plan(4, 17, rng.normal(size=(horizon + 1, 6)), rng.normal(size=(horizon, 3)), 'fallback', text,
+                            0.00123, 45.6, 9, 2, late, 2 * len(late), estimate, (0.1, 0.0, 3.0, 0.4),
+                            (0.5, -0.25, 1.0), 3)
+                raw = serialize_message(plan_to_msg(plan, 0.2, 123456789, run_id=0xABCDEF0123))
+                theirs, mine = deserialize_message(raw, PredictedTrajectory), read_trajectory(raw, 64)
+                a, b = msg_to_plan(theirs), msg_to_plan(mine)
+                assert all(getattr(a, f) == getattr(b, f) for f in fields)
+                assert np.array_equal(a.states, b.states) and np.array_equal(a.inputs, b.inputs)
+                assert a.leader_estimate.tick == b.leader_estimate.tick
+                assert np.array_equal(a.leader_estimate.state, b.leader_estimate.state)
+                assert (mine.run_id, mine.dt, mine.header.stamp.sec, mine.header.stamp.nanosec, mine.header.frame_id) \
+                    == (theirs.run_id, theirs.dt, theirs.header.stamp.sec, theirs.header.stamp.nanosec,
+                        theirs.header.frame_id)
+    for cut in range(4, len(raw), 7):
+        with pytest.raises(CdrError):
+            read_trajectory(raw[:cut], 64)
+    with pytest.raises(CdrError, match='at most 5'):
+        read_trajectory(raw, 5)

@@ -70,10 +70,10 @@ class AgentNode(SwarmNode):
         self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), interface.odometry(self.uav_id))
         self.stale_count = 0
         self.expect(self.pub, interface.trajectory(self.uav_id))
-        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), interface.trajectory(0))
+        self.expect(self.subscribe_plans(0, self.on_leader), interface.trajectory(0))
         for j in nbrs:
             topic = interface.trajectory(j)
-            self.expect(self.subscribe(topic, functools.partial(self.on_neighbour, j)), topic)
+            self.expect(self.subscribe_plans(j, functools.partial(self.on_neighbour, j)), topic)
         self.neighbours = Liveness(nbrs, silence_limit(cfg, self.rate))
         # the tick rules (core.ticks): the leader's plans by tick, the deadline, the wait for odometry
         self.ticks = AgentTicks(cfg.dt, cfg.ticks, self.rate, self.vehicles == 'world', cfg.deadline, cfg.catch_up,

@@ -9,6 +9,7 @@ rclpy's own ``serialize_message`` of the same message, byte for byte.
 from __future__ import annotations
 
 import struct
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -73,3 +74,153 @@ class CdrWriter:
     def bytes(self) -> bytes:
         return bytes(self.buf)
 
+
+
+class CdrError(ValueError):
+    """Bytes that are not a whole message of the type they were read as."""
+
+
+class CdrReader:
+    """Reads CDR fields in order, with the writer's alignment; CdrError past the end."""
+
+    def __init__(self, data: bytes) -> None:
+        if data[:2] != _HEADER[:2]:
+            raise CdrError(f'not little-endian CDR (encapsulation {data[:4].hex()})')
+        self.data, self.at = memoryview(data), len(_HEADER)
+
+    def _take(self, fmt: struct.Struct, size: int) -> tuple[Any, ...]:
+        self.at += -(self.at - len(_HEADER)) % size
+        end = self.at + fmt.size
+        if end > len(self.data):
+            raise CdrError(f'{len(self.data)} bytes end inside the message')
+        out = fmt.unpack_from(self.data, self.at)
+        self.at = end
+        return out
+
+    def scalars(self, fmt: struct.Struct, size: int) -> tuple[Any, ...]:
+        """Fields read together (``fmt``, no padding between them), aligned to ``size`` first."""
+        return self._take(fmt, size)
+
+    def u8(self) -> int:
+        return int(self._take(_U8, 1)[0])
+
+    def u32(self) -> int:
+        return int(self._take(_U32, 4)[0])
+
+    def string(self) -> str:
+        size = self.u32()
+        end = self.at + size
+        if size < 1 or end > len(self.data):
+            raise CdrError(f'a string of {size} bytes at byte {self.at} of {len(self.data)}')
+        text = bytes(self.data[self.at:end - 1]).decode('utf-8', errors='replace')
+        self.at = end
+        return text
+
+    def f64_rows(self, width: int, most: int) -> np.ndarray:
+        """A sequence of structs of ``width`` doubles, at most ``most`` long: (n, width), a copy."""
+        n = self.u32()
+        if n > most:
+            raise CdrError(f'a sequence of {n} elements (at most {most} here)')
+        if not n:
+            return np.zeros((0, width))
+        self.at += -(self.at - len(_HEADER)) % 8
+        end = self.at + 8 * width * n
+        if end > len(self.data):
+            raise CdrError(f'{len(self.data)} bytes end inside a sequence of {n}')
+        out = np.frombuffer(self.data, dtype='<f8', count=width * n, offset=self.at).reshape(n, width).copy()
+        self.at = end
+        return out
+
+    def u32s(self, most: int) -> tuple[int, ...]:
+        n = self.u32()
+        if n > most:
+            raise CdrError(f'a sequence of {n} elements (at most {most} here)')
+        return tuple(int(x) for x in self._take(struct.Struct(f'<{n}I'), 4)) if n else ()
+
+
+_U8 = struct.Struct('<B')
+
+
+class Stamp(NamedTuple):
+    """builtin_interfaces/Time as read: the fields rclpy's and rosbags' messages have."""
+
+    sec: int
+    nanosec: int
+
+
+class FrameHeader(NamedTuple):
+    """std_msgs/Header as read."""
+
+    stamp: Stamp
+    frame_id: str
+
+
+class Vec3(NamedTuple):
+    x: float
+    y: float
+    z: float
+
+
+class TrajectoryFields(NamedTuple):
+    """A uav_dmpc_msgs/PredictedTrajectory read from its bytes, by its field names.
+
+    The points are (n, 3) arrays, not a Python object each: ros.conversions.msg_to_plan and
+    ros.validation.plan_problem take this as they take rclpy's message.
+    """
+
+    header: FrameHeader
+    run_id: int
+    uav_id: int
+    tick: int
+    dt: float
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    status: int
+    solver_status: str
+    solve_time: float
+    cost: float
+    iterations: int
+    fallback_count: int
+    command_count: int
+    slack_speed: float
+    slack_height: float
+    slack_inter_uav: float
+    slack_obstacle: float
+    late_neighbours: tuple[int, ...]
+    late_count: int
+    leader_tick: int
+    leader_state: tuple[float, ...]
+    disturbance_estimate: Vec3
+
+
+_STAMP = struct.Struct('<iI')
+_IDS_TICK_DT = struct.Struct('<QIId')          # run_id (8-aligned), uav_id, tick, dt (8-aligned again)
+_TIMES = struct.Struct('<dd3I')                 # solve_time, cost; iterations, fallback_count, command_count
+_SLACKS = struct.Struct('<4d')
+_LEADER = struct.Struct('<q6d3d')              # leader_tick, leader_state, disturbance_estimate
+
+
+def read_trajectory(data: bytes, most_points: int) -> TrajectoryFields:
+    """The fields of a serialized PredictedTrajectory; CdrError if the bytes are not one.
+
+    ``most_points``: the longest sequence taken (a receiver's horizon + 1): a longer one is not read.
+    """
+    r = CdrReader(data)
+    sec, nanosec = r.scalars(_STAMP, 4)
+    header = FrameHeader(Stamp(sec, nanosec), r.string())
+    run_id, uav_id, tick, dt = r.scalars(_IDS_TICK_DT, 8)
+    positions = r.f64_rows(3, most_points)
+    velocities = r.f64_rows(3, most_points)
+    accelerations = r.f64_rows(3, most_points)
+    status = r.u8()
+    solver_status = r.string()
+    solve_time, cost, iterations, fallback_count, command_count = r.scalars(_TIMES, 8)
+    speed, height, inter_uav, obstacle = r.scalars(_SLACKS, 8)
+    late = r.u32s(most_points * 64)
+    late_count = r.u32()
+    leader_tick, *rest = r.scalars(_LEADER, 8)
+    return TrajectoryFields(header, run_id, uav_id, tick, dt, positions, velocities, accelerations, status,
+                            solver_status, solve_time, cost, iterations, fallback_count, command_count, speed, height,
+                            inter_uav, obstacle,
+                            late, late_count, leader_tick, tuple(rest[:6]), Vec3(*rest[6:]))

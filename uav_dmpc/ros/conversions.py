@@ -151,9 +151,13 @@ def msg_to_plan(msg: Any) -> Plan:
     if len(msg.positions) != len(msg.velocities) or len(msg.accelerations) != len(msg.positions) - 1:
         raise MessageError(f'malformed PredictedTrajectory from uav {msg.uav_id}: {len(msg.positions)} positions, '
                            f'{len(msg.velocities)} velocities, {len(msg.accelerations)} accelerations')
-    states = np.array([[p.x, p.y, p.z, v.x, v.y, v.z] for p, v in zip(msg.positions, msg.velocities, strict=True)],
-                      dtype=float)
-    inputs = np.array([[a.x, a.y, a.z] for a in msg.accelerations], dtype=float).reshape(-1, 3)
+    if isinstance(msg.positions, np.ndarray):      # read from its bytes (ros.cdr.read_trajectory): (n, 3) arrays
+        states = np.hstack([msg.positions, msg.velocities])
+        inputs = np.array(msg.accelerations, dtype=float).reshape(-1, 3)
+    else:
+        states = np.array([[p.x, p.y, p.z, v.x, v.y, v.z] for p, v in zip(msg.positions, msg.velocities,
+                                                                             strict=True)], dtype=float)
+        inputs = np.array([[a.x, a.y, a.z] for a in msg.accelerations], dtype=float).reshape(-1, 3)
     return Plan(uav_id=int(msg.uav_id), tick=int(msg.tick), states=states, inputs=inputs,
                 status=STATUS_NAMES.get(int(msg.status), 'unknown'), solver_status=str(msg.solver_status),
                 solve_time=float(msg.solve_time), cost=float(msg.cost), iterations=int(msg.iterations),

@@ -59,7 +59,7 @@ class LeaderNode(SwarmNode):
         self.barrier: TickBarrier[None] = TickBarrier(self.agents)       # which agents' plan of each tick arrived
         for u in cfg.uavs:
             topic = interface.trajectory(u.id)
-            self.expect(self.subscribe(topic, functools.partial(self.on_plan, u.id)), topic)
+            self.expect(self.subscribe_plans(u.id, functools.partial(self.on_plan, u.id)), topic)
         self.expected_nodes = {f'uav{u.id}' for u in cfg.uavs} | set(self.get_parameter('expected_nodes').value)
         self.ready_nodes: set[str] = set()
         self.subscribe(interface.STATUS, self.on_status)

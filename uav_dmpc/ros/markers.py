@@ -18,7 +18,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.config import Safety
 from ..core.plan import Plan
-from .cdr import CdrWriter
+from .cdr import CdrWriter, FrameHeader, Stamp
 
 Colour = tuple[float, float, float, float]     # r, g, b, a
 LEADER: Colour = (0.9, 0.2, 0.1, 1.0)
@@ -108,7 +108,7 @@ _POSE = struct.Struct('<10d4f')     # position, orientation (x, y, z, w), scale;
 _LIFETIME = b'\x00' * 8 + b'\x00'  # lifetime 0 (for good), frame_locked false
 
 
-def to_cdr(stamp: Time, frame_id: str, specs: list[MarkerSpec]) -> bytes:
+def to_cdr(stamp: Time | Stamp, frame_id: str, specs: list[MarkerSpec]) -> bytes:
     """The serialized MarkerArray of ``specs``, every marker under the header (stamp, frame_id)."""
     w = CdrWriter()
     w.u32(len(specs))
@@ -137,7 +137,7 @@ def swarm_markers(header: Header, plans: Mapping[int, Plan], obstacles: np.ndarr
     return to_message(header, describe(plans, obstacles, safety, height, radii, gone))
 
 
-def swarm_markers_cdr(header: Header, plans: Mapping[int, Plan], obstacles: np.ndarray, safety: Safety,
+def swarm_markers_cdr(header: Header | FrameHeader, plans: Mapping[int, Plan], obstacles: np.ndarray, safety: Safety,
                       height: float = 2.0, radii: np.ndarray | None = None, gone: int = 0) -> bytes:
     """The same marker array serialized (what ``serialize_message(swarm_markers(...))`` gives)."""
     return to_cdr(header.stamp, header.frame_id, describe(plans, obstacles, safety, height, radii, gone))

@@ -16,7 +16,7 @@ import functools
 import time
 from typing import Any
 
-from std_msgs.msg import Header
+from builtin_interfaces.msg import Time
 
 from uav_dmpc_msgs.msg import AgentStatus
 
@@ -29,6 +29,7 @@ from ..core.records import RunRecord
 from ..core.ticks import TickClock
 from ..storage.records import write_events, write_record
 from . import interface
+from .cdr import FrameHeader
 from .conversions import metrics_to_msg, msg_to_plan, odometry_to_state, stamp_ns
 from .markers import swarm_markers_cdr
 from .swarm_node import RunCounts, SwarmNode, run_node
@@ -58,12 +59,12 @@ class MetricsNode(SwarmNode):
         self.expect(self.marker_pub, interface.MARKERS)
         for uav in (0, *cfg.ids):
             topic = interface.trajectory(uav)
-            self.expect(self.subscribe(topic, functools.partial(self.on_plan, uav)), topic)
+            self.expect(self.subscribe_plans(uav, functools.partial(self.on_plan, uav)), topic)
         self.taken: set[tuple[int, int]] = set()                        # (tick, uav) of every plan used
         self.scored = -1
         # a tick is scored once every live UAV's plan is in; a UAV dead, or silent for the silence limit, is lost
         self.uavs = Liveness((0, *cfg.ids), silence_limit(cfg, self.rate))
-        self.pending: TickBarrier[tuple[Plan, Header]] = TickBarrier(self.uavs)   # tick -> {uav: (Plan, header)}
+        self.pending: TickBarrier[tuple[Plan, FrameHeader]] = TickBarrier(self.uavs)   # tick -> {uav: (Plan, header)}
         # the commands applied (scripted and live) and refused, with their ticks, for events.csv
         self.command_events: list[tuple[int, int, str, str]] = []
         self.follow_commands(self.on_command, self.on_refused)
@@ -177,7 +178,7 @@ class MetricsNode(SwarmNode):
         if value.num_uavs < len(self.cfg.uavs):
             self.get_logger().warning(f'tick {tick}: scored with {value.num_uavs}/{len(self.cfg.uavs)} UAVs')
         msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs), run_id=self.run_id)
-        msg.header.stamp = hdr.stamp
+        msg.header.stamp = Time(sec=hdr.stamp.sec, nanosec=hdr.stamp.nanosec)
         self.pub.publish(msg)
         # serialized here (ros.cdr): rclpy's message of 22 markers and 231 points cost ~9x as much
         self.marker_pub.publish(swarm_markers_cdr(hdr, plans, scene.obstacle_positions(tick)[:, 0], self.cfg.safety,

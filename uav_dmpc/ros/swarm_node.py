@@ -35,9 +35,10 @@ from ..core.parameters import RANGES, SCHEMA, from_parameters
 from ..core.scene import scene_problem
 from ..storage.share import find_config
 from . import interface
+from .cdr import CdrError, TrajectoryFields, read_trajectory
 from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
 from .environment import apply_dds_environment, dump_stacks_on_signal, exit_with_supervisor
-from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_problem, run_problem
+from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_bytes_problem, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
 VEHICLES = ('world', 'external')
@@ -130,6 +131,28 @@ class SwarmNode(Node):
         """
         profile = topic.profile() if depth is None else topic.reader_profile(depth)
         return self.create_subscription(topic.msg_class, topic.name, callback, profile, raw=raw)
+
+    def subscribe_plans(self, uav_id: int, callback: Callable[[TrajectoryFields], None]) -> Subscription:
+        """UAV ``uav_id``'s plans, read from their bytes (ros.cdr) for ``callback``; each is then checked by plan_ok.
+
+        rclpy's message builds a Python object per point (about 4x the cost). Bytes longer than any plan
+        of the run, or that are no plan at all, are dropped and counted before they are read.
+        """
+        topic = interface.trajectory(uav_id)
+        sender = self.resolve_topic_name(topic.name)
+
+        def on_bytes(data: bytes) -> None:
+            problem = plan_bytes_problem(len(data), self.cfg)
+            if problem is None:
+                try:
+                    msg = read_trajectory(data, len(data))
+                except CdrError as exc:
+                    problem = Problem(DropKind.TYPE, f'not a PredictedTrajectory ({exc})')
+            if problem is not None:
+                self.drop(sender, problem)
+                return
+            callback(msg)
+        return self.subscribe(topic, on_bytes, raw=True)
 
     def ticks_around(self, tick: int) -> tuple[int, int]:
         """The ticks a node expecting ``tick`` takes: TICK_WINDOW either side, within the run."""

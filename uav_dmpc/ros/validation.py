@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from ..core.config import SLACK_KINDS, SwarmConfig
 from ..core.plan import STATUS_NAMES
 
@@ -57,6 +59,8 @@ class Problem(NamedTuple):
 
 
 def _finite(points: Iterable[Any]) -> bool:
+    if isinstance(points, np.ndarray):       # read from its bytes (ros.cdr): (n, 3)
+        return bool(np.isfinite(points).all())
     return all(math.isfinite(p.x) and math.isfinite(p.y) and math.isfinite(p.z) for p in points)
 
 

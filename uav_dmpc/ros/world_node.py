@@ -53,9 +53,8 @@ class WorldNode(SwarmNode):
             self.expect(self.subscribe(interface.command(i), functools.partial(self.on_command, i)),
                         interface.command(i))
             if self.tracks_plans:
-                self.expect(self.subscribe(interface.trajectory(i), functools.partial(self.on_plan, i)),
-                            interface.trajectory(i))
-        self.expect(self.subscribe(interface.trajectory(0), self.on_leader), interface.trajectory(0))
+                self.expect(self.subscribe_plans(i, functools.partial(self.on_plan, i)), interface.trajectory(i))
+        self.expect(self.subscribe_plans(0, self.on_leader), interface.trajectory(0))
         self.leader_inputs: dict[int, np.ndarray] = {}     # tick -> the reference's u(0|k) for UAV 0
         self.plans: dict[int, dict[int, np.ndarray]] = {}      # tick -> {uav: x*(0|k)} (crazyflow)
         self.late_plans = 0                                     # vehicle-ticks flown on without their plan

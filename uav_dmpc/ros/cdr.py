@@ -14,8 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 _HEADER = b'\x00\x01\x00\x00'     # the encapsulation: CDR, little endian, no options
-_I32, _U32 = struct.Struct('<i'), struct.Struct('<I')
-_F32X4, _F64X3, _F64X4 = struct.Struct('<4f'), struct.Struct('<3d'), struct.Struct('<4d')
+_U32 = struct.Struct('<I')
 _TIME = struct.Struct('<iI')
 
 
@@ -33,10 +32,6 @@ class CdrWriter:
     def u8(self, value: int) -> None:
         self.buf.append(value)
 
-    def i32(self, value: int) -> None:
-        self.align(4)
-        self.buf += _I32.pack(value)
-
     def u32(self, value: int) -> None:
         self.align(4)
         self.buf += _U32.pack(value)
@@ -51,18 +46,6 @@ class CdrWriter:
         self.u32(len(data) + 1)
         self.buf += data
         self.buf.append(0)
-
-    def f64x3(self, x: float, y: float, z: float) -> None:
-        self.align(8)
-        self.buf += _F64X3.pack(x, y, z)
-
-    def f64x4(self, x: float, y: float, z: float, w: float) -> None:
-        self.align(8)
-        self.buf += _F64X4.pack(x, y, z, w)
-
-    def f32x4(self, values: tuple[float, float, float, float]) -> None:
-        self.align(4)
-        self.buf += _F32X4.pack(*values)
 
     def f64_rows(self, rows: np.ndarray) -> None:
         """A sequence of structs of doubles only (geometry_msgs/Point[]): its length, then the numbers row by row."""

@@ -167,6 +167,9 @@ class MetricsNode(SwarmNode):
         truth = self.truth.get(tick, {})
         states = {uav: truth.get(uav, p.state) for uav, p in plans.items() if uav}
         if 0 not in plans or not states:
+            # the record keeps every plan that came in time, scored or not (the late ones are kept too)
+            for uav, p in plans.items():
+                self.record.add_plan(p, truth.get(uav))
             self.get_logger().warning(f'tick {tick}: nothing to score ({sorted(plans)})')
             self.scored = tick
             return

@@ -71,8 +71,12 @@ class CdrReader:
             raise CdrError(f'not little-endian CDR (encapsulation {data[:4].hex()})')
         self.data, self.at = memoryview(data), len(_HEADER)
 
-    def _take(self, fmt: struct.Struct, size: int) -> tuple[Any, ...]:
+    def _align(self, size: int) -> None:
+        """Skip the padding to a multiple of ``size`` (counted from after the encapsulation header)."""
         self.at += -(self.at - len(_HEADER)) % size
+
+    def _take(self, fmt: struct.Struct, size: int) -> tuple[Any, ...]:
+        self._align(size)
         end = self.at + fmt.size
         if end > len(self.data):
             raise CdrError(f'{len(self.data)} bytes end inside the message')
@@ -106,7 +110,7 @@ class CdrReader:
             raise CdrError(f'a sequence of {n} elements (at most {most} here)')
         if not n:
             return np.zeros((0, width))
-        self.at += -(self.at - len(_HEADER)) % 8
+        self._align(8)
         end = self.at + 8 * width * n
         if end > len(self.data):
             raise CdrError(f'{len(self.data)} bytes end inside a sequence of {n}')

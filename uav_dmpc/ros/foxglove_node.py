@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
+from uav_dmpc_msgs.msg import AgentStatus, SwarmMetrics
 
 from . import interface
 from .foxglove import DEFAULT_HOST, DEFAULT_PORT, FoxgloveRelay
@@ -48,8 +48,8 @@ class FoxgloveNode(SwarmNode):
     def shows(self, topic: str, data: bytes) -> bool:
         """Whether a message is this run's and valid, as the nodes judge it (drops counted)."""
         if topic in self.plan_topics:
-            msg = self.decode(topic, PredictedTrajectory, data)
-            return msg is not None and self.first_of_run(topic, self.plan_topics[topic], msg, self.shown)
+            plan = self.read_plan(topic, data)      # from its bytes, too long ones dropped unread, as every node
+            return plan is not None and self.first_of_run(topic, self.plan_topics[topic], plan, self.shown)
         if topic in self.status_topics:
             msg = self.decode(topic, AgentStatus, data)
             return msg is not None and self.of_this_run(msg, topic)

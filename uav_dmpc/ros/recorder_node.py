@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from uav_dmpc_msgs.msg import AgentStatus, PredictedTrajectory, SwarmMetrics
+from uav_dmpc_msgs.msg import AgentStatus, SwarmMetrics
 
 from ..core.errors import ConfigError
 from ..core.ticks import TickClock
@@ -27,7 +27,7 @@ from ..storage.bag import BagWriter
 from . import interface
 from .conversions import config_to_msg
 from .swarm_node import SwarmNode, run_node
-from .validation import DropKind, Problem, plan_bytes_problem
+from .validation import DropKind, Problem
 
 GRACE = 1.0   # s after the last tick's metrics (or the metrics' DONE) for the plans still in flight
 
@@ -73,22 +73,19 @@ class RecorderNode(SwarmNode):
 
     def valid(self, topic: str, data: bytes) -> bool:
         """Whether a message is this run's (and, for a plan, valid and the first of its tick)."""
-        cls = PredictedTrajectory if topic in self.plan_topics else self.classes.get(topic)
+        if topic in self.plan_topics:
+            plan = self.read_plan(topic, data)      # from its bytes (ros.cdr), as every node reads plans
+            if plan is None or not self.first_of_run(topic, self.plan_topics[topic], plan, self.taken):
+                return False
+            if topic == self.leader_topic and self.clock is None:
+                self.clock = TickClock.from_stamp(self.cfg.dt, int(plan.tick), _ns(plan.header.stamp))
+            return True
+        cls = self.classes.get(topic)
         if cls is None:
             return True
-        too_long = plan_bytes_problem(len(data), self.cfg) if cls is PredictedTrajectory else None
-        if too_long:
-            self.drop(topic, too_long)
-            return False
         msg = self.decode(topic, cls, data)
         if msg is None:
             return False
-        if cls is PredictedTrajectory:
-            if not self.first_of_run(topic, self.plan_topics[topic], msg, self.taken):
-                return False
-            if topic == self.leader_topic and self.clock is None:
-                self.clock = TickClock.from_stamp(self.cfg.dt, int(msg.tick), _ns(msg.header.stamp))
-            return True
         if cls is String:
             if msg.data != self.config_text or self.writer.counts[topic]:
                 self.drop(topic, Problem(DropKind.CONFIG,

@@ -142,17 +142,21 @@ class SwarmNode(Node):
         sender = self.resolve_topic_name(topic.name)
 
         def on_bytes(data: bytes) -> None:
-            problem = plan_bytes_problem(len(data), self.cfg)
-            if problem is None:
-                try:
-                    msg = read_trajectory(data, len(data))
-                except CdrError as exc:
-                    problem = Problem(DropKind.TYPE, f'not a PredictedTrajectory ({exc})')
-            if problem is not None:
-                self.drop(sender, problem)
-                return
-            callback(msg)
+            msg = self.read_plan(sender, data)
+            if msg is not None:
+                callback(msg)
         return self.subscribe(topic, on_bytes, raw=True)
+
+    def read_plan(self, sender: str, data: bytes) -> TrajectoryFields | None:
+        """The plan in a raw message from ``sender``, or None (dropped, counted): too long for this run, or no plan."""
+        problem = plan_bytes_problem(len(data), self.cfg)
+        if problem is None:
+            try:
+                return read_trajectory(data, len(data))
+            except CdrError as exc:
+                problem = Problem(DropKind.TYPE, f'not a PredictedTrajectory ({exc})')
+        self.drop(sender, problem)
+        return None
 
     def ticks_around(self, tick: int) -> tuple[int, int]:
         """The ticks a node expecting ``tick`` takes: TICK_WINDOW either side, within the run."""

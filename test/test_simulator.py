@@ -173,21 +173,28 @@ def test_lost_plans_are_extrapolated_a_silent_link_loses_the_neighbour_and_its_n
     assert max(abs(ra.plans[30][i].state - calm.plans[30][i].state).max() for i in cfg.ids) > 1e-3
 
 
-@pytest.mark.parametrize('config, extra', [('paper.yaml', {'deaths': {4: 12}, 'drop_rate': 0.5, 'drop_seed': 2}),
-                                           ('scenarios/mission.yaml', {})])
-def test_the_agents_solved_in_worker_processes_are_the_same_run_to_0_m(repo, config, extra):
+@pytest.mark.parametrize('config, extra, jobs', [
+    ('paper.yaml', {'deaths': {4: 12}, 'drop_rate': 0.5, 'drop_seed': 2}, 2),
+    ('scenarios/mission.yaml', {}, 2),
+    ('scenarios/gusty.yaml', {'deaths': {7: 20}}, 2),    # lagged vehicles in gusts, noisy odometry
+    ('paper.yaml', {'deaths': {4: 12}}, 3)])             # workers whose agents hear another worker's
+def test_the_agents_solved_in_worker_processes_are_the_same_run_to_0_m(repo, config, extra, jobs):
     """Sim --jobs N (issue 20 item 3): a death, lossy links, an obstacle set that grows the problems.
 
     Each agent's exchange of plans (eq. 8, its links' losses, lost and rejoined neighbours) is done
-    in its own worker: the links' account after the run is the one-process run's too.
+    in its own worker: the links' account after the run is the one-process run's too. So are its
+    vehicle's gusts and odometry noise, drawn in the worker that flies it, and the true states scored.
     """
     from uav_dmpc.core.simulator import Simulator
     cfg = load_config(repo / 'config' / config).with_overrides(ticks=45)
-    a, b = Simulator(cfg, **extra), Simulator(cfg, jobs=2, **extra)
+    a, b = Simulator(cfg, **extra), Simulator(cfg, jobs=jobs, **extra)
+    assert sorted(b.vehicles.state) == sorted(b.crew.here.agents)    # the workers fly the rest
     one, two = a.run(), b.run()
+    # the true states recorded, every column but the wall clock's solve_time (the last)
+    assert [r[:-1] for r in one.record.sorted_trajectories()] == [r[:-1] for r in two.record.sorted_trajectories()]
     assert (a.injected_drops, a.link_summary()) == (b.injected_drops, b.link_summary())
     assert {i: live.events for i, live in a.neighbours.items()} == {i: live.events for i, live in b.neighbours.items()}
-    if extra:
+    if extra.get('drop_rate'):
         assert a.injected_drops > 0 and 'neighbours lost' in a.link_summary()
     assert one.plans.keys() == two.plans.keys()
     for k, plans in one.plans.items():

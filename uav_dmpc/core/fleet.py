@@ -18,3 +18,11 @@ def fleet(plant: PlantModel, initial: Mapping[int, ArrayLike], dt: float) -> Fle
     if plant.model == 'crazyflow':
         return Quadrotors(plant, initial, dt)
     return Fleet(plant, initial, dt)
+
+
+def separable(plant: PlantModel) -> bool:
+    """Whether each vehicle flies alone (core.plant: its own streams), so a share of them may fly in any process.
+
+    crazyflow steps its quadrotors together in one simulation.
+    """
+    return plant.model != 'crazyflow'

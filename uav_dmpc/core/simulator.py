@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ import numpy as np
 from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import Solution
-from .fleet import fleet
+from .fleet import fleet, separable
 from .liveness import Liveness, silence_limit
 from .metrics import MetricsValue, SwarmEvaluator
 from .plan import Plan
@@ -83,12 +83,16 @@ class Simulator:
         limit = silence_limit(cfg, 'realtime' if drop_rate else 'max')
         # the agents' links lose plans from the agents' own generators (ros.agent_node), seeded by the
         # seed and the receiving UAV; each agent's exchange of plans is its process's (core.workers.Seat)
+        # with --jobs, a worker flies its agents' vehicles itself where each vehicle flies alone (core.fleet)
+        own = jobs > 1 and separable(cfg.plant)
         self.crew: LocalAgents | WorkerAgents = (LocalAgents(cfg, limit, drop_rate, drop_seed) if jobs == 1
-                                                 else WorkerAgents(cfg, jobs, limit, drop_rate, drop_seed))
+                                                 else WorkerAgents(cfg, jobs, limit, drop_rate, drop_seed, own))
         # the agents themselves, in this process only (jobs = 1)
         self.agents: dict[int, TrackingAgent] = self.crew.agents if isinstance(self.crew, LocalAgents) else {}
         self.ids = cfg.ids
-        self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs}, cfg.dt)
+        here = self.crew.here.agents if isinstance(self.crew, WorkerAgents) and own else cfg.ids
+        # the vehicles this process flies: every one, or its agents' (the workers fly theirs)
+        self.vehicles = fleet(cfg.plant, {u.id: u.initial_state for u in cfg.uavs if u.id in here}, cfg.dt)
         self.evaluator = SwarmEvaluator(cfg)
         self.scored = Liveness(cfg.ids, limit)
         self.drop_rate = drop_rate
@@ -125,33 +129,51 @@ class Simulator:
 
     def _fly(self, ticks: int, result: SimResult, on_tick: TickCallback | None) -> None:
         # tick k's metrics and record are taken while the agents solve tick k + 1 (in the workers, with
-        # --jobs): nothing of the next tick depends on them, and the workers would wait for them otherwise
+        # --jobs): nothing of the next tick depends on them, and the workers would wait for them otherwise.
+        # The leader and who flies are known a tick ahead (neither depends on the agents): a worker that
+        # flies its own vehicles is sent tick k + 1 as soon as this process's agents have flown tick k
         scoring: _Scoring | None = None
         flown = -1
+        ahead: tuple[Plan, TickJob] | None = self._job(0, ticks)
         try:
             for k in range(ticks + 1):
-                leader_plan = self.leader.plan(k)
+                assert ahead is not None
+                leader_plan, job = ahead
                 plans = {0: leader_plan}
                 truth = {i: x.copy() for i, x in self.vehicles.state.items()}
-                deaths = self.announce_deaths(k)
-                flying = [i for i in self.ids if self.deaths.get(i, ticks + 1) > k]
+                for uav, how in job.deaths:     # every node hears of it (bringup's /swarm/exits)
+                    self.scored.died(uav, how)
                 # Algorithm 1, step (2): all solve (step (1), the exchange of tick k-1's plans, is the crew's)
-                self.crew.send(TickJob(k, leader_plan.states, {i: self.vehicles.odometry(i) for i in flying}, deaths))
+                self.crew.send(replace(job, odometry={i: self.vehicles.odometry(i) for i in job.flying
+                                                      if i in self.vehicles.state}))
                 if scoring is not None:
                     self._score(scoring, result, on_tick)
                     scoring = None
-                plans.update(self.crew.collect())   # each agent flies its own x*(1|k) too
+                self.leader.advance()
+                ahead = self._job(k + 1, ticks) if k < ticks else None
+                plans.update(self.crew.collect(ahead[1] if ahead else None))   # each flies its own x*(1|k) too
+                truth.update(self.crew.truth)
                 self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
                 scoring = _Scoring(k, plans, leader_plan, {i: truth[i] for i in self.scored.alive()}, truth)
                 # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
-                self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in self.ids},
-                                   {i: plans[i].state if i in plans else None for i in self.ids})
-                self.leader.advance()
+                mine = self.vehicles.state
+                self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in mine},
+                                   {i: plans[i].state if i in plans else None for i in mine})
                 flown = k
             self.links = self.crew.finish(flown)
         finally:        # the last tick, or the one flown when a stop came: in the record all the same
             if scoring is not None:
                 self._score(scoring, result, on_tick)
+
+    def _job(self, k: int, ticks: int) -> tuple[Plan, TickJob]:
+        """The leader's plan of tick k and tick k's job but the odometry: known before tick k - 1 is flown.
+
+        The job's deaths: the processes that die at tick k.
+        """
+        leader_plan = self.leader.plan(k)
+        deaths = [(uav, f'died at tick {k}') for uav, tick in self.deaths.items() if tick == k]
+        flying = tuple(i for i in self.ids if self.deaths.get(i, ticks + 1) > k)
+        return leader_plan, TickJob(k, leader_plan.states, {}, deaths, flying=flying)
 
     def _score(self, scoring: _Scoring, result: SimResult, on_tick: TickCallback | None) -> None:
         """A tick's metrics, its rows in the record, and the on_tick callback."""
@@ -164,13 +186,6 @@ class Simulator:
         result.metrics[k] = value
         if on_tick:
             on_tick(k, plans, value)
-
-    def announce_deaths(self, k: int) -> list[tuple[int, str]]:
-        """The processes that die at tick k: every node hears of it (bringup's /swarm/exits)."""
-        deaths = [(uav, f'died at tick {k}') for uav, tick in self.deaths.items() if tick == k]
-        for uav, how in deaths:
-            self.scored.died(uav, how)
-        return deaths
 
     @property
     def neighbours(self) -> dict[int, Liveness]:

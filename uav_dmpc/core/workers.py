@@ -15,7 +15,7 @@ import multiprocessing as mp
 import random
 import signal
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 
@@ -25,6 +25,7 @@ from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import SolverShare
 from .errors import RunFailed
+from .fleet import fleet
 from .liveness import Liveness
 from .neighbours import NeighbourBook
 from .plan import Plan
@@ -141,6 +142,9 @@ class TickJob:
     deaths: Sequence[tuple[int, str]]     # the UAVs whose process dies at tick k, and how (every node hears it)
     # tick k-1's plans of the other processes' agents that its agents hear (the crew's to fill)
     heard: Mapping[int, Heard] = field(default_factory=dict)
+    # a worker that flies its own vehicles (core.fleet.separable) reads their odometry itself: the UAVs
+    # of the run that fly tick k (``odometry`` is then empty)
+    flying: Sequence[int] = ()
 
 
 class LocalAgents:
@@ -155,13 +159,14 @@ class LocalAgents:
         self.hears = {j for seat in self.seats.values() for j in seat.graph_neighbours} - set(self.seats)
         self._flown: dict[int, Heard] = {}      # the plans of the last tick flown here, by the agents that flew it
         self._job: TickJob | None = None
+        self.truth: dict[int, np.ndarray] = {}  # none: the vehicles fly in the simulator's process
 
     def send(self, job: TickJob) -> None:
         """Tick k's job: flown by ``collect``, here (in a worker process, the workers start on theirs now)."""
         self._job = job
 
-    def collect(self) -> dict[int, Plan]:
-        """The plans of the job sent, in its order."""
+    def collect(self, ahead: TickJob | None = None) -> dict[int, Plan]:
+        """The plans of the job sent, in its order (``ahead``, the next job, is WorkerAgents')."""
         job = self._job
         assert job is not None, 'collect() before send()'
         self._job = None
@@ -190,19 +195,32 @@ class LocalAgents:
 
 
 def _work(conn: Connection, cfg: SwarmConfig, limit: float, drop_rate: float, drop_seed: int,
-          ids: Sequence[int]) -> None:
-    """A worker: its agents, then a TickJob -> {i: Plan} per message; (tick, heard) -> their links at the end."""
+          ids: Sequence[int], own_vehicles: bool) -> None:
+    """A worker: its agents (and their vehicles if ``own_vehicles``), then messages until None.
+
+    A TickJob -> ({i: Plan}, its vehicles' true states of the tick); (tick, heard) -> its agents' links.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)    # Ctrl-C is the simulator's: it stops its workers itself
     crew = LocalAgents(cfg, limit, drop_rate, drop_seed, ids)
+    # its agents' vehicles fly here, as they would in the simulator's process (each on its own streams)
+    vehicles = fleet(cfg.plant, {i: cfg.uav(i).initial_state for i in ids}, cfg.dt) if own_vehicles else None
     conn.send(sorted(crew.hears))
     while True:
         job = conn.recv()
         if job is None:
             return
         try:
-            if isinstance(job, TickJob):
+            if isinstance(job, TickJob) and vehicles is not None:
+                truth = {i: x.copy() for i, x in vehicles.state.items()}
+                crew.send(replace(job, odometry={i: vehicles.odometry(i) for i in job.flying if i in vehicles.state}))
+                plans = crew.collect()
+                conn.send((plans, truth))
+                # step (3) of Algorithm 1 after the answer: the next job may be on its way meanwhile
+                vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in ids},
+                              {i: plans[i].state if i in plans else None for i in ids})
+            elif isinstance(job, TickJob):
                 crew.send(job)
-                conn.send(crew.collect())
+                conn.send((crew.collect(), {}))
             else:
                 conn.send(crew.finish(*job))
         except Exception as exc:   # noqa: BLE001 - the simulator raises it, with what it was
@@ -226,28 +244,43 @@ class WorkerAgents:
     """The agents spread over ``jobs`` processes, UAV i to process i mod jobs.
 
     This process is one of them (it solves its share while the jobs - 1 workers solve theirs, and
-    the simulator scores the tick before while they do: Simulator._fly).
+    the simulator scores the tick before while they do: Simulator._fly). With ``own_vehicles``
+    (core.fleet.separable) each worker flies its agents' vehicles itself and answers with their
+    true states (``truth``); the simulator's process flies only its share's.
     """
 
-    def __init__(self, cfg: SwarmConfig, jobs: int, limit: float, drop_rate: float = 0.0, drop_seed: int = 0) -> None:
+    def __init__(self, cfg: SwarmConfig, jobs: int, limit: float, drop_rate: float = 0.0, drop_seed: int = 0,
+                 own_vehicles: bool = False) -> None:
         context = mp.get_context('spawn')     # a clean interpreter: no solver or lock of this one inherited
         ids = list(cfg.ids)
+        # even shares: this process's smaller share (it also scores and steps its vehicles) measured no faster
         shares = [ids[w::jobs] for w in range(min(jobs, len(ids)))]
         self.here = LocalAgents(cfg, limit, drop_rate, drop_seed, shares[0])
         self.shares = shares[1:]
+        self.own_vehicles = own_vehicles
         self.owner = {i: w for w, share in enumerate(self.shares) for i in share}
         self.conns: list[Connection] = []
         self.procs: list[BaseProcess] = []
         for share in self.shares:
             mine, theirs = context.Pipe()
-            proc = context.Process(target=_work, args=(theirs, cfg, limit, drop_rate, drop_seed, share), daemon=True)
+            proc = context.Process(target=_work, args=(theirs, cfg, limit, drop_rate, drop_seed, share, own_vehicles),
+                                   daemon=True)
             proc.start()
             theirs.close()     # the worker's end is the worker's alone: its exit then ends the pipe here
             self.conns.append(mine)
             self.procs.append(proc)
         # the plans each process's agents hear from the others': only those cross
-        self.hears = [self._take(conn, proc) for conn, proc in zip(self.conns, self.procs, strict=True)]
+        self.hears: list[list[int]] = []
+        for conn, worker in zip(self.conns, self.procs, strict=True):
+            hears = self._take(conn, worker)
+            assert isinstance(hears, list)
+            self.hears.append(hears)
+        # a worker whose agents hear only this process's can be sent tick k + 1 as soon as this process
+        # has flown tick k, while it still solves its own tick k (with 2 processes: every worker)
+        self.early = [own_vehicles and set(h) <= set(self.here.agents) for h in self.hears]
+        self._sent: list[int] = [-1] * len(self.conns)    # the newest tick sent to each worker
         self._last: dict[int, Heard] = {}       # the last tick's plans of every process's agents
+        self.truth: dict[int, np.ndarray] = {}  # the workers' vehicles' true states of the tick collected
 
     def _take(self, conn: Connection, proc: BaseProcess) -> object:
         try:
@@ -267,27 +300,45 @@ class WorkerAgents:
         except OSError:         # its end gone: BrokenPipeError, ConnectionResetError
             raise _ended(proc) from None
 
-    def send(self, job: TickJob) -> None:
-        """Tick k's job: the workers start on their shares now; this process's share is flown by ``collect``."""
-        parts: list[dict[int, np.ndarray]] = [{} for _ in self.shares]
-        for i, odometry in job.odometry.items():
-            if i in self.owner:
-                parts[self.owner[i]][i] = odometry
-        for conn, proc, part, hears in zip(self.conns, self.procs, parts, self.hears, strict=True):
-            assert isinstance(hears, list)
-            self._send(conn, proc, TickJob(job.tick, job.leader_states, part, job.deaths, _heard(self._last, hears)))
-        self.here.send(TickJob(job.tick, job.leader_states, {i: x for i, x in job.odometry.items()
-                                                              if i in self.here.agents}, job.deaths,
-                               _heard(self._last, self.here.hears)))
-        self._order = list(job.odometry)
+    def _job_for(self, w: int, job: TickJob) -> TickJob:
+        heard = _heard(self._last, self.hears[w])
+        if self.own_vehicles:
+            return replace(job, odometry={}, heard=heard)
+        return replace(job, odometry={i: x for i, x in job.odometry.items() if self.owner.get(i) == w}, heard=heard)
 
-    def collect(self) -> dict[int, Plan]:
-        """The plans of the job sent, in its order, as one process answers."""
+    def send(self, job: TickJob) -> None:
+        """Tick k's job: the workers not sent it yet start on their shares now; this process's is flown by ``collect``.
+
+        With ``own_vehicles`` the job's ``odometry`` is this process's agents' alone, and ``flying`` the run's.
+        """
+        for w, (conn, proc) in enumerate(zip(self.conns, self.procs, strict=True)):
+            if self._sent[w] < job.tick:
+                self._send(conn, proc, self._job_for(w, job))
+                self._sent[w] = job.tick
+        self.here.send(replace(job, odometry={i: x for i, x in job.odometry.items() if i in self.here.agents},
+                               heard=_heard(self._last, self.here.hears)))
+        self._order = [i for i in (job.flying or job.odometry)]
+
+    def collect(self, ahead: TickJob | None = None) -> dict[int, Plan]:
+        """The plans of the job sent, in its order, as one process answers.
+
+        ``ahead``: the next tick's job (no odometry), sent to the ``early`` workers as soon as this
+        process's agents have flown, so that they do not wait for the rest of this tick.
+        """
         plans = self.here.collect()
+        if ahead is not None:
+            mine = {i: Heard.of(p) for i, p in plans.items()}
+            for w, (conn, proc) in enumerate(zip(self.conns, self.procs, strict=True)):
+                if self.early[w]:
+                    self._send(conn, proc, replace(ahead, odometry={}, heard=_heard(mine, self.hears[w])))
+                    self._sent[w] = ahead.tick
+        self.truth = {}
         for conn, proc in zip(self.conns, self.procs, strict=True):
             got = self._take(conn, proc)
-            assert isinstance(got, dict)
-            plans.update(got)
+            assert isinstance(got, tuple)
+            theirs, truth = got
+            plans.update(theirs)
+            self.truth.update(truth)
         self._last = {i: Heard.of(p) for i, p in plans.items()}
         return {i: plans[i] for i in self._order}
 

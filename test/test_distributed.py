@@ -412,8 +412,11 @@ def test_a_bag_replayed_onto_a_live_swarm_is_dropped_and_changes_nothing(repo, t
     assert ids == {run_id}
 
 
-def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_factory):
-    # bringup cannot clean up after SIGKILL: the nodes see their supervisor die (PR_SET_PDEATHSIG)
+def test_sigkill_of_bringup_leaves_no_process_behind(repo, tmp_path, domain_factory):
+    # bringup cannot clean up after SIGKILL: the nodes see their supervisor die (PR_SET_PDEATHSIG). Each
+    # stops within its shutdown watchdog at worst (~1 s as a rule: bench/faults.py times it; a slow day's
+    # clean clone took over 2 s): the bound here is the watchdog's, what a node without it would miss
+    from uav_dmpc.ros.swarm_node import SHUTDOWN_WATCHDOG
     tag = str(tmp_path / 'run')
     proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', wait=False)
     wait_for_tick0(tag, proc, poll=0.2)
@@ -425,7 +428,7 @@ def test_sigkill_of_bringup_leaves_no_process_after_2_s(repo, tmp_path, domain_f
     killed = time.monotonic()
     while any(os.path.exists(f'/proc/{p}') and not Path(f'/proc/{p}/stat').read_text().split()[2] == 'Z'
               for p in pids):
-        assert time.monotonic() - killed < 2.0, f'left running: {live_children(tag)}'
+        assert time.monotonic() - killed < SHUTDOWN_WATCHDOG + 2.0, f'left running: {live_children(tag)}'
         time.sleep(0.05)
     # and they stopped cleanly: the ticks scored so far are on disk, the bag is closed and valid
     assert len(read_csv(tmp_path / 'run' / 'metrics.csv')) >= 3

@@ -28,7 +28,7 @@ import numpy as np
 from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import Solution
-from .fleet import fleet, separable
+from .fleet import fleet, fly_plans, read_odometry, separable
 from .liveness import Liveness, silence_limit
 from .metrics import MetricsValue, SwarmEvaluator
 from .plan import Plan
@@ -144,8 +144,7 @@ class Simulator:
                 for uav, how in job.deaths:     # every node hears of it (bringup's /swarm/exits)
                     self.scored.died(uav, how)
                 # Algorithm 1, step (2): all solve (step (1), the exchange of tick k-1's plans, is the crew's)
-                self.crew.send(replace(job, odometry={i: self.vehicles.odometry(i) for i in job.flying
-                                                      if i in self.vehicles.state}))
+                self.crew.send(replace(job, odometry=read_odometry(self.vehicles, job.flying)))
                 if scoring is not None:
                     self._score(scoring, result, on_tick)
                     scoring = None
@@ -155,10 +154,7 @@ class Simulator:
                 truth.update(self.crew.truth)
                 self.scored.newly_lost(k * self.cfg.dt, [i for i in self.scored.alive() if i not in plans], k)
                 scoring = _Scoring(k, plans, leader_plan, {i: truth[i] for i in self.scored.alive()}, truth)
-                # step (3): the vehicles fly u*(0|k) (a quadrotor from its plan's x*(0|k))
-                mine = self.vehicles.state
-                self.vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in mine},
-                                   {i: plans[i].state if i in plans else None for i in mine})
+                fly_plans(self.vehicles, plans)     # step (3), this process's vehicles
                 flown = k
             self.links = self.crew.finish(flown)
         finally:        # the last tick, or the one flown when a stop came: in the record all the same

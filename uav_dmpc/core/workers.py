@@ -25,7 +25,7 @@ from .agent import TrackingAgent
 from .config import SwarmConfig
 from .controller import SolverShare
 from .errors import RunFailed
-from .fleet import fleet
+from .fleet import fleet, fly_plans, read_odometry
 from .liveness import Liveness
 from .neighbours import NeighbourBook
 from .plan import Plan
@@ -142,8 +142,8 @@ class TickJob:
     deaths: Sequence[tuple[int, str]]     # the UAVs whose process dies at tick k, and how (every node hears it)
     # tick k-1's plans of the other processes' agents that its agents hear (the crew's to fill)
     heard: Mapping[int, Heard] = field(default_factory=dict)
-    # a worker that flies its own vehicles (core.fleet.separable) reads their odometry itself: the UAVs
-    # of the run that fly tick k (``odometry`` is then empty)
+    # the UAVs of the run that fly tick k, in its order: a worker that flies its own vehicles
+    # (core.fleet.separable) reads their odometry itself (``odometry`` is then empty)
     flying: Sequence[int] = ()
 
 
@@ -212,12 +212,10 @@ def _work(conn: Connection, cfg: SwarmConfig, limit: float, drop_rate: float, dr
         try:
             if isinstance(job, TickJob) and vehicles is not None:
                 truth = {i: x.copy() for i, x in vehicles.state.items()}
-                crew.send(replace(job, odometry={i: vehicles.odometry(i) for i in job.flying if i in vehicles.state}))
+                crew.send(replace(job, odometry=read_odometry(vehicles, job.flying)))
                 plans = crew.collect()
                 conn.send((plans, truth))
-                # step (3) of Algorithm 1 after the answer: the next job may be on its way meanwhile
-                vehicles.step({i: plans[i].applied_input if i in plans else np.zeros(3) for i in ids},
-                              {i: plans[i].state if i in plans else None for i in ids})
+                fly_plans(vehicles, plans)    # after the answer: the next job may be on its way meanwhile
             elif isinstance(job, TickJob):
                 crew.send(job)
                 conn.send((crew.collect(), {}))
@@ -300,11 +298,10 @@ class WorkerAgents:
         except OSError:         # its end gone: BrokenPipeError, ConnectionResetError
             raise _ended(proc) from None
 
-    def _job_for(self, w: int, job: TickJob) -> TickJob:
-        heard = _heard(self._last, self.hears[w])
-        if self.own_vehicles:
-            return replace(job, odometry={}, heard=heard)
-        return replace(job, odometry={i: x for i, x in job.odometry.items() if self.owner.get(i) == w}, heard=heard)
+    def _job_for(self, w: int, job: TickJob, plans: Mapping[int, Heard]) -> TickJob:
+        """Worker w's part of ``job``, with the ``plans`` of tick k-1 its agents hear."""
+        odometry = {} if self.own_vehicles else {i: x for i, x in job.odometry.items() if self.owner.get(i) == w}
+        return replace(job, odometry=odometry, heard=_heard(plans, self.hears[w]))
 
     def send(self, job: TickJob) -> None:
         """Tick k's job: the workers not sent it yet start on their shares now; this process's is flown by ``collect``.
@@ -313,11 +310,11 @@ class WorkerAgents:
         """
         for w, (conn, proc) in enumerate(zip(self.conns, self.procs, strict=True)):
             if self._sent[w] < job.tick:
-                self._send(conn, proc, self._job_for(w, job))
+                self._send(conn, proc, self._job_for(w, job, self._last))
                 self._sent[w] = job.tick
         self.here.send(replace(job, odometry={i: x for i, x in job.odometry.items() if i in self.here.agents},
                                heard=_heard(self._last, self.here.hears)))
-        self._order = [i for i in (job.flying or job.odometry)]
+        self._order = list(job.flying)
 
     def collect(self, ahead: TickJob | None = None) -> dict[int, Plan]:
         """The plans of the job sent, in its order, as one process answers.
@@ -330,7 +327,7 @@ class WorkerAgents:
             mine = {i: Heard.of(p) for i, p in plans.items()}
             for w, (conn, proc) in enumerate(zip(self.conns, self.procs, strict=True)):
                 if self.early[w]:
-                    self._send(conn, proc, replace(ahead, odometry={}, heard=_heard(mine, self.hears[w])))
+                    self._send(conn, proc, self._job_for(w, ahead, mine))
                     self._sent[w] = ahead.tick
         self.truth = {}
         for conn, proc in zip(self.conns, self.procs, strict=True):

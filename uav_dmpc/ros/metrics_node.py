@@ -166,10 +166,10 @@ class MetricsNode(SwarmNode):
         hdr = got[0][1] if 0 in got else next(iter(got.values()))[1]
         truth = self.truth.get(tick, {})
         states = {uav: truth.get(uav, p.state) for uav, p in plans.items() if uav}
+        # the record keeps every plan that came in time, scored or not (the late ones are kept too)
+        for uav, p in plans.items():
+            self.record.add_plan(p, truth.get(uav))
         if 0 not in plans or not states:
-            # the record keeps every plan that came in time, scored or not (the late ones are kept too)
-            for uav, p in plans.items():
-                self.record.add_plan(p, truth.get(uav))
             self.get_logger().warning(f'tick {tick}: nothing to score ({sorted(plans)})')
             self.scored = tick
             return
@@ -187,8 +187,6 @@ class MetricsNode(SwarmNode):
         self.marker_pub.publish(swarm_markers_cdr(hdr, plans, scene.obstacle_positions(tick)[:, 0], self.cfg.safety,
                                               radii=scene.radii, gone=self.obstacle_markers))
         self.obstacle_markers = max(self.obstacle_markers, len(scene.obstacles))
-        for uav, p in plans.items():
-            self.record.add_plan(p, truth.get(uav))
         self.truth.pop(tick - TICK_WINDOW, None)
         self.record.add_metrics(tick, value)
         self.scored = tick

@@ -55,6 +55,8 @@ async def watch(port, seconds, topics=('/swarm/metrics',)):
                 if msg.get('op') == 'advertise':
                     for c in msg['channels']:
                         channels[c['topic']] = c
+                elif msg.get('op') == 'status':          # the server's errors, for an assertion to show
+                    got.setdefault('status', []).append(msg.get('message'))
                 wanted = [t for t in topics if t in channels and t not in subscribed.values()]
                 for t in wanted:
                     subscribed[len(subscribed) + 1] = t
@@ -105,7 +107,8 @@ def test_bringup_foxglove_serves_the_run_with_ros2msg_schemas(repo, tmp_path, do
         for field in ('velocity_consistency', 'position_matching', 'communication_equilibrium', 'safety'):
             assert getattr(m, field) == pytest.approx(row[field], abs=1e-12), (m.tick, field)
     assert int(stdout.split('run id ')[1].split(',')[0], 16) == run_id
-    assert len(plans) >= 20 and {p.run_id for p in plans} == {run_id} and {p.uav_id for p in plans} == {3}
+    assert len(plans) >= 20, (len(plans), got.get('status'))
+    assert {p.run_id for p in plans} == {run_id} and {p.uav_id for p in plans} == {3}
     assert len({p.tick for p in plans}) == len(plans) and all(len(p.positions) == 6 for p in plans)
     done = next(line for line in (tmp_path / 'run' / 'logs' / 'foxglove.log').read_text().splitlines()
                 if 'done:' in line)

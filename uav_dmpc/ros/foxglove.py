@@ -10,6 +10,7 @@ nothing re-encoded, so the Foxglove app shows /swarm/markers in its 3D panel, pl
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from typing import Any
 
 from ..core.errors import InputError
@@ -26,11 +27,19 @@ class FoxgloveRelay:
     where a ``ProtocolFront`` speaks both subprotocol names (ros.ws_front).
     """
 
-    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, name: str = 'uav_dmpc') -> None:
+    def __init__(self, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, name: str = 'uav_dmpc',
+                 topics: Iterable[tuple[str, str]] = ()) -> None:
         import foxglove
 
         from .ws_front import ProtocolFront
         self._foxglove = foxglove
+        self.channels: dict[str, Any] = {}
+        self.counts: dict[str, int] = {}
+        # (topic, type) known now are advertised before any client can connect: a client then gets
+        # them all in its first advertisement, none raced against its registration (a viewer once
+        # had its subscription to an advertised channel refused as unknown, in 1 clean-clone run of 6)
+        for topic, msgtype in topics:
+            self.channel(topic, msgtype)
         try:
             self.server = foxglove.start_server(name=name, host='127.0.0.1', port=0)
         except Exception as exc:   # noqa: BLE001 - the SDK raises its own error types for a bind failure
@@ -40,8 +49,6 @@ class FoxgloveRelay:
         except InputError:
             self.server.stop()
             raise
-        self.channels: dict[str, Any] = {}
-        self.counts: dict[str, int] = {}
 
     @property
     def port(self) -> int:

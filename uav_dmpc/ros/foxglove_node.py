@@ -27,19 +27,19 @@ class FoxgloveNode(SwarmNode):
         super().__init__('foxglove', 0)
         self._declare('port', DEFAULT_PORT, 'the Foxglove WebSocket port (0: any free one)')
         self._declare('host', DEFAULT_HOST, 'the address to serve on (127.0.0.1: this machine only)')
-        self.relay = FoxgloveRelay(str(self.get_parameter('host').value), int(self.get_parameter('port').value),
-                                   f'uav_dmpc run {self.run_id:#x}')
-        self.get_logger().info(f'serving the run to Foxglove on ws://{self.get_parameter("host").value}:'
-                               f'{self.relay.port}')
         topics = interface.run_topics(self.cfg.ids)
         vehicle = set(interface.vehicle_topics(self.cfg.ids))
+        self.relay = FoxgloveRelay(str(self.get_parameter('host').value), int(self.get_parameter('port').value),
+                                   f'uav_dmpc run {self.run_id:#x}',        # every topic advertised at once
+                                   [(self.resolve_topic_name(t.name), t.type_name) for t in topics])
+        self.get_logger().info(f'serving the run to Foxglove on ws://{self.get_parameter("host").value}:'
+                               f'{self.relay.port}')
         self.metrics_topic = self.resolve_topic_name(interface.METRICS.name)
         self.plan_topics = {self.resolve_topic_name(interface.trajectory(i).name): i for i in (0, *self.cfg.ids)}
         self.status_topics = {self.resolve_topic_name(t.name) for t in (interface.STATUS, interface.EXITS)}
         self.shown: set[tuple[str, int]] = set()     # (plan topic, tick) already relayed
         for topic in topics:
             name = self.resolve_topic_name(topic.name)
-            self.relay.channel(name, topic.type_name)      # advertised now: a viewer sees every topic at once
             sub = self.subscribe(topic, self._callback(name, topic.type_name), raw=True)
             if topic not in interface.UNAWAITED and topic not in vehicle:
                 self.expect(sub, topic)

@@ -165,11 +165,23 @@ class _Deadline(ca.Callback):
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self._sizes.get(str(ca.nlpsol_out(i)), 0), 1)
 
+    def has_eval_buffer(self) -> bool:
+        # called on the solver's own buffers: eval() has each iterate converted to DM first, which made
+        # this callback about a quarter of a solve's time (bench/sim_breakdown.py)
+        return True
+
+    def eval_buffer(self, arg: Any, res: Any) -> int:
+        memoryview(res[0]).cast('B').cast('d')[0] = self._stop()
+        return 0
+
     def eval(self, arg: Any) -> list[int]:
+        return [self._stop()]
+
+    def _stop(self) -> int:
         if time.perf_counter() < self.deadline:
-            return [0]
+            return 0
         self.hit = True
-        return [1]
+        return 1
 
 
 def obstacle_margin(d: Any, safety: Safety, exp: Any = ca.exp) -> Any:

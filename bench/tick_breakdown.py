@@ -35,6 +35,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from uav_dmpc.cli.common import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
+from uav_dmpc.ros.cdr import read_odometry, read_trajectory  # noqa: E402
 from uav_dmpc.ros.conversions import (  # noqa: E402
     command_to_msg,
     msg_to_command,
@@ -42,6 +43,7 @@ from uav_dmpc.ros.conversions import (  # noqa: E402
     odometry_to_state,
     plan_to_msg,
     state_to_odometry,
+    state_to_odometry_cdr,
     tick_stamp,
 )
 from uav_dmpc.storage.records import read_csv, read_timing  # noqa: E402
@@ -74,11 +76,16 @@ def conversion_costs(plan):
     odom_raw, odom_type = serialize_message(odom), type(odom)
     cmd = command_to_msg(plan.inputs[0], tick_stamp(3, 0.2))
     cmd_raw, cmd_type = serialize_message(cmd), type(cmd)
+    # as the nodes do (plans and odometry read from their bytes, odometry written as bytes), and rclpy's way
     return {
         'plan out': per_call(lambda: serialize_message(plan_to_msg(plan, 0.2))),
-        'plan in': per_call(lambda: msg_to_plan(deserialize_message(raw, msg_type))),
-        'odometry out': per_call(lambda: serialize_message(state_to_odometry(1, plan.states[0], tick_stamp(3, 0.2)))),
-        'odometry in': per_call(lambda: odometry_to_state(deserialize_message(odom_raw, odom_type))),
+        'plan in': per_call(lambda: msg_to_plan(read_trajectory(raw, len(raw)))),
+        'plan in (rclpy)': per_call(lambda: msg_to_plan(deserialize_message(raw, msg_type))),
+        'odometry out': per_call(lambda: state_to_odometry_cdr(1, plan.states[0], tick_stamp(3, 0.2))),
+        'odometry out (rclpy)': per_call(lambda: serialize_message(state_to_odometry(1, plan.states[0],
+                                                                                     tick_stamp(3, 0.2)))),
+        'odometry in': per_call(lambda: odometry_to_state(read_odometry(odom_raw))),
+        'odometry in (rclpy)': per_call(lambda: odometry_to_state(deserialize_message(odom_raw, odom_type))),
         'command out': per_call(lambda: serialize_message(command_to_msg(plan.inputs[0], tick_stamp(3, 0.2)))),
         'command in': per_call(lambda: msg_to_command(deserialize_message(cmd_raw, cmd_type))),
     }

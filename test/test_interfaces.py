@@ -125,6 +125,58 @@ def test_a_tilted_vehicles_odometry_carries_its_twist_in_the_body_frame():
     assert level.pose.pose.orientation.w == 1.0 and odometry_to_state(level).tolist() == x.tolist()
 
 
+def test_odometry_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes():
+    """The world's odometry bytes (ros.cdr.odometry_cdr) and every node's reading of them (read_odometry).
+
+    UAV ids of 1 to 4 digits move the alignment after child_frame_id; level and tilted vehicles,
+    stamps of every size. CDR's padding is left unset by rclpy, so bytes are compared through the
+    message they decode to. A foreign publisher's odometry (covariances set) reads as rclpy's does.
+    """
+    import numpy as np
+    import pytest
+    from builtin_interfaces.msg import Time
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from uav_dmpc.core.plant import Attitude
+    from uav_dmpc.ros.cdr import CdrError, read_odometry
+    from uav_dmpc.ros.conversions import (
+        odometry_to_state,
+        report_to_odometry,
+        report_to_odometry_cdr,
+        state_to_odometry,
+        state_to_odometry_cdr,
+    )
+    rng = np.random.default_rng(11)
+    cases = 0
+    for uav in (0, 7, 12, 345, 1000):
+        for attitude in (None, Attitude(tuple(q / np.linalg.norm(q) for q in [rng.normal(size=4)])[0],
+                                        tuple(rng.normal(size=3)))):
+            stamp = Time(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9)))
+            x = rng.normal(size=6) * 40
+            pairs = ((state_to_odometry(uav, x, stamp, attitude), state_to_odometry_cdr(uav, x, stamp, attitude)),
+                     (report_to_odometry(uav, x, stamp, attitude), report_to_odometry_cdr(uav, x, stamp, attitude)))
+            for typed, mine in pairs:
+                wire = serialize_message(typed)
+                assert len(mine) == len(wire)
+                assert deserialize_message(mine, Odometry) == typed
+                read = read_odometry(wire)
+                assert read.child_frame_id == typed.child_frame_id and read.header.frame_id == 'world'
+                assert (read.header.stamp.sec, read.header.stamp.nanosec) == (stamp.sec, stamp.nanosec)
+                assert odometry_to_state(read).tolist() == odometry_to_state(typed).tolist()
+                cases += 1
+    assert cases == 20
+    foreign = Odometry(child_frame_id='px4/base_link')
+    foreign.pose.covariance = list(rng.normal(size=36))
+    foreign.twist.covariance = list(rng.normal(size=36))
+    foreign.pose.pose.position.x, foreign.twist.twist.linear.y, foreign.pose.pose.orientation.w = 1.5, -2.0, 1.0
+    assert odometry_to_state(read_odometry(serialize_message(foreign))).tolist() == [1.5, 0, 0, 0, -2.0, 0]
+    whole = serialize_message(foreign)
+    for broken in (whole[:-8], whole + bytes(8), b'\x00\x00' + whole[2:], whole[:3]):
+        with pytest.raises(CdrError):
+            read_odometry(broken)
+
+
 def test_a_plan_longer_than_any_of_the_run_is_dropped_by_its_byte_count(repo):
     # the recorder drops them undecoded: a flood of 500-point plans once made it lose the run's own
     import copy

@@ -67,7 +67,8 @@ class AgentNode(SwarmNode):
         self.cmd_pub = self.publisher(interface.command(self.uav_id))
         if self.vehicles == 'world':
             self.expect(self.cmd_pub, interface.command(self.uav_id))
-        self.expect(self.subscribe(interface.odometry(self.uav_id), self.on_odometry), interface.odometry(self.uav_id))
+        self.expect(self.subscribe_odometry(interface.odometry(self.uav_id), self.on_odometry),
+                    interface.odometry(self.uav_id))
         self.stale_count = 0
         self.expect(self.pub, interface.trajectory(self.uav_id))
         self.expect(self.subscribe_plans(0, self.on_leader), interface.trajectory(0))

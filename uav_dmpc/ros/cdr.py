@@ -211,3 +211,77 @@ def read_trajectory(data: bytes, most_points: int) -> TrajectoryFields:
                             solver_status, solve_time, cost, iterations, fallback_count, command_count, speed, height,
                             inter_uav, obstacle,
                             late, late_count, leader_tick, tuple(rest[:6]), Vec3(*rest[6:]))
+
+
+class Quat(NamedTuple):
+    x: float
+    y: float
+    z: float
+    w: float
+
+
+class Pose(NamedTuple):
+    position: Vec3
+    orientation: Quat
+
+
+class Twist(NamedTuple):
+    linear: Vec3
+    angular: Vec3
+
+
+class PoseWithCovariance(NamedTuple):
+    pose: Pose                # the covariance is not read: no node uses it
+
+
+class TwistWithCovariance(NamedTuple):
+    twist: Twist
+
+
+class OdometryFields(NamedTuple):
+    """A nav_msgs/Odometry read from its bytes, by its field names (ros.conversions.odometry_to_state takes it)."""
+
+    header: FrameHeader
+    child_frame_id: str
+    pose: PoseWithCovariance
+    twist: TwistWithCovariance
+
+
+_POSE7 = struct.Struct('<7d')       # position, orientation (x, y, z, w)
+_TWIST6 = struct.Struct('<6d')      # linear, angular
+_COVARIANCE = 36 * 8                # float64[36], row-major: all zero when written here (unknown)
+
+
+def odometry_cdr(stamp: Stamp | Any, frame_id: str, child_frame_id: str, pose: tuple[float, ...],
+                 twist: tuple[float, ...]) -> bytes:
+    """The serialized nav_msgs/Odometry: ``pose`` (position, orientation x y z w), ``twist`` (linear, angular).
+
+    The covariances are zero, as a default-constructed message has them. rclpy's message object
+    and its serializer cost several times these bytes (bench/tick_breakdown.py, odometry out).
+    """
+    w = CdrWriter()
+    w.time(int(stamp.sec), int(stamp.nanosec))
+    w.string(frame_id)
+    w.string(child_frame_id)
+    w.align(8)
+    w.buf += _POSE7.pack(*pose)
+    w.buf += bytes(_COVARIANCE)
+    w.buf += _TWIST6.pack(*twist)
+    w.buf += bytes(_COVARIANCE)
+    return w.bytes()
+
+
+def read_odometry(data: bytes) -> OdometryFields:
+    """The fields of a serialized nav_msgs/Odometry but its covariances; CdrError if the bytes are not one."""
+    r = CdrReader(data)
+    sec, nanosec = r.scalars(_STAMP, 4)
+    header = FrameHeader(Stamp(sec, nanosec), r.string())
+    child = r.string()
+    px, py, pz, ox, oy, oz, ow = r.scalars(_POSE7, 8)
+    r.at += _COVARIANCE
+    lx, ly, lz, ax, ay, az = r.scalars(_TWIST6, 8)
+    r.at += _COVARIANCE
+    if not 0 <= len(r.data) - r.at <= 3:        # at most the padding to 4 some writers add
+        raise CdrError(f'{len(r.data)} bytes, not the {r.at} of an Odometry with these frame ids')
+    return OdometryFields(header, child, PoseWithCovariance(Pose(Vec3(px, py, pz), Quat(ox, oy, oz, ow))),
+                          TwistWithCovariance(Twist(Vec3(lx, ly, lz), Vec3(ax, ay, az))))

@@ -27,6 +27,7 @@ from ..core.plant import Attitude, read_report
 from ..core.scene import FormationChange, Obstacle
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 from ..core.ticks import TickClock
+from .cdr import odometry_cdr
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
 
@@ -57,26 +58,42 @@ def state_to_odometry(uav_id: int, state: np.ndarray, stamp: Time, attitude: Att
     into the body by the orientation, and the body rates. Without an attitude (level flight, the
     identity) the body's axes are the world's and v is as it is.
     """
-    if attitude is None:
-        return report_to_odometry(uav_id, state, stamp, None)
-    return report_to_odometry(uav_id, np.concatenate([state[:3], attitude.to_body(state[3:6])]), stamp, attitude)
+    return report_to_odometry(uav_id, _report_of(state, attitude), stamp, attitude)
+
+
+def state_to_odometry_cdr(uav_id: int, state: np.ndarray, stamp: Time, attitude: Attitude | None = None) -> bytes:
+    """state_to_odometry's message, serialized (what the world publishes: no message object built)."""
+    return report_to_odometry_cdr(uav_id, _report_of(state, attitude), stamp, attitude)
+
+
+def _report_of(state: np.ndarray, attitude: Attitude | None) -> np.ndarray:
+    return state if attitude is None else np.concatenate([state[:3], attitude.to_body(state[3:6])])
+
+
+def _odometry_fields(uav_id: int, report: np.ndarray,
+                     attitude: Attitude | None) -> tuple[str, tuple[float, ...], tuple[float, ...]]:
+    """The child frame, the pose (position, orientation x y z w) and the twist (linear, angular) of a report."""
+    orientation, rates = ((0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)) if attitude is None else \
+        (tuple(float(q) for q in attitude.quaternion), tuple(float(r) for r in attitude.body_rates))
+    numbers = [float(x) for x in report[:6]]
+    return f'uav{int(uav_id)}/base_link', (*numbers[:3], *orientation), (*numbers[3:6], *rates)
 
 
 def report_to_odometry(uav_id: int, report: np.ndarray, stamp: Time, attitude: Attitude | None) -> Odometry:
     """nav_msgs/Odometry of a vehicle's report [p, v_body] (core.plant.Fleet.report) as it is."""
+    child, pose, twist = _odometry_fields(uav_id, report, attitude)
     msg = Odometry()
     msg.header = Header(stamp=stamp, frame_id=FRAME_ID)
-    msg.child_frame_id = f'uav{int(uav_id)}/base_link'
-    p, v = msg.pose.pose.position, msg.twist.twist.linear
-    p.x, p.y, p.z = (float(x) for x in report[:3])
-    v.x, v.y, v.z = (float(x) for x in report[3:6])
-    if attitude is None:
-        msg.pose.pose.orientation.w = 1.0
-    else:
-        o, w = msg.pose.pose.orientation, msg.twist.twist.angular
-        o.x, o.y, o.z, o.w = attitude.quaternion
-        w.x, w.y, w.z = attitude.body_rates
+    msg.child_frame_id = child
+    p, o, v, w = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
+    p.x, p.y, p.z, o.x, o.y, o.z, o.w = pose
+    v.x, v.y, v.z, w.x, w.y, w.z = twist
     return msg
+
+
+def report_to_odometry_cdr(uav_id: int, report: np.ndarray, stamp: Time, attitude: Attitude | None) -> bytes:
+    """report_to_odometry's message, serialized (ros.cdr.odometry_cdr)."""
+    return odometry_cdr(stamp, FRAME_ID, *_odometry_fields(uav_id, report, attitude))
 
 
 def odometry_to_state(msg: Any) -> np.ndarray:

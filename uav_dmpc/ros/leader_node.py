@@ -54,7 +54,7 @@ class LeaderNode(SwarmNode):
         self.expect(self.pub, interface.trajectory(0))
         self.stale_count = 0
         if self.vehicles == 'external':      # the tracked UAV flies itself: its horizon is predicted from odometry
-            self.expect(self.subscribe(interface.odometry(0), self.on_odometry), interface.odometry(0))
+            self.expect(self.subscribe_odometry(interface.odometry(0), self.on_odometry), interface.odometry(0))
         self.agents = Liveness(cfg.ids, silence_limit(cfg, self.rate))   # the tick barrier stops waiting for lost ones
         self.barrier: TickBarrier[None] = TickBarrier(self.agents)       # which agents' plan of each tick arrived
         for u in cfg.uavs:

@@ -49,7 +49,7 @@ class MetricsNode(SwarmNode):
         if self.use_truth:
             for uav in cfg.ids:
                 topic = interface.ground_truth(uav)
-                self.expect(self.subscribe(topic, functools.partial(self.on_truth, uav)), topic)
+                self.expect(self.subscribe_odometry(topic, functools.partial(self.on_truth, uav)), topic)
         self.out_dir = self.get_parameter('out_dir').value
         self.evaluator = SwarmEvaluator(cfg)
         self.record = RunRecord(cfg.dt)

@@ -35,7 +35,7 @@ from ..core.parameters import RANGES, SCHEMA, from_parameters
 from ..core.scene import scene_problem
 from ..storage.share import find_config
 from . import interface
-from .cdr import CdrError, TrajectoryFields, read_trajectory
+from .cdr import CdrError, OdometryFields, TrajectoryFields, read_odometry, read_trajectory
 from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
 from .environment import apply_dds_environment, dump_stacks_on_signal, exit_with_supervisor
 from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_bytes_problem, plan_problem, run_problem
@@ -145,6 +145,22 @@ class SwarmNode(Node):
             msg = self.read_plan(sender, data)
             if msg is not None:
                 callback(msg)
+        return self.subscribe(topic, on_bytes, raw=True)
+
+    def subscribe_odometry(self, topic: interface.Topic, callback: Callable[[OdometryFields], None]) -> Subscription:
+        """An Odometry topic read from its bytes (ros.cdr) for ``callback``; bytes that are no Odometry are dropped.
+
+        rclpy's message builds an object per field and both covariances (bench/tick_breakdown.py, odometry in).
+        """
+        sender = self.resolve_topic_name(topic.name)
+
+        def on_bytes(data: bytes) -> None:
+            try:
+                msg = read_odometry(data)
+            except CdrError as exc:
+                self.drop(sender, Problem(DropKind.TYPE, f'not an Odometry ({exc})'))
+                return
+            callback(msg)
         return self.subscribe(topic, on_bytes, raw=True)
 
     def read_plan(self, sender: str, data: bytes) -> TrajectoryFields | None:

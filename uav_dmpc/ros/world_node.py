@@ -32,7 +32,7 @@ from ..core.liveness import Liveness, silence_limit
 from ..core.plant import Vehicle
 from ..core.ticks import TickClock
 from . import interface
-from .conversions import msg_to_command, msg_to_plan, report_to_odometry, stamp_ns, state_to_odometry, time_of
+from .conversions import msg_to_command, msg_to_plan, report_to_odometry_cdr, stamp_ns, state_to_odometry_cdr, time_of
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
 
@@ -164,12 +164,13 @@ class WorldNode(SwarmNode):
     def publish_tick(self, k: int) -> None:
         assert self.clock is not None      # a tick is flown on the leader's plan of it
         stamp = time_of(self.clock.stamp_ns(k))
-        self.truth_pubs[0].publish(state_to_odometry(0, self.reference.state, stamp))
-        self.odom_pubs[0].publish(state_to_odometry(0, self.reference.odometry(), stamp))
+        # the bytes written directly (rclpy's message and serializer cost several times more)
+        self.truth_pubs[0].publish(state_to_odometry_cdr(0, self.reference.state, stamp))
+        self.odom_pubs[0].publish(state_to_odometry_cdr(0, self.reference.odometry(), stamp))
         for i, state in self.fleet.state.items():
-            self.truth_pubs[i].publish(state_to_odometry(i, state, stamp, self.fleet.attitude(i)))
+            self.truth_pubs[i].publish(state_to_odometry_cdr(i, state, stamp, self.fleet.attitude(i)))
             report, attitude = self.fleet.report(i)     # one draw of the odometry noise
-            self.odom_pubs[i].publish(report_to_odometry(i, report, stamp, attitude))
+            self.odom_pubs[i].publish(report_to_odometry_cdr(i, report, stamp, attitude))
         self.stepped = self.last_tick = k
         if k >= self.cfg.ticks:
             held = (f'{self.held_ticks} vehicle-ticks on a held command ({self.late_commands} commands came late)'

@@ -41,6 +41,7 @@ from uav_dmpc.ros.conversions import (  # noqa: E402
     msg_to_command,
     msg_to_plan,
     odometry_to_state,
+    plan_to_cdr,
     plan_to_msg,
     state_to_odometry,
     state_to_odometry_cdr,
@@ -76,9 +77,10 @@ def conversion_costs(plan):
     odom_raw, odom_type = serialize_message(odom), type(odom)
     cmd = command_to_msg(plan.inputs[0], tick_stamp(3, 0.2))
     cmd_raw, cmd_type = serialize_message(cmd), type(cmd)
-    # as the nodes do (plans and odometry read from their bytes, odometry written as bytes), and rclpy's way
+    # as the nodes do (plans and odometry written and read as bytes), and rclpy's way
     return {
-        'plan out': per_call(lambda: serialize_message(plan_to_msg(plan, 0.2))),
+        'plan out': per_call(lambda: plan_to_cdr(plan, 0.2)),
+        'plan out (rclpy)': per_call(lambda: serialize_message(plan_to_msg(plan, 0.2))),
         'plan in': per_call(lambda: msg_to_plan(read_trajectory(raw, len(raw)))),
         'plan in (rclpy)': per_call(lambda: msg_to_plan(deserialize_message(raw, msg_type))),
         'odometry out': per_call(lambda: state_to_odometry_cdr(1, plan.states[0], tick_stamp(3, 0.2))),

@@ -29,6 +29,7 @@ def agent8(repo):
 
 
 def test_odometry_is_taken_flown_to_the_tick_or_flagged_stale(repo, agent8):
+    from uav_dmpc.ros.cdr import read_trajectory
     from uav_dmpc.ros.conversions import msg_to_plan, plan_to_msg, state_to_odometry, tick_stamp
     cfg = load_config(repo / 'config' / 'paper.yaml')
     node, sent = agent8
@@ -43,7 +44,7 @@ def test_odometry_is_taken_flown_to_the_tick_or_flagged_stale(repo, agent8):
         msg = plan_to_msg(leader.plan(k), cfg.dt, epoch)
         leader.advance()
         node.on_leader(msg)
-        return msg_to_plan(sent[-1])
+        return msg_to_plan(read_trajectory(sent[-1], cfg.horizon + 1))     # the bytes it published
 
     def odometry(x, at_ns):
         node.on_odometry(state_to_odometry(8, x, tick_stamp(0, cfg.dt, at_ns)))

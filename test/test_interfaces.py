@@ -234,8 +234,13 @@ def test_the_markers_written_directly_are_the_bytes_rclpy_serializes(repo):
     assert cases == 48
 
 
-def test_a_plan_read_from_its_bytes_is_the_plan_rclpy_decodes_and_broken_bytes_are_an_error():
-    """ros.cdr.read_trajectory, which every node's plan subscription uses, against rclpy's deserializer."""
+def test_a_plan_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes_and_broken_bytes_are_an_error():
+    """Plans as bytes, both ways, against rclpy.
+
+    ros.cdr.read_trajectory, which every node's plan subscription uses, against rclpy's deserializer;
+    ros.conversions.plan_to_cdr, which the agents and the leader publish, against its serializer (through
+    the message the bytes decode to: CDR's padding is left unset by rclpy).
+    """
     import numpy as np
     import pytest
     from rclpy.serialization import deserialize_message, serialize_message
@@ -243,9 +248,10 @@ def test_a_plan_read_from_its_bytes_is_the_plan_rclpy_decodes_and_broken_bytes_a
     from uav_dmpc.core.plan import Plan
     from uav_dmpc.core.scheme import LeaderEstimate
     from uav_dmpc.ros.cdr import CdrError, read_trajectory
-    from uav_dmpc.ros.conversions import msg_to_plan, plan_to_msg
+    from uav_dmpc.ros.conversions import msg_to_plan, plan_to_cdr, plan_to_msg, time_of
     from uav_dmpc_msgs.msg import PredictedTrajectory
     rng = np.random.default_rng(3)
+    written = 0
     fields = ('uav_id', 'tick', 'status', 'solver_status', 'solve_time', 'cost', 'iterations', 'fallback_count',
               'late_neighbours', 'late_count', 'slack', 'disturbance', 'command_count')
     for horizon in (0, 1, 20):
@@ -257,6 +263,13 @@ def test_a_plan_read_from_its_bytes_is_the_plan_rclpy_decodes_and_broken_bytes_a
                             (0.5, -0.25, 1.0), 3)
                 raw = serialize_message(plan_to_msg(plan, 0.2, 123456789, run_id=0xABCDEF0123))
                 theirs, mine = deserialize_message(raw, PredictedTrajectory), read_trajectory(raw, 64)
+                ours = plan_to_cdr(plan, 0.2, 123456789, run_id=0xABCDEF0123)
+                assert len(ours) == len(raw) and deserialize_message(ours, PredictedTrajectory) == theirs
+                stamped = plan_to_msg(plan, 0.2)
+                stamped.header.stamp = time_of(7 * 10**9 + 5)
+                assert deserialize_message(plan_to_cdr(plan, 0.2, stamp=time_of(7 * 10**9 + 5)),
+                                           PredictedTrajectory) == stamped
+                written += 1
                 a, b = msg_to_plan(theirs), msg_to_plan(mine)
                 assert all(getattr(a, f) == getattr(b, f) for f in fields)
                 assert np.array_equal(a.states, b.states) and np.array_equal(a.inputs, b.inputs)
@@ -265,6 +278,7 @@ def test_a_plan_read_from_its_bytes_is_the_plan_rclpy_decodes_and_broken_bytes_a
                 assert (mine.run_id, mine.dt, mine.header.stamp.sec, mine.header.stamp.nanosec, mine.header.frame_id) \
                     == (theirs.run_id, theirs.dt, theirs.header.stamp.sec, theirs.header.stamp.nanosec,
                         theirs.header.frame_id)
+    assert written == 27
     for cut in range(4, len(raw), 7):
         with pytest.raises(CdrError):
             read_trajectory(raw[:cut], 64)

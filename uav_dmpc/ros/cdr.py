@@ -285,3 +285,32 @@ def read_odometry(data: bytes) -> OdometryFields:
         raise CdrError(f'{len(r.data)} bytes, not the {r.at} of an Odometry with these frame ids')
     return OdometryFields(header, child, PoseWithCovariance(Pose(Vec3(px, py, pz), Quat(ox, oy, oz, ow))),
                           TwistWithCovariance(Twist(Vec3(lx, ly, lz), Vec3(ax, ay, az))))
+
+
+def trajectory_cdr(t: TrajectoryFields) -> bytes:
+    """The serialized PredictedTrajectory of ``t`` (read_trajectory's fields): what the agents and the leader publish.
+
+    rclpy's message would build a Python object per point, to be converted back for its serializer.
+    """
+    w = CdrWriter()
+    w.time(int(t.header.stamp.sec), int(t.header.stamp.nanosec))
+    w.string(t.header.frame_id)
+    w.align(8)
+    w.buf += _IDS_TICK_DT.pack(t.run_id, t.uav_id, t.tick, t.dt)
+    w.f64_rows(t.positions)
+    w.f64_rows(t.velocities)
+    w.f64_rows(t.accelerations)
+    w.u8(t.status)
+    w.string(t.solver_status)
+    w.align(8)
+    w.buf += _TIMES.pack(t.solve_time, t.cost, t.iterations, t.fallback_count, t.command_count)
+    w.align(8)
+    w.buf += _SLACKS.pack(t.slack_speed, t.slack_height, t.slack_inter_uav, t.slack_obstacle)
+    w.u32(len(t.late_neighbours))
+    w.buf += struct.pack(f'<{len(t.late_neighbours)}I', *t.late_neighbours)
+    w.u32(t.late_count)
+    if len(t.leader_state) != 6:
+        raise ValueError(f'leader_state has {len(t.leader_state)} numbers, not 6')
+    w.align(8)
+    w.buf += _LEADER.pack(t.leader_tick, *t.leader_state, *t.disturbance_estimate)
+    return w.bytes()

@@ -27,7 +27,7 @@ from ..core.plant import Attitude, read_report
 from ..core.scene import FormationChange, Obstacle
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 from ..core.ticks import TickClock
-from .cdr import odometry_cdr
+from .cdr import FrameHeader, Stamp, TrajectoryFields, Vec3, odometry_cdr, trajectory_cdr
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
 
@@ -161,6 +161,23 @@ def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> Pr
     if estimate.known and estimate.state is not None:
         msg.leader_state = [float(x) for x in estimate.state]
     return msg
+
+
+def plan_to_cdr(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0, stamp: Time | None = None) -> bytes:
+    """plan_to_msg's message, serialized (ros.cdr.trajectory_cdr); ``stamp``: the header's, if not the tick's."""
+    stamp = tick_stamp(plan.tick, dt, epoch_ns) if stamp is None else stamp
+    estimate = plan.leader_estimate
+    leader_state = tuple(float(x) for x in estimate.state) if estimate.known and estimate.state is not None \
+        else (0.0,) * 6
+    speed, height, inter_uav, obstacle = (float(x) for x in plan.slack)
+    return trajectory_cdr(TrajectoryFields(
+        FrameHeader(Stamp(int(stamp.sec), int(stamp.nanosec)), FRAME_ID), int(run_id), int(plan.uav_id),
+        int(plan.tick), float(dt), plan.states[:, :3], plan.states[:, 3:6], plan.inputs, STATUS_CODES[plan.status],
+        plan.solver_status, float(plan.solve_time), float(plan.cost) if math.isfinite(plan.cost) else float('nan'),
+        int(plan.iterations), int(plan.fallback_count), int(plan.command_count), speed, height, inter_uav, obstacle,
+        tuple(int(j) for j in plan.late_neighbours), int(plan.late_count),
+        int(estimate.tick) if estimate.known else NO_ESTIMATE, leader_state,
+        Vec3(*(float(x) for x in plan.disturbance[:3]))))
 
 
 def msg_to_plan(msg: Any) -> Plan:

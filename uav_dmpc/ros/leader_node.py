@@ -23,7 +23,7 @@ from ..core.mission import Command, command_problem
 from ..core.scene import scene_problem
 from ..core.ticks import TickClock
 from . import interface
-from .conversions import command_to_swarm_msg, config_to_msg, msg_to_formation, msg_to_obstacles, plan_to_msg
+from .conversions import command_to_swarm_msg, config_to_msg, msg_to_formation, msg_to_obstacles, plan_to_cdr
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
 
@@ -202,7 +202,7 @@ class LeaderNode(SwarmNode):
         if self.vehicles == 'external':
             self.track(k)
         plan = replace(self.leader.plan(k), command_count=self.sequence)
-        self.pub.publish(plan_to_msg(plan, self.cfg.dt, self.clock.epoch_ns, self.run_id))
+        self.pub.publish(plan_to_cdr(plan, self.cfg.dt, self.clock.epoch_ns, self.run_id))   # ros.cdr's bytes
         self.last_publish = self.now_ns()
         if k == self.cfg.ticks:
             self.get_logger().info(f'tick {k} published {self.span():.3f} s after tick 0')

@@ -35,8 +35,9 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from uav_dmpc.cli.common import Progress  # noqa: E402
 from uav_dmpc.core.config import load_config  # noqa: E402
 from uav_dmpc.core.simulator import Simulator  # noqa: E402
-from uav_dmpc.ros.cdr import read_odometry, read_trajectory  # noqa: E402
+from uav_dmpc.ros.cdr import read_accel_stamped, read_odometry, read_trajectory  # noqa: E402
 from uav_dmpc.ros.conversions import (  # noqa: E402
+    command_to_cdr,
     command_to_msg,
     msg_to_command,
     msg_to_plan,
@@ -88,8 +89,10 @@ def conversion_costs(plan):
                                                                                      tick_stamp(3, 0.2)))),
         'odometry in': per_call(lambda: odometry_to_state(read_odometry(odom_raw))),
         'odometry in (rclpy)': per_call(lambda: odometry_to_state(deserialize_message(odom_raw, odom_type))),
-        'command out': per_call(lambda: serialize_message(command_to_msg(plan.inputs[0], tick_stamp(3, 0.2)))),
-        'command in': per_call(lambda: msg_to_command(deserialize_message(cmd_raw, cmd_type))),
+        'command out': per_call(lambda: command_to_cdr(plan.inputs[0], tick_stamp(3, 0.2))),
+        'command out (rclpy)': per_call(lambda: serialize_message(command_to_msg(plan.inputs[0], tick_stamp(3, 0.2)))),
+        'command in': per_call(lambda: msg_to_command(read_accel_stamped(cmd_raw))),
+        'command in (rclpy)': per_call(lambda: msg_to_command(deserialize_message(cmd_raw, cmd_type))),
     }
 
 

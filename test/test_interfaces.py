@@ -177,6 +177,35 @@ def test_odometry_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes
             read_odometry(broken)
 
 
+def test_a_command_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes():
+    """The agents' commands (command_to_cdr) and the world's reading of them (read_accel_stamped), against rclpy."""
+    import numpy as np
+    import pytest
+    from geometry_msgs.msg import AccelStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from uav_dmpc.ros.cdr import CdrError, read_accel_stamped
+    from uav_dmpc.ros.conversions import command_to_cdr, command_to_msg, msg_to_command, time_of
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        u, stamp = rng.normal(size=3) * 5, time_of(int(rng.integers(0, 2**31 * 10**9)))
+        typed, mine = command_to_msg(u, stamp), command_to_cdr(u, stamp)
+        wire = serialize_message(typed)
+        assert len(mine) == len(wire) and deserialize_message(mine, AccelStamped) == typed
+        read = read_accel_stamped(wire)
+        assert msg_to_command(read).tolist() == msg_to_command(typed).tolist() == u.tolist()
+        assert read.header.stamp == (stamp.sec, stamp.nanosec) and read.header.frame_id == 'world'
+    foreign = AccelStamped()
+    foreign.header.frame_id = 'a_much_longer_frame_id'
+    foreign.accel.angular.z = 2.0
+    foreign.accel.linear.x = -1.0
+    assert msg_to_command(read_accel_stamped(serialize_message(foreign))).tolist() == [-1.0, 0.0, 0.0]
+    whole = serialize_message(foreign)
+    for broken in (whole[:-8], whole + bytes(8), whole[:3]):
+        with pytest.raises(CdrError):
+            read_accel_stamped(broken)
+
+
 def test_a_plan_longer_than_any_of_the_run_is_dropped_by_its_byte_count(repo):
     # the recorder drops them undecoded: a flood of 500-point plans once made it lose the run's own
     import copy

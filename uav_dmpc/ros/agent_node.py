@@ -29,7 +29,7 @@ from ..core.neighbours import NeighbourBook
 from ..core.plan import OK, Plan
 from ..core.ticks import AgentTicks, Coast, LeaderPlan, Solve, TickClock
 from . import interface
-from .conversions import command_to_msg, msg_to_plan, plan_to_cdr, stamp_ns, time_of
+from .conversions import command_to_cdr, msg_to_plan, plan_to_cdr, stamp_ns, time_of
 from .swarm_node import RunCounts, SwarmNode, run_node
 
 # a process flies one run on one executor thread: its agents (a group's) build each shape of problem once
@@ -325,7 +325,7 @@ class AgentNode(SwarmNode):
         if plan.solver_status.startswith(BUDGET_STATUS):
             flown = 'its iterate' if plan.status == OK else 'the shifted previous plan'
             self.get_logger().warning(f'tick {k}: {plan.solver_status}: flew {flown}', throttle_duration_sec=2.0)
-        self.cmd_pub.publish(command_to_msg(plan.applied_input, stamp))   # before the plan: the world needs it
+        self.cmd_pub.publish(command_to_cdr(plan.applied_input, stamp))   # before the plan: the world needs it
         # the tick's time, as the leader stamped it; the bytes written directly (ros.cdr.trajectory_cdr)
         self.pub.publish(plan_to_cdr(plan, self.cfg.dt, run_id=self.run_id, stamp=stamp))
         self.agent.advance()

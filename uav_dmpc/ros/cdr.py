@@ -314,3 +314,37 @@ def trajectory_cdr(t: TrajectoryFields) -> bytes:
     w.align(8)
     w.buf += _LEADER.pack(t.leader_tick, *t.leader_state, *t.disturbance_estimate)
     return w.bytes()
+
+
+class Accel(NamedTuple):
+    linear: Vec3
+    angular: Vec3
+
+
+class AccelStampedFields(NamedTuple):
+    """A geometry_msgs/AccelStamped read from its bytes, by its field names (msg_to_command takes it)."""
+
+    header: FrameHeader
+    accel: Accel
+
+
+def accel_stamped_cdr(stamp: Stamp | Any, frame_id: str, linear: tuple[float, ...],
+                      angular: tuple[float, ...] = (0.0, 0.0, 0.0)) -> bytes:
+    """The serialized geometry_msgs/AccelStamped (an agent's command)."""
+    w = CdrWriter()
+    w.time(int(stamp.sec), int(stamp.nanosec))
+    w.string(frame_id)
+    w.align(8)
+    w.buf += _TWIST6.pack(*linear, *angular)
+    return w.bytes()
+
+
+def read_accel_stamped(data: bytes) -> AccelStampedFields:
+    """The fields of a serialized geometry_msgs/AccelStamped; CdrError if the bytes are not one."""
+    r = CdrReader(data)
+    sec, nanosec = r.scalars(_STAMP, 4)
+    header = FrameHeader(Stamp(sec, nanosec), r.string())
+    lx, ly, lz, ax, ay, az = r.scalars(_TWIST6, 8)
+    if not 0 <= len(r.data) - r.at <= 3:
+        raise CdrError(f'{len(r.data)} bytes, not the {r.at} of an AccelStamped with this frame id')
+    return AccelStampedFields(header, Accel(Vec3(lx, ly, lz), Vec3(ax, ay, az)))

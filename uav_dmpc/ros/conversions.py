@@ -27,7 +27,7 @@ from ..core.plant import Attitude, read_report
 from ..core.scene import FormationChange, Obstacle
 from ..core.scheme import NO_ESTIMATE, LeaderEstimate
 from ..core.ticks import TickClock
-from .cdr import FrameHeader, Stamp, TrajectoryFields, Vec3, odometry_cdr, trajectory_cdr
+from .cdr import FrameHeader, Stamp, TrajectoryFields, Vec3, accel_stamped_cdr, odometry_cdr, trajectory_cdr
 
 FRAME_ID = 'world'   # REP 103/105: ENU, the fixed frame of the whole run
 
@@ -124,6 +124,11 @@ def command_to_msg(u: np.ndarray, stamp: Time) -> AccelStamped:
     a = msg.accel.linear
     a.x, a.y, a.z = (float(x) for x in u[:3])
     return msg
+
+
+def command_to_cdr(u: np.ndarray, stamp: Time) -> bytes:
+    """command_to_msg's message, serialized (ros.cdr.accel_stamped_cdr): what the agents publish."""
+    return accel_stamped_cdr(stamp, FRAME_ID, (float(u[0]), float(u[1]), float(u[2])))
 
 
 def msg_to_command(msg: Any) -> np.ndarray:

@@ -10,7 +10,7 @@ import os
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
@@ -41,6 +41,7 @@ from .environment import apply_dds_environment, dump_stacks_on_signal, exit_with
 from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_bytes_problem, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
+_Read = TypeVar('_Read')     # what a subscribe_read reader makes of a message's bytes
 VEHICLES = ('world', 'external')
 _PARAM_TYPES = {'float': Parameter.Type.DOUBLE, 'int': Parameter.Type.INTEGER, 'str': Parameter.Type.STRING,
                 'bool': Parameter.Type.BOOL,
@@ -148,17 +149,22 @@ class SwarmNode(Node):
         return self.subscribe(topic, on_bytes, raw=True)
 
     def subscribe_odometry(self, topic: interface.Topic, callback: Callable[[OdometryFields], None]) -> Subscription:
-        """An Odometry topic read from its bytes (ros.cdr) for ``callback``; bytes that are no Odometry are dropped.
+        """An Odometry topic read from its bytes (ros.cdr.read_odometry) for ``callback``.
 
         rclpy's message builds an object per field and both covariances (bench/tick_breakdown.py, odometry in).
         """
+        return self.subscribe_read(topic, read_odometry, callback)
+
+    def subscribe_read(self, topic: interface.Topic, read: Callable[[bytes], _Read],
+                       callback: Callable[[_Read], None]) -> Subscription:
+        """``topic`` read from its bytes by ``read`` (ros.cdr) for ``callback``; bytes it refuses: dropped as type."""
         sender = self.resolve_topic_name(topic.name)
 
         def on_bytes(data: bytes) -> None:
             try:
-                msg = read_odometry(data)
+                msg = read(data)
             except CdrError as exc:
-                self.drop(sender, Problem(DropKind.TYPE, f'not an Odometry ({exc})'))
+                self.drop(sender, Problem(DropKind.TYPE, f'not a {topic.type_name} ({exc})'))
                 return
             callback(msg)
         return self.subscribe(topic, on_bytes, raw=True)

@@ -32,6 +32,7 @@ from ..core.liveness import Liveness, silence_limit
 from ..core.plant import Vehicle
 from ..core.ticks import TickClock
 from . import interface
+from .cdr import read_accel_stamped
 from .conversions import msg_to_command, msg_to_plan, report_to_odometry_cdr, stamp_ns, state_to_odometry_cdr, time_of
 from .swarm_node import RunCounts, SwarmNode, run_node
 from .validation import DropKind, Problem
@@ -50,8 +51,8 @@ class WorldNode(SwarmNode):
         for i in cfg.ids:
             self.expect(self.odom_pubs[i], interface.odometry(i))
             self.expect(self.truth_pubs[i], interface.ground_truth(i))
-            self.expect(self.subscribe(interface.command(i), functools.partial(self.on_command, i)),
-                        interface.command(i))
+            on_command = functools.partial(self.on_command, i)
+            self.expect(self.subscribe_read(interface.command(i), read_accel_stamped, on_command), interface.command(i))
             if self.tracks_plans:
                 self.expect(self.subscribe_plans(i, functools.partial(self.on_plan, i)), interface.trajectory(i))
         self.expect(self.subscribe_plans(0, self.on_leader), interface.trajectory(0))

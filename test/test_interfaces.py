@@ -226,7 +226,7 @@ def test_a_plan_longer_than_any_of_the_run_is_dropped_by_its_byte_count(repo):
     assert problem is not None and problem.kind == DropKind.SHAPE and 'more than a plan of this run' in problem.reason
 
 
-def test_the_markers_written_directly_are_the_bytes_rclpy_serializes(repo):
+def test_the_markers_written_directly_are_the_bytes_rclpy_serializes_and_their_stamps_read_back(repo):
     """ros.markers.swarm_markers_cdr, which the metrics node publishes, against rclpy's serializer.
 
     Lengths, ids, namespaces and frame ids of every length (each string moves the alignment of what
@@ -234,14 +234,17 @@ def test_the_markers_written_directly_are_the_bytes_rclpy_serializes(repo):
     unset by rclpy, so the bytes are compared through the message they decode to.
     """
     import numpy as np
+    import pytest
     from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point
     from rclpy.serialization import deserialize_message, serialize_message
-    from std_msgs.msg import Header
-    from visualization_msgs.msg import MarkerArray
+    from std_msgs.msg import ColorRGBA, Header
+    from visualization_msgs.msg import Marker, MarkerArray, UVCoordinate
 
     from uav_dmpc.core.config import load_config
     from uav_dmpc.core.plan import Plan
-    from uav_dmpc.ros.markers import swarm_markers, swarm_markers_cdr
+    from uav_dmpc.ros.cdr import CdrError
+    from uav_dmpc.ros.markers import read_marker_stamps, swarm_markers, swarm_markers_cdr
     cfg = load_config(repo / 'config' / 'paper.yaml')
     rng = np.random.default_rng(7)
     cases = 0
@@ -258,9 +261,30 @@ def test_the_markers_written_directly_are_the_bytes_rclpy_serializes(repo):
                 typed = serialize_message(swarm_markers(header, plans, obstacles, cfg.safety, radii=radii, gone=gone))
                 mine = swarm_markers_cdr(header, plans, obstacles, cfg.safety, radii=radii, gone=gone)
                 assert len(mine) == len(typed), (count, horizon, frame)
-                assert deserialize_message(mine, MarkerArray) == deserialize_message(typed, MarkerArray)
+                decoded = deserialize_message(typed, MarkerArray)
+                assert deserialize_message(mine, MarkerArray) == decoded
+                # what the recorder reads of them: every marker's stamp, the whole array walked
+                assert read_marker_stamps(typed) == read_marker_stamps(mine) == tuple(
+                    (m.header.stamp.sec, m.header.stamp.nanosec) for m in decoded.markers)
                 cases += 1
     assert cases == 48
+    # a foreign publisher's markers, with every field the writer leaves empty set
+    full = Marker(ns='n', id=3, text='label', mesh_resource='package://m.dae', texture_resource='t.png')
+    full.header.stamp = Time(sec=5, nanosec=7)
+    full.points = [Point(x=1.0), Point(y=2.0)]
+    full.colors = [ColorRGBA(r=1.0)]
+    full.texture.format, full.texture.data = 'png', bytes(range(13))
+    full.uv_coordinates = [UVCoordinate(u=0.5, v=0.25)] * 3
+    full.mesh_file.filename, full.mesh_file.data = 'm.dae', bytes(9)
+    other = Marker()
+    other.header.stamp = Time(sec=6)
+    array = serialize_message(MarkerArray(markers=[full, other, full]))
+    assert read_marker_stamps(array) == ((5, 7), (6, 0), (5, 7))
+    for cut in range(4, len(array) - 3, 11):
+        with pytest.raises(CdrError):
+            read_marker_stamps(array[:cut])
+    with pytest.raises(CdrError):
+        read_marker_stamps(array + bytes(8))
 
 
 def test_a_plan_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes_and_broken_bytes_are_an_error():

@@ -118,6 +118,25 @@ class CdrReader:
         self.at = end
         return out
 
+    def skip(self, fmt: struct.Struct, size: int) -> None:
+        """Fields not needed: aligned to ``size``, then ``fmt``'s bytes passed over (CdrError past the end)."""
+        self._align(size)
+        end = self.at + fmt.size
+        if end > len(self.data):
+            raise CdrError(f'{len(self.data)} bytes end inside the message')
+        self.at = end
+
+    def skip_sequence(self, element: int, size: int) -> None:
+        """A sequence of ``element``-byte elements aligned to ``size``, passed over (CdrError past the end)."""
+        n = self.u32()
+        if not n:
+            return
+        self._align(size)
+        end = self.at + n * element
+        if end > len(self.data):
+            raise CdrError(f'{len(self.data)} bytes end inside a sequence of {n}')
+        self.at = end
+
     def u32s(self, most: int) -> tuple[int, ...]:
         n = self.u32()
         if n > most:

@@ -14,10 +14,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
 
 from uav_dmpc_msgs.msg import AgentStatus, SwarmMetrics
 
@@ -25,7 +23,9 @@ from ..core.errors import ConfigError
 from ..core.ticks import TickClock
 from ..storage.bag import BagWriter
 from . import interface
+from .cdr import CdrError, Stamp, read_accel_stamped, read_odometry
 from .conversions import config_to_msg
+from .markers import read_marker_stamps
 from .swarm_node import SwarmNode, run_node
 from .validation import DropKind, Problem
 
@@ -55,11 +55,15 @@ class RecorderNode(SwarmNode):
             self.held: list[tuple[str, bytes]] = []    # markers that came before it: (topic, data)
             self.config_text = config_to_msg(self.cfg).data
             self.classes = {full[interface.METRICS.name]: SwarmMetrics, full[interface.STATUS.name]: AgentStatus,
-                            full[interface.EXITS.name]: AgentStatus,
-                            full[interface.MARKERS.name]: MarkerArray, full[interface.CONFIG.name]: String}
+                            full[interface.EXITS.name]: AgentStatus, full[interface.CONFIG.name]: String}
+            self.markers_topic = full[interface.MARKERS.name]
             vehicle_topics = interface.vehicle_topics(self.cfg.ids)
-            for t in vehicle_topics:
-                self.classes[full[t.name]] = t.msg_class
+            # odometry and commands (32 a tick in the paper's run): read from their bytes, as the nodes read them
+            self.readers: dict[str, tuple[str, Callable[[bytes], Any]]] = {
+                full[t.name]: (t.type_name, read_odometry if t.msg_class is Odometry else read_accel_stamped)
+                for t in vehicle_topics}
+            # the markers (~4 kB a tick), walked for their stamps: rclpy built an object per marker and point
+            self.readers[self.markers_topic] = (interface.MARKERS.type_name, read_marker_stamps)
             self.leader_topic = full[interface.trajectory(0).name]
             for topic in run_topics:
                 sub = self.subscribe(topic, self._callback(full[topic.name]), raw=True, depth=interface.RECORDER_DEPTH)
@@ -71,40 +75,50 @@ class RecorderNode(SwarmNode):
             self.writer.close()      # stopped while starting: the bag begun is still a valid (empty) bag
             raise
 
-    def valid(self, topic: str, data: bytes) -> bool:
-        """Whether a message is this run's (and, for a plan, valid and the first of its tick)."""
+    def valid(self, topic: str, data: bytes) -> Any | None:
+        """A message of this run (for a plan, valid and the first of its tick) as read, or None: not recorded.
+
+        What is read is returned, so nothing is decoded twice (a status is looked at again in record()).
+        """
         if topic in self.plan_topics:
             plan = self.read_plan(topic, data)      # from its bytes (ros.cdr), as every node reads plans
             if plan is None or not self.first_of_run(topic, self.plan_topics[topic], plan, self.taken):
-                return False
+                return None
             if topic == self.leader_topic and self.clock is None:
                 self.clock = TickClock.from_stamp(self.cfg.dt, int(plan.tick), _ns(plan.header.stamp))
-            return True
+            return plan
+        if topic in self.readers:
+            type_name, read = self.readers[topic]
+            try:
+                msg = read(data)
+            except CdrError as exc:
+                self.drop(topic, Problem(DropKind.TYPE, f'not a {type_name} ({exc})'))
+                return None
+            if self.clock is None:      # they follow the leader's plan of their tick: held until it comes
+                self.held.append((topic, data))
+                return None
+            if topic == self.markers_topic:
+                return msg if self.marker_of_this_run(topic, msg, self.clock) else None
+            return msg if self.in_this_run(topic, msg.header.stamp, self.clock) else None
         cls = self.classes.get(topic)
         if cls is None:
-            return True
+            return data
         msg = self.decode(topic, cls, data)
         if msg is None:
-            return False
+            return None
         if cls is String:
             if msg.data != self.config_text or self.writer.counts[topic]:
                 self.drop(topic, Problem(DropKind.CONFIG,
                                          'a configuration that is not the one this run flies, or again'))
-                return False
-            return True
-        if cls is MarkerArray or cls in (Odometry, AccelStamped):
-            if self.clock is None:      # they follow the leader's plan of their tick: held until it comes
-                self.held.append((topic, data))
-                return False
-            if cls is MarkerArray:
-                return self.marker_of_this_run(topic, msg, self.clock)
-            return self.in_this_run(topic, msg.header.stamp, self.clock)
-        return self.of_this_run(msg, topic)
+                return None
+            return msg
+        return msg if self.of_this_run(msg, topic) else None
 
-    def marker_of_this_run(self, topic: str, msg: MarkerArray, clock: TickClock) -> bool:
-        if not msg.markers:
+    def marker_of_this_run(self, topic: str, stamps: tuple[Stamp, ...], clock: TickClock) -> bool:
+        """Markers (their stamps, ros.markers.read_marker_stamps) of a tick of this run: the first one's says."""
+        if not stamps:
             return True
-        tick = clock.tick_of(_ns(msg.markers[0].header.stamp))
+        tick = clock.tick_of(_ns(stamps[0]))
         if tick is None or not 0 <= tick <= self.cfg.ticks:
             self.drop(topic, Problem(DropKind.STAMP, 'markers not stamped with a tick of this run'))
             return False
@@ -126,7 +140,8 @@ class RecorderNode(SwarmNode):
         return on_message
 
     def record(self, topic: str, data: bytes) -> None:
-        if not self.valid(topic, data):
+        msg = self.valid(topic, data)
+        if msg is None:
             return
         self.writer.write(topic, time.time_ns(), data)
         # per-tick data exist only once the leader started tick 0, i.e. after it heard us READY;
@@ -138,8 +153,7 @@ class RecorderNode(SwarmNode):
         if topic == self.status_topic:
             # the metrics node is done with every tick, also those it had nothing to score and so did
             # not publish (a clean clone's slowed sim-time run: 32 of 41, and this recorder waited for good)
-            msg = self.decode(topic, AgentStatus, data)
-            if msg is not None and msg.node_name == 'metrics' and msg.state == AgentStatus.STATE_DONE:
+            if msg.node_name == 'metrics' and msg.state == AgentStatus.STATE_DONE:
                 self.end_after_grace()
             return
         if topic not in self.per_tick:

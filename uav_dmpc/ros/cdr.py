@@ -1,10 +1,14 @@
-"""Serialized ROS 2 messages written directly: the CDR bytes rmw_fastrtps puts on the wire (XCDR1, little endian).
+"""Serialized ROS 2 messages written and read directly: the CDR bytes rmw_fastrtps puts on the wire (XCDR1, LE).
 
 rclpy builds a Python object per field and per sequence element, then converts each to C to
 serialize it: a tick's MarkerArray (22 markers, 231 points) costs milliseconds that way. A writer
 that packs numbers straight into the bytes costs a small part of that, and a publisher sends the
-bytes as they are (``Publisher.publish(bytes)``). The tests hold every message written here to
-rclpy's own ``serialize_message`` of the same message, byte for byte.
+bytes as they are (``Publisher.publish(bytes)``); a raw subscription hands a reader the bytes.
+Every message a tick carries between the nodes goes this way: plans (PredictedTrajectory),
+odometry and ground truth (nav_msgs/Odometry), commands (geometry_msgs/AccelStamped), markers
+(written in ros.markers). The readers return NamedTuples with the messages' field names, so the
+conversions take them as they take rclpy's messages. The tests hold every writer to rclpy's
+``serialize_message`` and every reader to its ``deserialize_message``, and broken bytes to CdrError.
 """
 from __future__ import annotations
 

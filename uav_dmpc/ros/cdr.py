@@ -79,14 +79,17 @@ class CdrReader:
         """Skip the padding to a multiple of ``size`` (counted from after the encapsulation header)."""
         self.at += -(self.at - len(_HEADER)) % size
 
+    def _advance(self, size: int, inside: str = 'the message') -> int:
+        """The offset of the next ``size`` bytes, which are then passed; CdrError if the data end inside them."""
+        start, end = self.at, self.at + size
+        if end > len(self.data):
+            raise CdrError(f'{len(self.data)} bytes end inside {inside}')
+        self.at = end
+        return start
+
     def _take(self, fmt: struct.Struct, size: int) -> tuple[Any, ...]:
         self._align(size)
-        end = self.at + fmt.size
-        if end > len(self.data):
-            raise CdrError(f'{len(self.data)} bytes end inside the message')
-        out = fmt.unpack_from(self.data, self.at)
-        self.at = end
-        return out
+        return fmt.unpack_from(self.data, self._advance(fmt.size))
 
     def scalars(self, fmt: struct.Struct, size: int) -> tuple[Any, ...]:
         """Fields read together (``fmt``, no padding between them), aligned to ``size`` first."""
@@ -115,31 +118,25 @@ class CdrReader:
         if not n:
             return np.zeros((0, width))
         self._align(8)
-        end = self.at + 8 * width * n
-        if end > len(self.data):
-            raise CdrError(f'{len(self.data)} bytes end inside a sequence of {n}')
-        out = np.frombuffer(self.data, dtype='<f8', count=width * n, offset=self.at).reshape(n, width).copy()
-        self.at = end
-        return out
+        start = self._advance(8 * width * n, f'a sequence of {n}')
+        return np.frombuffer(self.data, dtype='<f8', count=width * n, offset=start).reshape(n, width).copy()
 
-    def skip(self, fmt: struct.Struct, size: int) -> None:
-        """Fields not needed: aligned to ``size``, then ``fmt``'s bytes passed over (CdrError past the end)."""
+    def skip(self, count: int, size: int) -> None:
+        """``count`` bytes of fields not needed, aligned to ``size`` first, passed over (CdrError past the end)."""
         self._align(size)
-        end = self.at + fmt.size
-        if end > len(self.data):
-            raise CdrError(f'{len(self.data)} bytes end inside the message')
-        self.at = end
+        self._advance(count)
 
     def skip_sequence(self, element: int, size: int) -> None:
         """A sequence of ``element``-byte elements aligned to ``size``, passed over (CdrError past the end)."""
         n = self.u32()
-        if not n:
-            return
-        self._align(size)
-        end = self.at + n * element
-        if end > len(self.data):
-            raise CdrError(f'{len(self.data)} bytes end inside a sequence of {n}')
-        self.at = end
+        if n:
+            self._align(size)
+            self._advance(n * element, f'a sequence of {n}')
+
+    def finish(self, what: str) -> None:
+        """The end of the message: at most the padding to 4 some writers add may follow (CdrError otherwise)."""
+        if not 0 <= len(self.data) - self.at <= 3:
+            raise CdrError(f'{len(self.data)} bytes, not the {self.at} of {what}')
 
     def u32s(self, most: int) -> tuple[int, ...]:
         n = self.u32()
@@ -272,7 +269,7 @@ class OdometryFields(NamedTuple):
 
 _POSE7 = struct.Struct('<7d')       # position, orientation (x, y, z, w)
 _TWIST6 = struct.Struct('<6d')      # linear, angular
-_COVARIANCE = 36 * 8                # float64[36], row-major: all zero when written here (unknown)
+_NO_COVARIANCE = bytes(36 * 8)      # float64[36], row-major: all zero (unknown), as written here
 
 
 def odometry_cdr(stamp: Stamp | Any, frame_id: str, child_frame_id: str, pose: tuple[float, ...],
@@ -288,9 +285,9 @@ def odometry_cdr(stamp: Stamp | Any, frame_id: str, child_frame_id: str, pose: t
     w.string(child_frame_id)
     w.align(8)
     w.buf += _POSE7.pack(*pose)
-    w.buf += bytes(_COVARIANCE)
+    w.buf += _NO_COVARIANCE
     w.buf += _TWIST6.pack(*twist)
-    w.buf += bytes(_COVARIANCE)
+    w.buf += _NO_COVARIANCE
     return w.bytes()
 
 
@@ -301,11 +298,10 @@ def read_odometry(data: bytes) -> OdometryFields:
     header = FrameHeader(Stamp(sec, nanosec), r.string())
     child = r.string()
     px, py, pz, ox, oy, oz, ow = r.scalars(_POSE7, 8)
-    r.at += _COVARIANCE
+    r.skip(len(_NO_COVARIANCE), 8)
     lx, ly, lz, ax, ay, az = r.scalars(_TWIST6, 8)
-    r.at += _COVARIANCE
-    if not 0 <= len(r.data) - r.at <= 3:        # at most the padding to 4 some writers add
-        raise CdrError(f'{len(r.data)} bytes, not the {r.at} of an Odometry with these frame ids')
+    r.skip(len(_NO_COVARIANCE), 8)
+    r.finish('an Odometry with these frame ids')
     return OdometryFields(header, child, PoseWithCovariance(Pose(Vec3(px, py, pz), Quat(ox, oy, oz, ow))),
                           TwistWithCovariance(Twist(Vec3(lx, ly, lz), Vec3(ax, ay, az))))
 
@@ -368,6 +364,5 @@ def read_accel_stamped(data: bytes) -> AccelStampedFields:
     sec, nanosec = r.scalars(_STAMP, 4)
     header = FrameHeader(Stamp(sec, nanosec), r.string())
     lx, ly, lz, ax, ay, az = r.scalars(_TWIST6, 8)
-    if not 0 <= len(r.data) - r.at <= 3:
-        raise CdrError(f'{len(r.data)} bytes, not the {r.at} of an AccelStamped with this frame id')
+    r.finish('an AccelStamped with this frame id')
     return AccelStampedFields(header, Accel(Vec3(lx, ly, lz), Vec3(ax, ay, az)))

@@ -18,7 +18,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.config import Safety
 from ..core.plan import Plan
-from .cdr import CdrError, CdrReader, CdrWriter, FrameHeader, Stamp
+from .cdr import CdrReader, CdrWriter, FrameHeader, Stamp
 
 Colour = tuple[float, float, float, float]     # r, g, b, a
 LEADER: Colour = (0.9, 0.2, 0.1, 1.0)
@@ -147,7 +147,6 @@ _MARKER_IDS = struct.Struct('<3i')            # id, type, action
 _MARKER_POSE = struct.Struct('<10d')          # pose (position, orientation), scale
 _MARKER_COLOUR = struct.Struct('<4f')
 _MARKER_TIME = struct.Struct('<iI')           # lifetime (builtin_interfaces/Duration)
-_BOOL = struct.Struct('<B')
 
 
 def read_marker_stamps(data: bytes) -> tuple[Stamp, ...]:
@@ -163,15 +162,15 @@ def read_marker_stamps(data: bytes) -> tuple[Stamp, ...]:
         stamps.append(Stamp(sec, nanosec))
         r.string()                            # frame_id
         r.string()                            # ns
-        r.skip(_MARKER_IDS, 4)
-        r.skip(_MARKER_POSE, 8)
-        r.skip(_MARKER_COLOUR, 4)
-        r.skip(_MARKER_TIME, 4)
-        r.skip(_BOOL, 1)                      # frame_locked
+        r.skip(_MARKER_IDS.size, 4)
+        r.skip(_MARKER_POSE.size, 8)
+        r.skip(_MARKER_COLOUR.size, 4)
+        r.skip(_MARKER_TIME.size, 4)
+        r.skip(1, 1)                      # frame_locked
         r.skip_sequence(24, 8)                # points
         r.skip_sequence(16, 4)                # colors
         r.string()                            # texture_resource
-        r.skip(_MARKER_TIME, 4)               # texture: its header, format, data
+        r.skip(_MARKER_TIME.size, 4)               # texture: its header, format, data
         r.string()
         r.string()
         r.skip_sequence(1, 1)
@@ -180,7 +179,6 @@ def read_marker_stamps(data: bytes) -> tuple[Stamp, ...]:
         r.string()                            # mesh_resource
         r.string()                            # mesh_file: filename, data
         r.skip_sequence(1, 1)
-        r.skip(_BOOL, 1)                      # mesh_use_embedded_materials
-    if not 0 <= len(r.data) - r.at <= 3:
-        raise CdrError(f'{len(r.data)} bytes, not the {r.at} of a MarkerArray of {len(stamps)} markers')
+        r.skip(1, 1)                      # mesh_use_embedded_materials
+    r.finish(f'a MarkerArray of {len(stamps)} markers')
     return tuple(stamps)

@@ -23,7 +23,7 @@ from ..core.errors import ConfigError
 from ..core.ticks import TickClock
 from ..storage.bag import BagWriter
 from . import interface
-from .cdr import CdrError, Stamp, read_accel_stamped, read_odometry
+from .cdr import Stamp, read_accel_stamped, read_odometry
 from .conversions import config_to_msg
 from .markers import read_marker_stamps
 from .swarm_node import SwarmNode, run_node
@@ -88,11 +88,8 @@ class RecorderNode(SwarmNode):
                 self.clock = TickClock.from_stamp(self.cfg.dt, int(plan.tick), _ns(plan.header.stamp))
             return plan
         if topic in self.readers:
-            type_name, read = self.readers[topic]
-            try:
-                msg = read(data)
-            except CdrError as exc:
-                self.drop(topic, Problem(DropKind.TYPE, f'not a {type_name} ({exc})'))
+            msg = self.read_bytes(topic, *self.readers[topic], data)
+            if msg is None:
                 return None
             if self.clock is None:      # they follow the leader's plan of their tick: held until it comes
                 self.held.append((topic, data))

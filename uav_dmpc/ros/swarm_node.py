@@ -161,24 +161,26 @@ class SwarmNode(Node):
         sender = self.resolve_topic_name(topic.name)
 
         def on_bytes(data: bytes) -> None:
-            try:
-                msg = read(data)
-            except CdrError as exc:
-                self.drop(sender, Problem(DropKind.TYPE, f'not a {topic.type_name} ({exc})'))
-                return
-            callback(msg)
+            msg = self.read_bytes(sender, topic.type_name, read, data)
+            if msg is not None:
+                callback(msg)
         return self.subscribe(topic, on_bytes, raw=True)
+
+    def read_bytes(self, sender: str, type_name: str, read: Callable[[bytes], _Read], data: bytes) -> _Read | None:
+        """What ``read`` (ros.cdr) makes of a raw message from ``sender``, or None: not a ``type_name`` (dropped)."""
+        try:
+            return read(data)
+        except CdrError as exc:
+            self.drop(sender, Problem(DropKind.TYPE, f'not a {type_name} ({exc})'))
+            return None
 
     def read_plan(self, sender: str, data: bytes) -> TrajectoryFields | None:
         """The plan in a raw message from ``sender``, or None (dropped, counted): too long for this run, or no plan."""
         problem = plan_bytes_problem(len(data), self.cfg)
-        if problem is None:
-            try:
-                return read_trajectory(data, len(data))
-            except CdrError as exc:
-                problem = Problem(DropKind.TYPE, f'not a PredictedTrajectory ({exc})')
-        self.drop(sender, problem)
-        return None
+        if problem is not None:
+            self.drop(sender, problem)
+            return None
+        return self.read_bytes(sender, 'PredictedTrajectory', lambda b: read_trajectory(b, len(b)), data)
 
     def ticks_around(self, tick: int) -> tuple[int, int]:
         """The ticks a node expecting ``tick`` takes: TICK_WINDOW either side, within the run."""

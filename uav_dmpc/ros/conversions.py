@@ -139,50 +139,46 @@ def msg_to_command(msg: Any) -> np.ndarray:
     return u
 
 
-def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> PredictedTrajectory:
-    msg = PredictedTrajectory()
-    msg.header = header(plan.tick, dt, epoch_ns)
-    msg.run_id = int(run_id)
-    msg.uav_id = int(plan.uav_id)
-    msg.tick = int(plan.tick)
-    msg.dt = float(dt)
-    msg.positions = [Point(x=float(x[0]), y=float(x[1]), z=float(x[2])) for x in plan.states]
-    msg.velocities = [Vector3(x=float(x[3]), y=float(x[4]), z=float(x[5])) for x in plan.states]
-    msg.accelerations = [Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])) for u in plan.inputs]
-    msg.status = STATUS_CODES[plan.status]
-    msg.solver_status = plan.solver_status
-    msg.solve_time = float(plan.solve_time)
-    msg.cost = float(plan.cost) if math.isfinite(plan.cost) else float('nan')
-    msg.iterations = int(plan.iterations)
-    msg.fallback_count = int(plan.fallback_count)
-    msg.command_count = int(plan.command_count)
-    msg.slack_speed, msg.slack_height, msg.slack_inter_uav, msg.slack_obstacle = (float(x) for x in plan.slack)
-    msg.disturbance_estimate = Vector3(x=float(plan.disturbance[0]), y=float(plan.disturbance[1]),
-                                       z=float(plan.disturbance[2]))
-    msg.late_neighbours = [int(j) for j in plan.late_neighbours]
-    msg.late_count = int(plan.late_count)
-    estimate = plan.leader_estimate
-    msg.leader_tick = int(estimate.tick) if estimate.known else NO_ESTIMATE
-    if estimate.known and estimate.state is not None:
-        msg.leader_state = [float(x) for x in estimate.state]
-    return msg
-
-
-def plan_to_cdr(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0, stamp: Time | None = None) -> bytes:
-    """plan_to_msg's message, serialized (ros.cdr.trajectory_cdr); ``stamp``: the header's, if not the tick's."""
-    stamp = tick_stamp(plan.tick, dt, epoch_ns) if stamp is None else stamp
+def plan_fields(plan: Plan, dt: float, stamp: Time, run_id: int = 0) -> TrajectoryFields:
+    """A PredictedTrajectory's fields of ``plan`` (ros.cdr's), stamped ``stamp``: plan_to_msg's and plan_to_cdr's."""
     estimate = plan.leader_estimate
     leader_state = tuple(float(x) for x in estimate.state) if estimate.known and estimate.state is not None \
         else (0.0,) * 6
     speed, height, inter_uav, obstacle = (float(x) for x in plan.slack)
-    return trajectory_cdr(TrajectoryFields(
+    return TrajectoryFields(
         FrameHeader(Stamp(int(stamp.sec), int(stamp.nanosec)), FRAME_ID), int(run_id), int(plan.uav_id),
         int(plan.tick), float(dt), plan.states[:, :3], plan.states[:, 3:6], plan.inputs, STATUS_CODES[plan.status],
         plan.solver_status, float(plan.solve_time), float(plan.cost) if math.isfinite(plan.cost) else float('nan'),
         int(plan.iterations), int(plan.fallback_count), int(plan.command_count), speed, height, inter_uav, obstacle,
         tuple(int(j) for j in plan.late_neighbours), int(plan.late_count),
         int(estimate.tick) if estimate.known else NO_ESTIMATE, leader_state,
-        Vec3(*(float(x) for x in plan.disturbance[:3]))))
+        Vec3(*(float(x) for x in plan.disturbance[:3])))
+
+
+def plan_to_msg(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0) -> PredictedTrajectory:
+    """The rclpy message of ``plan`` (the nodes publish plan_to_cdr's bytes; this is for tools and tests)."""
+    t = plan_fields(plan, dt, tick_stamp(plan.tick, dt, epoch_ns), run_id)
+    msg = PredictedTrajectory()
+    msg.header = Header(stamp=Time(sec=t.header.stamp.sec, nanosec=t.header.stamp.nanosec), frame_id=t.header.frame_id)
+    msg.run_id, msg.uav_id, msg.tick, msg.dt = t.run_id, t.uav_id, t.tick, t.dt
+    msg.positions = [Point(x=float(x[0]), y=float(x[1]), z=float(x[2])) for x in t.positions]
+    msg.velocities = [Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2])) for v in t.velocities]
+    msg.accelerations = [Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])) for u in t.accelerations]
+    msg.status, msg.solver_status, msg.solve_time, msg.cost = t.status, t.solver_status, t.solve_time, t.cost
+    msg.iterations, msg.fallback_count, msg.command_count = t.iterations, t.fallback_count, t.command_count
+    msg.slack_speed, msg.slack_height, msg.slack_inter_uav, msg.slack_obstacle = \
+        t.slack_speed, t.slack_height, t.slack_inter_uav, t.slack_obstacle
+    msg.late_neighbours, msg.late_count = list(t.late_neighbours), t.late_count
+    msg.leader_tick, msg.leader_state = t.leader_tick, list(t.leader_state)
+    msg.disturbance_estimate = Vector3(x=t.disturbance_estimate.x, y=t.disturbance_estimate.y,
+                                       z=t.disturbance_estimate.z)
+    return msg
+
+
+def plan_to_cdr(plan: Plan, dt: float, epoch_ns: int = 0, run_id: int = 0, stamp: Time | None = None) -> bytes:
+    """plan_to_msg's message, serialized (ros.cdr.trajectory_cdr); ``stamp``: the header's, if not the tick's."""
+    return trajectory_cdr(plan_fields(plan, dt, tick_stamp(plan.tick, dt, epoch_ns) if stamp is None else stamp,
+                                      run_id))
 
 
 def msg_to_plan(msg: Any) -> Plan:

@@ -167,7 +167,7 @@ class _Deadline(ca.Callback):
 
     def has_eval_buffer(self) -> bool:
         # called on the solver's own buffers: eval() has each iterate converted to DM first, which made
-        # this callback about a quarter of a solve's time (bench/sim_breakdown.py)
+        # this callback about a quarter of a solve's time (bench/deadline_callback.py)
         return True
 
     def eval_buffer(self, arg: Any, res: Any) -> int:

@@ -18,8 +18,6 @@ from typing import Any
 
 import numpy as np
 
-from uav_dmpc_msgs.msg import AgentStatus
-
 from ..core.agent import TrackingAgent
 from ..core.controller import BUDGET_STATUS, SolverShare
 from ..core.errors import ConfigError
@@ -290,8 +288,7 @@ class AgentNode(SwarmNode):
         if k == self.crash_tick:
             self.crash(3, f'debug_crash_tick: crashing at tick {k} as asked', [self.pub, self.cmd_pub])
             return
-        if self.state != AgentStatus.STATE_RUNNING:
-            self.publish_status(AgentStatus.STATE_RUNNING)
+        self.running()
         assumed: dict[int, Any] = {}
         late: list[int] = []
         for j in self.agent.neighbour_ids:

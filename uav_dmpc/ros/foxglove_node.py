@@ -64,8 +64,7 @@ class FoxgloveNode(SwarmNode):
         """The run is on (RUNNING); a second after its last tick's metrics this node is done."""
         if self.finished:
             return
-        if self.state != AgentStatus.STATE_RUNNING:
-            self.publish_status(AgentStatus.STATE_RUNNING)
+        self.running()
         if tick >= self.cfg.ticks:
             self.create_timer(GRACE, self.done)
 

@@ -18,8 +18,6 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 
-from uav_dmpc_msgs.msg import AgentStatus
-
 from ..core.barrier import TickBarrier
 from ..core.liveness import Liveness, silence_limit
 from ..core.metrics import SwarmEvaluator
@@ -95,8 +93,7 @@ class MetricsNode(SwarmNode):
             self.record.add_plan(msg_to_plan(msg), self.truth.get(int(msg.tick), {}).get(uav_id))
             self.get_logger().warning(f'tick {msg.tick}: plan of UAV {msg.uav_id} came after the tick was scored')
             return
-        if self.state != AgentStatus.STATE_RUNNING:
-            self.publish_status(AgentStatus.STATE_RUNNING)
+        self.running()
         self.pending.add(int(msg.tick), uav_id, (msg_to_plan(msg), msg.header))
         self.score_ready()
 

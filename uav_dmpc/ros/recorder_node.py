@@ -143,8 +143,8 @@ class RecorderNode(SwarmNode):
         self.writer.write(topic, time.time_ns(), data)
         # per-tick data exist only once the leader started tick 0, i.e. after it heard us READY;
         # the latched /swarm/config may come earlier and must not end the heartbeat
-        if self.state != AgentStatus.STATE_RUNNING and topic in self.per_tick:
-            self.publish_status(AgentStatus.STATE_RUNNING)
+        if topic in self.per_tick:
+            self.running()
         if self.finished:
             return
         if topic == self.status_topic:

@@ -358,6 +358,11 @@ class SwarmNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status_pub.publish(msg)
 
+    def running(self) -> None:
+        """Say RUNNING once the node flies (its first tick): the heartbeat's STARTING / READY then stops."""
+        if self.state != AgentStatus.STATE_RUNNING:
+            self.publish_status(AgentStatus.STATE_RUNNING)
+
     def start_heartbeat(self, period: float = 0.1) -> None:
         """Publish STARTING / READY every ``period`` until the node runs (the leader waits on READY)."""
         def beat() -> None:

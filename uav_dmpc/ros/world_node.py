@@ -25,8 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from uav_dmpc_msgs.msg import AgentStatus
-
 from ..core.barrier import TickBarrier
 from ..core.config import PlantModel
 from ..core.fleet import fleet
@@ -166,8 +164,7 @@ class WorldNode(SwarmNode):
 
     def publish_tick(self, k: int) -> None:
         assert self.clock is not None      # a tick is flown on the leader's plan of it
-        if self.state != AgentStatus.STATE_RUNNING:   # as every node once it flies: its READY heartbeat stops
-            self.publish_status(AgentStatus.STATE_RUNNING)
+        self.running()          # as every node once it flies: its READY heartbeat stops
         stamp = time_of(self.clock.stamp_ns(k))
         # the bytes written directly (rclpy's message and serializer cost several times more)
         self.truth_pubs[0].publish(state_to_odometry_cdr(0, self.reference.state, stamp))

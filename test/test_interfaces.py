@@ -150,8 +150,8 @@ def test_odometry_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes
     rng = np.random.default_rng(11)
     cases = 0
     for uav in (0, 7, 12, 345, 1000):
-        for attitude in (None, Attitude(tuple(q / np.linalg.norm(q) for q in [rng.normal(size=4)])[0],
-                                        tuple(rng.normal(size=3)))):
+        q = rng.normal(size=4)
+        for attitude in (None, Attitude(tuple(q / np.linalg.norm(q)), tuple(rng.normal(size=3)))):
             stamp = Time(sec=int(rng.integers(0, 2**31)), nanosec=int(rng.integers(0, 10**9)))
             x = rng.normal(size=6) * 40
             pairs = ((state_to_odometry(uav, x, stamp, attitude), state_to_odometry_cdr(uav, x, stamp, attitude)),

@@ -78,7 +78,7 @@ def instrument() -> None:
         for name in ('_solver', '_rescue', '_budget_rescue'):
             if getattr(self, name) is not None:
                 setattr(self, name, TimedFunction(getattr(self, name), SOLVE))
-        for name in ('_smooth_violation', '_violation', '_cost'):
+        for name in ('_slack_bounds', '_slack_report', '_cost'):
             setattr(self, name, TimedFunction(getattr(self, name), 'other CasADi functions (slacks, eq. 10)'))
     controller.LocalMPC.__init__ = timed_init     # type: ignore[method-assign]
     stages = (

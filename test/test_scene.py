@@ -98,6 +98,29 @@ def test_offsets_turn_with_uav_0s_heading_and_straight_along_x_are_the_world_fra
     assert np.allclose(slot[3:5], omega * np.array([-slot[1], slot[0]]), rtol=0.02)
 
 
+def test_an_agents_slots_kept_from_tick_to_tick_are_slots_own_and_follow_the_commands():
+    # the slot and the neighbours' sum an agent plans with are kept while UAV 0's velocities stay: they
+    # must be what slots() gives, to the bit, and change with a formation command, a turn and the frame
+    offsets = {i: p for i, p in enumerate(formation.offsets('v', 4, 4.0), start=1)}
+    turn = Command(5, 'formation', formation=FormationChange('line', 3.0))
+    straight = np.array([[k * 0.6, 0, 2, 3.0, 0, 0] for k in range(6)])
+    psi = 0.02 * np.arange(6)
+    arc = np.column_stack([np.zeros((6, 3)), 3 * np.cos(psi), 3 * np.sin(psi), np.zeros(6)])
+    for frame in ('heading', 'world'):
+        scene = Scene(offsets, [], 0.2, frame, commands=[turn])
+        for tick, leader in [(0, straight), (1, straight + [0.6, 0, 0, 0, 0, 0]), (2, arc), (5, arc), (6, straight)]:
+            scene.at(tick)
+            slot, total = scene.slot_and_neighbours(2, (1, 3), leader)
+            every = scene.slots((2, 1, 3), leader)
+            assert np.array_equal(slot, every[2]) and np.array_equal(total, np.sum([every[1], every[3]], axis=0))
+        assert np.array_equal(scene.slot_and_neighbours(4, (), straight)[1], np.zeros((6, 6)))
+        hover = np.zeros((6, 6))     # UAV 0 hovers: the heading it last flew holds
+        for last in (straight, straight[:, [1, 0, 2, 4, 3, 5]]):
+            scene.settle(last[0])
+            assert np.array_equal(scene.slot_and_neighbours(2, (1, 3), hover)[0], scene.slots((2,), hover)[2])
+        assert not np.array_equal(slot, Scene(offsets, [], 0.2, frame).slot_and_neighbours(2, (1, 3), straight)[0])
+
+
 def test_the_turn_limit_puts_the_outermost_slot_at_the_edge_of_the_speed_band():
     offsets = formation.offsets('v', 6, 4.0)
     limit = turn_limit(offsets, 2.5, (1.0, 4.0))

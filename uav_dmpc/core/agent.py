@@ -77,10 +77,9 @@ class TrackingAgent:
             self.rebuild(self.neighbour_ids, len(self.scene.obstacles))
         n = self.problem.horizon
         obstacles, radii = self.scene.parked(tick, n, self.problem.n_obstacles)
-        slots = self.scene.slots((self.uav_id, *self.neighbour_ids), reference)
-        total = np.sum([slots[j] for j in self.neighbour_ids], axis=0) if self.neighbour_ids else np.zeros((n + 1, 6))
+        slot, total = self.scene.slot_and_neighbours(self.uav_id, self.neighbour_ids, reference)
         self.scene.settle(np.asarray(reference, dtype=float).reshape(-1, 6)[0])
-        return obstacles, Surroundings(slots[self.uav_id], total, radii)
+        return obstacles, Surroundings(slot, total, radii)
 
     def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""

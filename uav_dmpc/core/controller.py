@@ -184,6 +184,18 @@ class _Deadline(ca.Callback):
         return 1
 
 
+def _within(inputs: np.ndarray, limits: Limits) -> np.ndarray:
+    """``inputs`` clipped to the box of (14e); the array itself when it is within (most are)."""
+    if limits.input_min <= inputs.min() and inputs.max() <= limits.input_max:
+        return inputs
+    return np.clip(inputs, limits.input_min, limits.input_max)
+
+
+def _largest(terms: list[ca.SX]) -> ca.SX:
+    """max{terms..., 0}: a slack on its bound (0 with no terms)."""
+    return ca.fmax(ca.SX(0), ca.mmax(ca.vertcat(*terms))) if terms else ca.SX(0)   # 0 first: +0, not -0
+
+
 def obstacle_margin(d: Any, safety: Safety, exp: Any = ca.exp) -> Any:
     """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1.
 
@@ -293,7 +305,7 @@ class _Fast:
 
 # a LocalMPC's own attributes; the rest is its shape's
 _OWN = frozenset({'problem', 'form', '_offsets_sum', '_solver', '_rescue', '_budget_rescue', '_cost',
-                  '_smooth_violation', '_violation'})
+                  '_slack_bounds', '_slack_report'})
 
 
 def _shape_key(problem: LocalProblem, form: str) -> tuple[object, ...]:
@@ -347,7 +359,7 @@ class LocalMPC:
             self._solver = _Fast(self._solvers[0], fixed)
             self._rescue = None if self._solvers[1] is None else _Fast(self._solvers[1], fixed)
             self._budget_rescue = None if self._solvers[2] is None else _Fast(self._solvers[2], fixed)
-        self._cost, self._smooth_violation, self._violation = (_Fast(f) for f in self._functions)
+        self._cost, self._slack_bounds, self._slack_report = (_Fast(f) for f in self._functions)
         if share is not None:
             share.kept += [f for f in (self._solver, self._rescue, self._budget_rescue) if f is not None]
 
@@ -372,13 +384,15 @@ class LocalMPC:
         cost_fn = ca.Function('J', [sym.inputs, sym.parameters], [cost_literal])
 
         violations, kinds = self._violations(x, sym)
-        self._slack_kinds = np.array(kinds, dtype=int)
-        smooth_fn = ca.Function('c', [sym.inputs, sym.parameters], [ca.vertcat(*violations)])
-        # each violation in its own units (m/s, m), to report the slack a plan used, at any inputs
-        exact_fn = ca.Function('c_exact', [sym.inputs, sym.parameters],
-                               [ca.vertcat(*self._violations(x, sym, exact=True)[0])])
-        self._functions = (cost_fn, smooth_fn, exact_fn)      # eq. (10), the slacks' smooth and exact forms
         soft = problem.constraints.soft
+        # the slacks at their bounds and the slacks a plan used, taken in CasADi (max is exact): the
+        # numbers cross into Python already reduced, not one per constraint
+        exact = self._violations(x, sym, exact=True)[0]     # each in its own units (m/s, m), at any inputs
+        report_fn = ca.Function('slack_report', [sym.inputs, sym.parameters],
+                                [ca.vertcat(*[_largest([c for c, k in zip(exact, kinds, strict=True) if k == kind])
+                                              for kind in range(len(SLACK_KINDS))])])
+        bounds_fn = ca.Function('slack_bounds', [sym.inputs, sym.parameters], [self._sigma_bounds(violations, kinds)])
+        self._functions = (cost_fn, bounds_fn, report_fn)      # eq. (10), the slacks' bounds, the slacks used
         if soft:
             g, lbg, ubg, sigma, penalty = self._soft_constraints(violations, kinds)
         else:
@@ -500,6 +514,16 @@ class LocalMPC:
                     add('obstacle', below(saf.obstacle_distance + sym.radii[h], ca.dot(dp, dp)))
         return c, kinds
 
+    def _sigma_bounds(self, violations: list[ca.SX], kinds: list[int]) -> ca.SX:
+        """max{c, 0} per predicted step and kind, in the order of the soft problem's sigma (step-major)."""
+        if not self._n:
+            return ca.SX(0, 1)
+        per_step = len(violations) // self._n
+        step_kinds = sorted(set(kinds[:per_step]))
+        return ca.vertcat(*[_largest([violations[l * per_step + i] for i in range(per_step)
+                                      if kinds[l * per_step + i] == kind])
+                            for l in range(self._n) for kind in step_kinds])
+
     def _soft_constraints(self, violations: list[ca.SX], kinds: list[int]) -> tuple[
             list[ca.SX], list[float], list[float], ca.SX, ca.SX]:
         """c(x) <= sigma with sigma >= 0: one sigma per predicted step and kind, and its exact penalty."""
@@ -514,11 +538,6 @@ class LocalMPC:
             ubg.append(0.0)
         weights = self.problem.constraints
         penalty = weights.l1_weight * ca.sum1(sigma) + weights.l2_weight * ca.sumsqr(sigma)
-        # a step's violations grouped by kind (in step_kinds' order): where each group starts
-        step_of_kind = np.array(kinds[:per_step])
-        order = np.argsort(step_of_kind, kind='stable')
-        starts = np.searchsorted(step_of_kind[order], step_kinds)
-        self._sigma_map = (per_step, order, starts)
         return g, lbg, ubg, sigma, penalty
 
     def _epigraph(self, j_for: ca.SX, h_literal: list[list[ca.SX]], margins: list[list[ca.SX]], sym: _Symbols,
@@ -617,8 +636,7 @@ class LocalMPC:
         """
         n = self._n
         p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance, surroundings)
-        guess = np.clip(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM),
-                        self.problem.limits.input_min, self.problem.limits.input_max)
+        guess = _within(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM), self.problem.limits)
         start = time.perf_counter()
         self._deadline.deadline = float('inf') if budget is None else start + budget
         self._deadline.hit = False
@@ -662,9 +680,7 @@ class LocalMPC:
     @_interruptible
     def slack(self, inputs: np.ndarray, p: np.ndarray) -> tuple[float, float, float, float]:
         """The largest violation per SLACK_KINDS of the states that ``inputs`` predict (0 where none)."""
-        c = self._violation(np.asarray(inputs, dtype=float).ravel(), p)[0]
-        out = np.zeros(len(SLACK_KINDS))
-        np.maximum.at(out, self._slack_kinds, np.maximum(c, 0.0))
+        out = self._slack_report(np.asarray(inputs, dtype=float).ravel(), p)[0]
         return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
 
     def _slack_start(self, x0: np.ndarray, guess: np.ndarray, p: np.ndarray, acceleration: np.ndarray | None = None,
@@ -691,10 +707,11 @@ class LocalMPC:
         return np.concatenate(parts)
 
     def _sigma(self, inputs: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """The soft problem's slacks on their bounds at ``inputs``: max{c, 0} per predicted step and kind."""
-        per_step, order, starts = self._sigma_map
-        c = np.maximum(self._smooth_violation(inputs.ravel(), p)[0], 0.0).reshape(self._n, per_step)
-        return np.maximum.reduceat(c[:, order], starts, axis=1)    # per step, the largest of each kind
+        """The soft problem's slacks on their bounds at ``inputs``: max{c, 0} per predicted step and kind.
+
+        The slack function's own array (copy to keep).
+        """
+        return self._slack_bounds(inputs.ravel(), p)[0].reshape(self._n, -1)
 
     def _call(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
                                                                           float]:
@@ -719,20 +736,20 @@ class LocalMPC:
             self._n_sigma > 0 and status == 'Solve_Succeeded' and self._deadline.deadline < float('inf'))
         # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack) if it
         # is better than the shifted previous plan it started from, in the soft problem's own objective
-        stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.all(np.isfinite(w)))
+        stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.isfinite(w).all())
         if stopped and not self._merit(inputs, p) < self._merit(w0[:INPUT_DIM * n].reshape(n, INPUT_DIM), p):
             stopped, status = False, f'{status} (its iterate is no better than the shifted previous plan)'
-        ok = (converged or stopped) and bool(np.all(np.isfinite(w)))
+        ok = (converged or stopped) and bool(np.isfinite(w).all())
         if ok:
             g = g_all[:self._n_phys]          # (14c), (14d), (14f) (hard), or c(x) - sigma <= 0 (soft), at the solution
             lim = self.problem.limits
-            worst_g = max(np.max(self._lbg_phys - g, initial=0.0), np.max(g - self._ubg_phys, initial=0.0))
-            worst_u = max(np.max(lim.input_min - inputs, initial=0.0), np.max(inputs - lim.input_max, initial=0.0))
+            worst_g = float(np.maximum(self._lbg_phys - g, g - self._ubg_phys).max(initial=0.0))
+            worst_u = max(lim.input_min - float(inputs.min()), float(inputs.max()) - lim.input_max, 0.0)
             # soft: c(x) - sigma <= 0 off by round-off is no violation (the slack reported is the exact one)
             if worst_u > FEASIBILITY_TOLERANCE or (converged and not self._n_sigma and worst_g > FEASIBILITY_TOLERANCE):
                 ok, status = False, f'{status} (violates (14) by {max(worst_g, worst_u):.3g})'
-            else:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
-                inputs = np.clip(inputs, self.problem.limits.input_min, self.problem.limits.input_max)
+            elif worst_u > 0:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
+                inputs = np.clip(inputs, lim.input_min, lim.input_max)
         if self._n_sigma:     # the objective less the slacks' penalty
             sigma, weights = w[-self._n_sigma:], self.problem.constraints
             objective -= weights.l1_weight * float(sigma.sum()) + weights.l2_weight * float(sigma @ sigma)

@@ -89,14 +89,19 @@ def assumed_trajectory(states: ArrayLike, dt: float, shifts: int = 1) -> np.ndar
     out = np.asarray(states, dtype=float)
     a, _ = system_matrices(dt)
     for _ in range(shifts):
-        out = np.vstack([out[1:], a @ out[-1]])
+        shifted = np.empty_like(out)
+        shifted[:-1] = out[1:]
+        shifted[-1] = a @ out[-1]
+        out = shifted
     return out
 
 
 def shifted_inputs(inputs: ArrayLike) -> np.ndarray:
     """The previous plan's inputs shifted by one tick, a zero input appended (warm start, fallback)."""
     inputs = np.asarray(inputs, dtype=float)
-    return np.vstack([inputs[1:], np.zeros((1, INPUT_DIM))])
+    out = np.zeros_like(inputs)
+    out[:-1] = inputs[1:]
+    return out
 
 
 class Dynamics:

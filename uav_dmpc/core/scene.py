@@ -199,6 +199,12 @@ class Scene:
         self.frame = frame
         self.pending: list[Command] = sorted((c for c in commands if _is_scene(c)), key=_tick)
         self.heading = 0.0                 # rad: UAV 0's last heading, held while it hovers
+        # an agent asks for the same slots and obstacles tick after tick (a leader at constant velocity,
+        # fixed obstacles): the last answer of each is kept, keyed on all it depends on
+        self._version = 0                  # counts the commands applied: offsets or obstacles changed
+        self._moving = any(o.moving for o in self.obstacles)
+        self._parked: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray]] | None = None
+        self._slot_sum: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray]] | None = None
 
     def command(self, command: Command) -> None:
         """A formation or obstacles command (core.mission.Command), applied at its tick."""
@@ -215,6 +221,8 @@ class Scene:
                 self.offsets = new_offsets(self.offsets, c.formation)
             if c.obstacles is not None:
                 self.obstacles, self.since = tuple(c.obstacles), c.tick   # their centres are of its tick
+                self._moving = any(o.moving for o in self.obstacles)
+            self._version += 1
             now.append(c)
         return now
 
@@ -235,12 +243,20 @@ class Scene:
         return out
 
     def parked(self, tick: int, horizon: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
-        """The obstacles as a local problem with ``slots`` obstacle slots takes them: (slots, Np + 1, 2), radii."""
+        """The obstacles as a local problem with ``slots`` obstacle slots takes them: (slots, Np + 1, 2), radii.
+
+        Read-only arrays: fixed obstacles give the same ones at every tick.
+        """
+        key = (self._version, tick if self._moving else None, horizon, slots)
+        if self._parked is not None and self._parked[0] == key:
+            return self._parked[1]
         pos = np.full((slots, horizon + 1, 2), _PARKED)
         radii = np.zeros(slots)
         n = min(slots, len(self.obstacles))
         pos[:n] = self.obstacle_positions(tick, horizon)[:n]
         radii[:n] = self.radii[:n]
+        pos.flags.writeable = radii.flags.writeable = False
+        self._parked = (key, (pos, radii))
         return pos, radii
 
     def headings(self, leader_states: np.ndarray) -> np.ndarray:
@@ -262,20 +278,46 @@ class Scene:
         n = len(states)
         if self.frame == 'world':
             return {i: np.tile(np.concatenate([self.offsets[i], np.zeros(3)]), (n, 1)) for i in ids}
-        c, s, omega = self._turn(states)
         ids = list(ids)
+        return dict(zip(ids, self._turned(ids, states), strict=True))
+
+    def _turned(self, ids: Sequence[int], states: np.ndarray) -> np.ndarray:
+        """(len(ids), Np + 1, 6): the slots of a heading frame along UAV 0's horizon ``states``."""
+        c, s, omega = self._turn(states)
         p = np.array([self.offsets[i] for i in ids]).reshape(-1, 3)    # every UAV at once: one array op each
-        out = np.zeros((len(ids), n, 6))
+        out = np.zeros((len(ids), len(states), 6))
         out[:, :, 0] = x = c * p[:, 0:1] - s * p[:, 1:2]
         out[:, :, 1] = y = s * p[:, 0:1] + c * p[:, 1:2]
         out[:, :, 2] = p[:, 2:3]
         out[:, :, 3] = -omega * y
         out[:, :, 4] = omega * x
-        return dict(zip(ids, out, strict=True))
+        return out
+
+    def slot_and_neighbours(self, uav: int, neighbours: Sequence[int],
+                            leader_states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x_ir(0..Np) of UAV i and the sum of its neighbours' x_jr(0..Np), as slots() gives them (read-only).
+
+        The slots turn with UAV 0's velocities alone, so a leader at constant velocity gives the same
+        ones at every tick: the last answer is kept.
+        """
+        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
+        key = (self._version, uav, tuple(neighbours), self.frame, self.heading, states[:, 3:5].tobytes())
+        if self._slot_sum is not None and self._slot_sum[0] == key:
+            return self._slot_sum[1]
+        ids = (uav, *neighbours)
+        if self.frame == 'world':
+            out = np.array([np.tile(np.concatenate([self.offsets[i], np.zeros(3)]), (len(states), 1)) for i in ids])
+        else:
+            out = self._turned(ids, states)
+        total = out[1:].sum(axis=0) if neighbours else np.zeros(out.shape[1:])   # as np.sum over slots(), j in order
+        slot = out[0].copy()
+        slot.flags.writeable = total.flags.writeable = False
+        self._slot_sum = (key, (slot, total))
+        return slot, total
 
     def _turn(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The cosine and sine of psi and the turn rate omega along UAV 0's horizon (a heading frame)."""
-        key = (self.heading, self.dt, states.tobytes())
+        key = (self.heading, self.dt, states[:, 3:5].tobytes())     # psi and omega are of the velocities alone
         known = _TURNS.get(key)
         if known is not None:      # every agent of a tick turns by the same leader horizon (the paper's scheme)
             return known

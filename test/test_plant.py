@@ -1,5 +1,7 @@
 """The vehicles' true motion (core.plant) and what an agent makes of their odometry (core.odometry)."""
 
+import random
+
 import numpy as np
 import pytest
 
@@ -116,6 +118,23 @@ def test_the_worlds_newest_tick_counts_only_reports_on_this_runs_tick_grid():
     for k in range(10):
         buf.add(epoch + 37_123_456 + k * step_ns, X0)         # the other run's world, 10 ticks ahead
     assert buf.newest_tick(epoch, step_ns) == 2 and buf.newest_tick(epoch + 5_000, step_ns) == -1
+
+
+def test_the_newest_tick_asked_at_every_report_is_the_newest_of_the_reports_kept():
+    # newest_tick looks only at the reports since it last answered: against a scan of every report kept,
+    # with reports off the grid, out of order, before tick 0, two grids asked in turn, and few kept
+    rng = random.Random(1)
+    for _ in range(2000):
+        buf = OdometryBuffer(max_age=0.3, keep=rng.choice([1, 2, 3, 64]))
+        grids = [(rng.randint(-5, 5) * 10 ** 8, 10 ** 8), (0, 2 * 10 ** 8)]
+        for _ in range(rng.randint(1, 80)):
+            epoch, step_ns = rng.choice(grids)
+            buf.add(epoch + rng.randint(-4, 30) * step_ns + rng.choice([0, 0, 500, -3000, 37 * 10 ** 6]), np.zeros(6))
+            epoch, step_ns = rng.choice(grids)
+            kept = [s for s, _ in buf._reports]
+            on_grid = [round((s - epoch) / step_ns) for s in kept
+                       if abs(s - (epoch + round((s - epoch) / step_ns) * step_ns)) <= 1_000]
+            assert buf.newest_tick(epoch, step_ns) == max(on_grid, default=-1)
 
 
 def test_the_plant_section_is_validated_and_travels_as_parameters(tmp_path, repo):

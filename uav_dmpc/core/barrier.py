@@ -41,6 +41,9 @@ class TickBarrier(Generic[T]):
 
     def complete(self, tick: int) -> bool:
         """Every live UAV's item of ``tick`` is in."""
+        # asked at every item's arrival: fewer items than live UAVs settle it without a look at each UAV
+        if len(self.items.get(tick, ())) < self.liveness.alive_count:
+            return False
         return not self.behind(tick)
 
     def lose_behind(self, now: float, tick: int) -> list[int]:

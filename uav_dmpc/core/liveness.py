@@ -99,6 +99,11 @@ class Liveness:
     def alive(self) -> tuple[int, ...]:
         return tuple(i for i in self.ids if i not in self.lost)
 
+    @property
+    def alive_count(self) -> int:
+        """len(alive()) or less, in O(1): the ids less the lost (one lost outside the ids only lowers it)."""
+        return len(self.ids) - len(self.lost)
+
     def summary(self) -> str:
         """'lost uav4 from tick 20, uav7 from tick 31' (those still lost) and the rejoins, or ''."""
         parts = []

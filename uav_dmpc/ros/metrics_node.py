@@ -101,7 +101,7 @@ class MetricsNode(SwarmNode):
         if self.clock is None:
             self.early.append((uav_id, msg))
             return
-        sender = self.resolve_topic_name(interface.ground_truth(uav_id).name)
+        sender = self.topic_name(interface.ground_truth(uav_id).name)
         tick = self.clock.tick_of(stamp_ns(msg.header.stamp))
         if tick is None or not 0 <= tick <= self.cfg.ticks:
             offset = self.clock.offset(stamp_ns(msg.header.stamp))

@@ -69,6 +69,7 @@ class SwarmNode(Node):
 
     def __init__(self, name: str, uav_id: int = 0) -> None:
         super().__init__(name)   # renamed by -r __node:=..., or named uav{i} in an agent group
+        self._topic_names: dict[str, str] = {}
         self._declare('config_file', '', 'a YAML configuration to read instead of the swarm parameters')
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
         self._declare('rate', 'realtime',
@@ -132,6 +133,13 @@ class SwarmNode(Node):
         """
         profile = topic.profile() if depth is None else topic.reader_profile(depth)
         return self.create_subscription(topic.msg_class, topic.name, callback, profile, raw=raw)
+
+    def topic_name(self, name: str) -> str:
+        """``name`` resolved in this node's namespace, kept: a callback that names its sender asks for it often."""
+        full = self._topic_names.get(name)
+        if full is None:
+            full = self._topic_names[name] = self.resolve_topic_name(name)
+        return full
 
     def subscribe_plans(self, uav_id: int, callback: Callable[[TrajectoryFields], None]) -> Subscription:
         """UAV ``uav_id``'s plans, read from their bytes (ros.cdr) for ``callback``; each is then checked by plan_ok.

@@ -82,7 +82,7 @@ class WorldNode(SwarmNode):
 
     def on_command(self, uav_id: int, msg: Any) -> None:
         """A command counts for the tick its stamp names; one stamped at no tick of this run is dropped."""
-        sender = self.resolve_topic_name(interface.command(uav_id).name)
+        sender = self.topic_name(interface.command(uav_id).name)
         if self.clock is None:
             self.drop(sender, Problem(DropKind.TICK, 'a command before tick 0'))
             return
@@ -136,6 +136,8 @@ class WorldNode(SwarmNode):
 
     def fly(self, k: int) -> bool:
         """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
+        if self.rate == 'max' and not self.commands.complete(k - 1):
+            return False    # asked at every command's arrival: the barrier's count says so without a look at each
         got = self.commands.items.get(k - 1, {})
         planned = self.plans.get(k - 1, {})
         missing = self.commands.behind(k - 1) + [i for i in self.agents.alive()

@@ -78,13 +78,11 @@ def instrument() -> None:
         for name in ('_solver', '_rescue', '_budget_rescue'):
             if getattr(self, name) is not None:
                 setattr(self, name, TimedFunction(getattr(self, name), SOLVE))
-        for name in ('_slack_bounds', '_slack_report', '_cost'):
+        for name in ('_start_slacks', '_slack_report', '_cost'):
             setattr(self, name, TimedFunction(getattr(self, name), 'other CasADi functions (slacks, eq. 10)'))
     controller.LocalMPC.__init__ = timed_init     # type: ignore[method-assign]
     stages = (
         (controller.LocalMPC, 'parameters', 'parameter vector'),
-        (controller.LocalMPC, '_slack_start', 'slack start (Python)'),
-        (controller.LocalMPC, '_sigma', 'slack start (Python)'),
         (controller.LocalMPC, 'slack', 'slack report (Python)'),
         (controller.LocalMPC, 'solve', 'LocalMPC.solve around the solver'),
         (controller.LocalMPC, '_call', 'LocalMPC.solve around the solver'),

@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .config import SLACK_KINDS, Constraints, Limits, Safety, SolverOptions, SwarmConfig
-from .model import INPUT_DIM, STATE_DIM, Dynamics, prediction_matrices, system_matrices
+from .model import INPUT_DIM, STATE_DIM, Dynamics, system_matrices
 from .scheme import leader_weight
 
 FORMS = ('epigraph', 'literal')
@@ -305,7 +305,7 @@ class _Fast:
 
 # a LocalMPC's own attributes; the rest is its shape's
 _OWN = frozenset({'problem', 'form', '_offsets_sum', '_solver', '_rescue', '_budget_rescue', '_cost',
-                  '_slack_bounds', '_slack_report'})
+                  '_start_slacks', '_slack_report'})
 
 
 def _shape_key(problem: LocalProblem, form: str) -> tuple[object, ...]:
@@ -359,7 +359,7 @@ class LocalMPC:
             self._solver = _Fast(self._solvers[0], fixed)
             self._rescue = None if self._solvers[1] is None else _Fast(self._solvers[1], fixed)
             self._budget_rescue = None if self._solvers[2] is None else _Fast(self._solvers[2], fixed)
-        self._cost, self._slack_bounds, self._slack_report = (_Fast(f) for f in self._functions)
+        self._cost, self._start_slacks, self._slack_report = (_Fast(f) for f in self._functions)
         if share is not None:
             share.kept += [f for f in (self._solver, self._rescue, self._budget_rescue) if f is not None]
 
@@ -369,9 +369,6 @@ class LocalMPC:
         self._n, self._n_nb, self._n_obs = n, n_nb, n_obs
         self.dynamics = Dynamics(problem.dt, problem.lag)
         self._n_extra = INPUT_DIM * ((problem.lag > 0) + problem.disturbance)
-        phi, gamma = prediction_matrices(float(problem.dt), n)
-        rows = [l * STATE_DIM + c for l in range(1, n + 1) for c in (0, 1)]
-        self._xy_prediction = (phi[rows], gamma[rows])
 
         sym = self._symbols()
         x = self._predicted_states(sym)
@@ -391,8 +388,13 @@ class LocalMPC:
         report_fn = ca.Function('slack_report', [sym.inputs, sym.parameters],
                                 [ca.vertcat(*[_largest([c for c, k in zip(exact, kinds, strict=True) if k == kind])
                                               for kind in range(len(SLACK_KINDS))])])
-        bounds_fn = ca.Function('slack_bounds', [sym.inputs, sym.parameters], [self._sigma_bounds(violations, kinds)])
-        self._functions = (cost_fn, bounds_fn, report_fn)      # eq. (10), the slacks' bounds, the slacks used
+        sigma_bounds = self._sigma_bounds(violations, kinds) if soft else ca.SX(0, 1)
+        # the slacks on their bounds at given inputs (the warm start's): each s_lh of the epigraph form on
+        # max{g(d_lh), 0} (eq. 9), then each sigma on max{c, 0}, from the solver's own predicted states
+        epigraph = [h_literal[l][h] for l in range(1, n + 1) for h in range(n_obs)] if form == 'epigraph' else []
+        start_fn = ca.Function('slack_start', [sym.inputs, sym.parameters],
+                               [ca.vertcat(ca.SX(0, 1), *epigraph, sigma_bounds)])
+        self._functions = (cost_fn, start_fn, report_fn)     # eq. (10), the slacks on their bounds, the slacks used
         if soft:
             g, lbg, ubg, sigma, penalty = self._soft_constraints(violations, kinds)
         else:
@@ -642,7 +644,7 @@ class LocalMPC:
         self._deadline.hit = False
         w0 = guess.ravel()      # row (l) major == ca.vec of the 3 x Np matrix
         if self._n_s or self._n_sigma:
-            w0 = np.concatenate([w0, self._slack_start(x0, guess, p, acceleration, disturbance)])
+            w0 = np.concatenate([w0, self._start_slacks(w0, p)[0]])
         ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
         if not ok and budget is not None and self._budget_rescue is not None and not self._deadline.hit:
             first = status
@@ -683,35 +685,12 @@ class LocalMPC:
         out = self._slack_report(np.asarray(inputs, dtype=float).ravel(), p)[0]
         return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
 
-    def _slack_start(self, x0: np.ndarray, guess: np.ndarray, p: np.ndarray, acceleration: np.ndarray | None = None,
-                     disturbance: np.ndarray | None = None) -> np.ndarray:
-        """The slacks on their bounds along the guess: max{g(d), 0} of the epigraph form, max{c, 0} of the soft one."""
-        parts = []
-        if self._n_s:
-            if self._n_extra:
-                # None as parameters() reads it: a(k) = 0 not known yet, d^ = 0 no estimate yet
-                states = self.dynamics.rollout(x0, guess, acceleration,
-                                               disturbance if self.problem.disturbance else None)
-                xy = states[1:, :2].reshape(-1, 1, 2)
-            else:
-                phi, gamma = self._xy_prediction
-                xy = (phi @ x0 + gamma @ guess.ravel()).reshape(-1, 1, 2)         # p_xy(1..Np) under the guess
-            end = len(p) - 1 - self._n_extra - self._n_obs
-            n_obs = self._n_obs
-            obs = p[end - 2 * n_obs * (self._n + 1):end].reshape(self._n + 1, n_obs, 2)[1:]   # steps 1..Np
-            radii = p[end:end + n_obs].reshape(1, n_obs)
-            d = np.sqrt(((xy - obs) ** 2).sum(axis=2)) - radii
-            parts.append(np.maximum(obstacle_margin(d, self.problem.safety, np.exp), 0.0).ravel())
-        if self._n_sigma:
-            parts.append(self._sigma(guess, p).ravel())
-        return np.concatenate(parts)
-
     def _sigma(self, inputs: np.ndarray, p: np.ndarray) -> np.ndarray:
         """The soft problem's slacks on their bounds at ``inputs``: max{c, 0} per predicted step and kind.
 
         The slack function's own array (copy to keep).
         """
-        return self._slack_bounds(inputs.ravel(), p)[0].reshape(self._n, -1)
+        return self._start_slacks(inputs.ravel(), p)[0][self._n_s:].reshape(self._n, -1)
 
     def _call(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
                                                                           float]:

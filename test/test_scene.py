@@ -98,7 +98,7 @@ def test_offsets_turn_with_uav_0s_heading_and_straight_along_x_are_the_world_fra
     assert np.allclose(slot[3:5], omega * np.array([-slot[1], slot[0]]), rtol=0.02)
 
 
-def test_an_agents_slots_kept_from_tick_to_tick_are_slots_own_and_follow_the_commands():
+def test_the_slots_kept_from_tick_to_tick_and_of_now_alone_are_slots_own_and_follow_the_commands():
     # the slot and the neighbours' sum an agent plans with are kept while UAV 0's velocities stay: they
     # must be what slots() gives, to the bit, and change with a formation command, a turn and the frame
     offsets = {i: p for i, p in enumerate(formation.offsets('v', 4, 4.0), start=1)}
@@ -113,6 +113,7 @@ def test_an_agents_slots_kept_from_tick_to_tick_are_slots_own_and_follow_the_com
             slot, total = scene.slot_and_neighbours(2, (1, 3), leader)
             every = scene.slots((2, 1, 3), leader)
             assert np.array_equal(slot, every[2]) and np.array_equal(total, np.sum([every[1], every[3]], axis=0))
+            assert np.array_equal(scene.slots_now((2, 1, 3), leader), [every[i][0] for i in (2, 1, 3)])
         assert np.array_equal(scene.slot_and_neighbours(4, (), straight)[1], np.zeros((6, 6)))
         hover = np.zeros((6, 6))     # UAV 0 hovers: the heading it last flew holds
         for last in (straight, straight[:, [1, 0, 2, 4, 3, 5]]):

@@ -77,7 +77,7 @@ class Links:
 
     def mean_over_neighbourhoods(self, per_row: np.ndarray) -> float:
         """1/M sum_i per_row(i), with 1 for a UAV without a present neighbour (see the module doc)."""
-        return float(np.mean(np.where(self.degree > 0, per_row, 1.0)))
+        return float(np.where(self.degree > 0, per_row, 1.0).mean())
 
 
 def _rows(values: States, ids: Sequence[int], width: int) -> np.ndarray:
@@ -111,7 +111,7 @@ def formation_errors(leader_state: ArrayLike, states: States, graph: Graph,
 
 
 def _matching(z: np.ndarray) -> float:
-    return float(np.mean(np.exp(-np.sqrt((z ** 2).sum(axis=1)))))
+    return float(np.exp(-np.sqrt((z ** 2).sum(axis=1))).mean())
 
 
 def velocity_consistency(errors: Mapping[int, np.ndarray]) -> float:
@@ -253,8 +253,7 @@ class SwarmEvaluator:
         scene.at(tick)
         leader = np.asarray(leader_state, dtype=float)
         horizon = np.asarray(leader if leader_states is None else leader_states, dtype=float).reshape(-1, 6)
-        slot_map = scene.slots(ids, horizon)
-        slots = np.array([slot_map[i][0] for i in ids]).reshape(len(ids), 6)
+        slots = scene.slots_now(ids, horizon)
         scene.settle(horizon[0])
         obstacles = scene.obstacle_positions(tick)[:, 0]
         z = error_rows(leader, x, slots, links)

@@ -281,6 +281,13 @@ class Scene:
         ids = list(ids)
         return dict(zip(ids, self._turned(ids, states), strict=True))
 
+    def slots_now(self, ids: Sequence[int], leader_states: np.ndarray) -> np.ndarray:
+        """(len(ids), 6): x_ir(0) of each UAV, row 0 of slots() (its turn rate needs UAV 0's step 1 alone)."""
+        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
+        if self.frame == 'world':
+            return np.array([np.concatenate([self.offsets[i], np.zeros(3)]) for i in ids]).reshape(len(ids), 6)
+        return self._turned(ids, states[:2])[:, 0]
+
     def _turned(self, ids: Sequence[int], states: np.ndarray) -> np.ndarray:
         """(len(ids), Np + 1, 6): the slots of a heading frame along UAV 0's horizon ``states``."""
         c, s, omega = self._turn(states)

@@ -251,8 +251,13 @@ class WorkerAgents:
                  own_vehicles: bool = False) -> None:
         context = mp.get_context('spawn')     # a clean interpreter: no solver or lock of this one inherited
         ids = list(cfg.ids)
-        # even shares: this process's smaller share (it also scores and steps its vehicles) measured no faster
-        shares = [ids[w::jobs] for w in range(min(jobs, len(ids)))]
+        n = min(jobs, len(ids))
+        # this process also scores every tick and the others wait for its plans: where the shares cannot be
+        # even it takes a smaller one (one agent fewer than even measured no faster with 10 UAVs)
+        own = ids[::n][:len(ids) // n]
+        taken = set(own)
+        rest = [i for i in ids if i not in taken]
+        shares = [own, *(rest[w::n - 1] for w in range(n - 1))]
         self.here = LocalAgents(cfg, limit, drop_rate, drop_seed, shares[0])
         self.shares = shares[1:]
         self.own_vehicles = own_vehicles

@@ -123,6 +123,7 @@ class Surroundings:
 
 NO_SLACK = (0.0, 0.0, 0.0, 0.0)
 BUDGET_STATUS = 'time budget'   # how a solve stopped at mpc.solver.time_budget begins its status
+STEP_TOO_SMALL = 'Search_Direction_Becomes_Too_Small'   # sqpmethod's stop on a primal step below min_step_size
 
 
 @dataclass(frozen=True)
@@ -289,6 +290,10 @@ class _Fast:
             self.args[fn.index_in(name)][:] = value
         fixed_at = {fn.index_in(name) for name in fixed}
         self._given = [a for i, a in enumerate(self.args) if i not in fixed_at]
+
+    def argument(self, name: str) -> np.ndarray:
+        """The array of argument ``name`` that every call passes (a fixed one is changed in place)."""
+        return self.args[self.fn.index_in(name)]
 
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         for mine, given in zip(self._given, args, strict=True):
@@ -702,9 +707,32 @@ class LocalMPC:
             stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
         return x.copy(), g.copy(), stats, float(f[0])
 
+    def _continue(self, solver: _Fast, w: np.ndarray, p: np.ndarray,
+                  stats: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float]:
+        """SQP once more from where it stopped on a too small step, with the multipliers it had reached.
+
+        sqpmethod stops when its primal step is below min_step_size even while its multipliers are still
+        far off: at tick 0 of the paper (the zero guess already optimal) it stopped after one step of
+        ~5e-16 with a dual infeasibility of 3.6e3, and IPOPT then took ~4 ms to find the same inputs.
+        Started again from its own iterate and multipliers it converges in one or two iterations.
+        """
+        lam_x0, lam_g0 = solver.argument('lam_x0'), solver.argument('lam_g0')
+        start = lam_x0.copy(), lam_g0.copy()
+        lam_x0[:], lam_g0[:] = solver.res[3], solver.res[4]     # lam_x, lam_g of the call that stopped
+        try:
+            w, g_all, again, objective = self._call(solver, w, p)
+        finally:
+            lam_x0[:], lam_g0[:] = start
+        iterations = int(stats.get('iter_count', 0)) + int(again.get('iter_count', 0))
+        return w, g_all, {**again, 'iter_count': iterations,
+                          'return_status': f"{STEP_TOO_SMALL}; continued: {again.get('return_status', 'unknown')}"}, \
+            objective
+
     def _run(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
         n = self._n
         w, g_all, stats, objective = self._call(solver, w0, p)
+        if stats.get('return_status') == STEP_TOO_SMALL and solver.dense and not self._deadline.hit:
+            w, g_all, stats, objective = self._continue(solver, w, p, stats)
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
         # soft, under a time budget: sqpmethod at times reports Solve_Succeeded with success unset
@@ -712,7 +740,7 @@ class LocalMPC:
         # where a rescue would cost the budget. Without a budget (simulator, --rate max) the rescue decides,
         # as it does for the hard problem, so those runs keep the hard problem's optimum.
         converged = bool(stats.get('success', False)) or (
-            self._n_sigma > 0 and status == 'Solve_Succeeded' and self._deadline.deadline < float('inf'))
+            self._n_sigma > 0 and status.endswith('Solve_Succeeded') and self._deadline.deadline < float('inf'))
         # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack) if it
         # is better than the shifted previous plan it started from, in the soft problem's own objective
         stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.isfinite(w).all())

@@ -273,7 +273,8 @@ class AgentNode(SwarmNode):
         self.ticks.coasted_to(current)
         self.book.forget_before(current)
         self.last_tick = current - 1
-        flown = f'tick {k}' if current == k + 1 else f'ticks {k}..{current - 1}'
+        # behind at the last tick there is nothing left to fly before it
+        flown = 'no tick' if current <= k else f'tick {k}' if current == k + 1 else f'ticks {k}..{current - 1}'
         self.get_logger().warning(f'tick {k}: {why}: flew {flown} on the previous plan, solving tick {current}')
 
     def on_deadline(self) -> None:
@@ -307,9 +308,12 @@ class AgentNode(SwarmNode):
             if source == 'estimated' and self.vehicles == 'world':
                 # the lockstep world's odometry of this tick never came: an older report flown on is a fallback
                 self.stale_count += 1
-                self.get_logger().warning(f'tick {k}: no odometry of this tick from the world after '
-                                          f'{self.neighbours.timeout:g} s: flying its last report to the tick '
-                                          f'({self.stale_count} stale so far)', throttle_duration_sec=2.0)
+                # real time gives up at the tick's deadline, --rate max after the silence limit (core.ticks)
+                waited = (f'by its deadline ({self.cfg.deadline:g} dt into the tick)' if self.rate == 'realtime'
+                          else f'after {self.neighbours.timeout:g} s')
+                self.get_logger().warning(f'tick {k}: no odometry of this tick from the world {waited}: flying its '
+                                          f'last report to the tick ({self.stale_count} stale so far)',
+                                          throttle_duration_sec=2.0)
             self.agent.observe(state)
         if self.delay:
             time.sleep(self.delay)

@@ -6,6 +6,7 @@ the main() wrapper.
 from __future__ import annotations
 
 import faulthandler
+import gc
 import os
 import sys
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -504,6 +505,10 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
         for factory in factories:
             nodes.append(factory())
             executor.add_node(nodes[-1])
+        # what start-up made (modules, solvers, nodes) out of the collector's reach: its first full
+        # collection scanned all of it, 17-70 ms in each process of a 100-UAV run, most of them at
+        # about the same tick in real time; what the ticks make is still collected
+        gc.freeze()
         while rclpy.ok() and not all(n.finished for n in nodes) and all(n.exit_code is None for n in nodes):
             executor.spin_once(timeout_sec=0.05)
         code = next((n.exit_code for n in nodes if n.exit_code is not None), 0)

@@ -197,13 +197,10 @@ def _largest(terms: list[ca.SX]) -> ca.SX:
     return ca.fmax(ca.SX(0), ca.mmax(ca.vertcat(*terms))) if terms else ca.SX(0)   # 0 first: +0, not -0
 
 
-def obstacle_margin(d: Any, safety: Safety, exp: Any = ca.exp) -> Any:
-    """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1.
-
-    Symbolic with the default ``exp``; pass np.exp for numbers.
-    """
+def obstacle_margin(d: ca.SX, safety: Safety) -> ca.SX:
+    """The argument of max{., 0} in eq. (9): exp(-(d - d_o,saf)/(d_det - d_o,saf) + 1) - 1, symbolic."""
     d_saf, d_det = safety.obstacle_distance, safety.detection_range
-    return exp(-(d - d_saf) / (d_det - d_saf) + 1.0) - 1.0
+    return ca.exp(-(d - d_saf) / (d_det - d_saf) + 1.0) - 1.0
 
 
 @contextlib.contextmanager

@@ -25,8 +25,9 @@ class OdometryBuffer:
         self.max_age_ns = round(max_age * 1e9)
         self._reports: deque[tuple[int, np.ndarray]] = deque(maxlen=keep)   # (stamp ns, x), in arrival order
         self._added = 0       # reports added so far: report n is at index n - (added - len) while kept
-        # newest_tick's last answer: (epoch, step, reports added then, the tick, the number of its report)
-        self._newest: tuple[int, int, int, int, int] | None = None
+        # newest_tick's last answer: (epoch, step, reports added then, the tick and the number of its report,
+        # or None: none of them was on the grid)
+        self._newest: tuple[int, int, int, tuple[int, int] | None] | None = None
 
     def add(self, stamp_ns: int, state: ArrayLike) -> None:
         self._reports.append((int(stamp_ns), np.array(state, dtype=float)))
@@ -47,20 +48,20 @@ class OdometryBuffer:
         (two runs side by side on one domain) stamps its ticks from its own epoch.
         """
         reports, first = self._reports, self._added - len(self._reports)   # the number of the oldest kept
-        newest: int | None = None
-        number, start = -1, first
+        best: tuple[int, int] | None = None      # (tick, the number of its report)
+        start = first
         last = self._newest
         # asked at every report's arrival: only the reports since the last answer are looked at, while the
         # report that gave it is still kept (it is the newest of the older ones), or none of them was on the grid
-        if last is not None and last[:2] == (epoch_ns, step_ns) and (last[4] >= first or last[4] < 0):
-            newest, number, start = (last[3] if last[4] >= 0 else None), last[4], max(last[2], first)
+        if last is not None and last[:2] == (epoch_ns, step_ns) and (last[3] is None or last[3][1] >= first):
+            best, start = last[3], max(last[2], first)
         for n in range(start, self._added):
             s = reports[n - first][0]
             k = round((s - epoch_ns) / step_ns)
-            if abs(s - (epoch_ns + k * step_ns)) <= EXACT_NS and (newest is None or k > newest):
-                newest, number = k, n
-        self._newest = (epoch_ns, step_ns, self._added, -1 if newest is None else newest, number)
-        return -1 if newest is None else newest
+            if abs(s - (epoch_ns + k * step_ns)) <= EXACT_NS and (best is None or k > best[0]):
+                best = (k, n)
+        self._newest = (epoch_ns, step_ns, self._added, best)
+        return -1 if best is None else best[0]
 
     def exact(self, t_ns: int) -> np.ndarray | None:
         """The report stamped at ``t_ns`` (a lockstep vehicle's state at that tick), if it came."""

@@ -274,25 +274,22 @@ class Scene:
 
     def slots(self, ids: Sequence[int], leader_states: np.ndarray) -> dict[int, np.ndarray]:
         """x_ir(0..Np) of each UAV: [R(psi) p_ir, omega x R(psi) p_ir], (Np + 1, 6), along UAV 0's horizon."""
-        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
-        n = len(states)
-        if self.frame == 'world':
-            return {i: np.tile(np.concatenate([self.offsets[i], np.zeros(3)]), (n, 1)) for i in ids}
         ids = list(ids)
-        return dict(zip(ids, self._turned(ids, states), strict=True))
+        return dict(zip(ids, self._slot_rows(ids, leader_states), strict=True))
 
     def slots_now(self, ids: Sequence[int], leader_states: np.ndarray) -> np.ndarray:
         """(len(ids), 6): x_ir(0) of each UAV, row 0 of slots() (its turn rate needs UAV 0's step 1 alone)."""
-        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
-        if self.frame == 'world':
-            return np.array([np.concatenate([self.offsets[i], np.zeros(3)]) for i in ids]).reshape(len(ids), 6)
-        return self._turned(ids, states[:2])[:, 0]
+        return self._slot_rows(ids, np.asarray(leader_states, dtype=float).reshape(-1, 6)[:2])[:, 0]
 
-    def _turned(self, ids: Sequence[int], states: np.ndarray) -> np.ndarray:
-        """(len(ids), Np + 1, 6): the slots of a heading frame along UAV 0's horizon ``states``."""
-        c, s, omega = self._turn(states)
+    def _slot_rows(self, ids: Sequence[int], leader_states: np.ndarray) -> np.ndarray:
+        """(len(ids), len(leader_states), 6): slots() of ``ids`` as one array, in either frame."""
+        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
         p = np.array([self.offsets[i] for i in ids]).reshape(-1, 3)    # every UAV at once: one array op each
         out = np.zeros((len(ids), len(states), 6))
+        if self.frame == 'world':
+            out[:, :, :3] = p[:, None, :]
+            return out
+        c, s, omega = self._turn(states)
         out[:, :, 0] = x = c * p[:, 0:1] - s * p[:, 1:2]
         out[:, :, 1] = y = s * p[:, 0:1] + c * p[:, 1:2]
         out[:, :, 2] = p[:, 2:3]
@@ -311,13 +308,9 @@ class Scene:
         key = (self._version, uav, tuple(neighbours), self.frame, self.heading, states[:, 3:5].tobytes())
         if self._slot_sum is not None and self._slot_sum[0] == key:
             return self._slot_sum[1]
-        ids = (uav, *neighbours)
-        if self.frame == 'world':
-            out = np.array([np.tile(np.concatenate([self.offsets[i], np.zeros(3)]), (len(states), 1)) for i in ids])
-        else:
-            out = self._turned(ids, states)
-        total = out[1:].sum(axis=0) if neighbours else np.zeros(out.shape[1:])   # as np.sum over slots(), j in order
-        slot = out[0].copy()
+        out = self._slot_rows((uav, *neighbours), states)
+        total = out[1:].sum(axis=0)     # as np.sum over slots(), j in order (0 with no neighbour)
+        slot = out[0]
         slot.flags.writeable = total.flags.writeable = False
         self._slot_sum = (key, (slot, total))
         return slot, total

@@ -75,7 +75,7 @@ class LeaderNode(SwarmNode):
 
     def on_path(self, msg: Any) -> None:
         """A path for UAV 0 (nav_msgs/Path in the world frame): flown from the next tick, or refused and counted."""
-        sender = self.resolve_topic_name(interface.PATH.name)
+        sender = self.topic_name(interface.PATH.name)
         waypoints = [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses]
         frames = {msg.header.frame_id, *(p.header.frame_id for p in msg.poses)} - {'', 'world'}
         problem = (f'a path in frame {sorted(frames)[0]!r}, not world' if frames else
@@ -102,7 +102,7 @@ class LeaderNode(SwarmNode):
         """A formation or obstacles command from ``topic``: taken, or refused with the first problem it has."""
         problem = problem or scene_problem(command, self.cfg.ids)
         if problem is not None:
-            self.refuse(self.resolve_topic_name(topic.name), command.kind, problem)
+            self.refuse(self.topic_name(topic.name), command.kind, problem)
             return
         self.take(command)
 
@@ -147,7 +147,7 @@ class LeaderNode(SwarmNode):
                                   throttle_duration_sec=2.0)
 
     def on_status(self, msg: Any) -> None:
-        if not self.of_this_run(msg, self.resolve_topic_name(interface.STATUS.name)):
+        if not self.of_this_run(msg, self.topic_name(interface.STATUS.name)):
             return
         if msg.state in (AgentStatus.STATE_READY, AgentStatus.STATE_RUNNING):
             self.ready_nodes.add(msg.node_name)

@@ -136,13 +136,12 @@ class WorldNode(SwarmNode):
 
     def fly(self, k: int) -> bool:
         """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
-        if self.rate == 'max' and not self.commands.complete(k - 1):
-            return False    # asked at every command's arrival: the barrier's count says so without a look at each
         got = self.commands.items.get(k - 1, {})
         planned = self.plans.get(k - 1, {})
-        missing = self.commands.behind(k - 1) + [i for i in self.agents.alive()
-                                                 if self.tracks_plans and i in got and i not in planned]
-        if self.rate == 'max' and missing:
+        # --rate max waits for every live vehicle's command, and a quadrotor's plan with it; asked at every
+        # command's arrival, the barrier's count settles most asks without a look at each vehicle
+        if self.rate == 'max' and (not self.commands.complete(k - 1) or self.tracks_plans and any(
+                i in got and i not in planned for i in self.agents.alive())):
             return False
         starts: dict[int, np.ndarray | None] = {}   # x*(0|k) of a tracking vehicle's new plan
         for i in self.cfg.ids:

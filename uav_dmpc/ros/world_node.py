@@ -71,7 +71,8 @@ class WorldNode(SwarmNode):
         self.start_heartbeat()
 
     def on_leader(self, msg: Any) -> None:
-        taken = int(msg.tick) in self.leader_inputs or int(msg.tick) <= self.stepped
+        # the leader's u(0|k) flies the reference from tick k to k + 1: taken until tick k + 1 is flown
+        taken = int(msg.tick) in self.leader_inputs or int(msg.tick) < self.stepped
         if not self.plan_ok(msg, 0, self.ticks_around(self.stepped + 1), duplicate=taken):
             return
         k = int(msg.tick)
@@ -126,13 +127,26 @@ class WorldNode(SwarmNode):
                                       f'it flies on at zero acceleration')
 
     def advance(self) -> None:
-        """Publish every tick the leader has started whose commands are in (or not waited for)."""
+        """Publish every tick that is due (``due``) and whose commands are in (or not waited for)."""
         self.watch()
-        while not self.finished and self.stepped + 1 in self.leader_inputs:
+        while not self.finished and self.due(self.stepped + 1):
             k = self.stepped + 1
             if k > 0 and not self.fly(k):
                 return
             self.publish_tick(k)
+
+    def due(self, k: int) -> bool:
+        """Whether tick k may be flown once its commands are in.
+
+        In real time the leader's plan of tick k starts it (the leader keeps the clock). At --rate max
+        the commands of tick k - 1 and the leader's plan of tick k - 1 (its input flies the reference)
+        are all that tick k's odometry depends on: it goes out without waiting for the leader's plan of
+        tick k, which waits for every agent's plan of tick k - 1 and so came one hop and the leader's
+        turn later. Tick 0 waits for the leader (its first plan sets the run's clock).
+        """
+        if k in self.leader_inputs:
+            return True
+        return self.rate == 'max' and 0 < k <= self.cfg.ticks and k - 1 in self.leader_inputs
 
     def fly(self, k: int) -> bool:
         """Fly every vehicle from tick k-1 to k; False while --rate max still waits for commands."""
@@ -168,12 +182,14 @@ class WorldNode(SwarmNode):
         self.running()          # as every node once it flies: its READY heartbeat stops
         stamp = time_of(self.clock.stamp_ns(k))
         # the bytes written directly (rclpy's message and serializer cost several times more)
-        self.truth_pubs[0].publish(state_to_odometry_cdr(0, self.reference.state, stamp))
-        self.odom_pubs[0].publish(state_to_odometry_cdr(0, self.reference.odometry(), stamp))
-        for i, state in self.fleet.state.items():
-            self.truth_pubs[i].publish(state_to_odometry_cdr(i, state, stamp, self.fleet.attitude(i)))
+        # the agents' odometry first: each waits for its own to solve the tick (the truth is the observers')
+        for i in self.fleet.state:
             report, attitude = self.fleet.report(i)     # one draw of the odometry noise
             self.odom_pubs[i].publish(report_to_odometry_cdr(i, report, stamp, attitude))
+        self.odom_pubs[0].publish(state_to_odometry_cdr(0, self.reference.odometry(), stamp))
+        self.truth_pubs[0].publish(state_to_odometry_cdr(0, self.reference.state, stamp))
+        for i, state in self.fleet.state.items():
+            self.truth_pubs[i].publish(state_to_odometry_cdr(i, state, stamp, self.fleet.attitude(i)))
         self.stepped = self.last_tick = k
         if k >= self.cfg.ticks:
             held = (f'{self.held_ticks} vehicle-ticks on a held command ({self.late_commands} commands came late)'

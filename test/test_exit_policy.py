@@ -47,10 +47,10 @@ from uav_dmpc.launch import supervisor
 from uav_dmpc.ros import shm, swarm_node
 
 supervisor.LEAVE_TIMEOUT = 0.5
-swarm_node.shutdown_rclpy = lambda node: time.sleep(3600 if sys.argv[1] == 'hang' else 0)
+swarm_node.shutdown_rclpy = lambda node, executor: time.sleep(3600 if sys.argv[1] == 'hang' else 0)
 shm.clean_after_exit = lambda: []
 s = supervisor.Supervisor.__new__(supervisor.Supervisor)
-s.node, s.progress = object(), Progress(enabled=False)
+s.node, s.executor, s.progress = object(), object(), Progress(enabled=False)
 s.close(3)
 print('closed', flush=True)
 '''

@@ -90,6 +90,9 @@ class Supervisor:
         self.respawned: dict[str, list[str]] = {}   # agent -> each death it was respawned after
         self.last_plans: dict[str, Any] = {}  # agent -> its last published plan (what a respawn goes on from)
         self.node: Any = None
+        # bringup's one executor (ros.swarm_node.make_executor), its node added once: rclpy.spin_once(node)
+        # adds and removes the node on the global executor at every call, and rebuilds its wait set in Python
+        self.executor: Any = None
         self.exits: Any = None                # /swarm/exits: which agents' processes ended
         self.taken = 0     # messages taken by this node's callbacks: an empty turn of the executor takes none
         self.others: dict[tuple[int, str], Any] = {}   # (run id, node) -> the latest status of another run's node
@@ -106,14 +109,12 @@ class Supervisor:
         the same second, the later one (by its stamp, then its run id) sees the other's claim and refuses;
         ``check`` keeps looking until tick 0, for a claim discovered after this window.
         """
-        import rclpy
-
         from ..ros import interface
         end = time.monotonic() + DISCOVERY_WINDOW
         while time.monotonic() < end:
             if node.count_publishers(interface.CONFIG.name):
                 self.refuse()
-            rclpy.spin_once(node, timeout_sec=0.02)
+            self.executor.spin_once(timeout_sec=0.02)
             self.refuse_if_second()
 
     def refuse_if_second(self) -> None:
@@ -285,10 +286,9 @@ class Supervisor:
 
     def drain(self, seconds: float = 0.3) -> None:
         """Take the messages already on their way to bringup's node."""
-        import rclpy
         end = time.monotonic() + seconds
         while time.monotonic() < end and self.node is not None:
-            rclpy.spin_once(self.node, timeout_sec=0.02)
+            self.executor.spin_once(timeout_sec=0.02)
 
     def all_exited(self) -> bool:
         return all(c.poll() == 0 or ((c.name in self.excused or c.name in self.lost) and c.poll() is not None)
@@ -348,11 +348,14 @@ class Supervisor:
 
         from ..ros import interface
         from ..ros.shm import clean_zombies
+        from ..ros.swarm_node import make_executor
 
         os.environ.update(self.plan.env)
         clean_zombies()   # what an earlier run left when it was killed (files in use are kept)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = self.node = rclpy.create_node('bringup', namespace=self.plan.namespace)
+        self.executor = make_executor()
+        self.executor.add_node(node)
         # every node's status comes here, ~10 a second each while they start: a 20-deep queue lost the leader's
         # RUNNING once in a clean clone (tick 0 unseen); the writers keep 20, the reader may keep more
         node.create_subscription(interface.STATUS.msg_class, interface.STATUS.name, self.on_status,
@@ -375,10 +378,10 @@ class Supervisor:
                 self.refuse_beside_another_run(node)
             self.children.start()
             while code is None:
-                rclpy.spin_once(node, timeout_sec=0.05)
+                self.executor.spin_once(timeout_sec=0.05)
                 for _ in range(DRAIN_PER_LOOK):   # the callbacks already queued, before the next look
                     taken = self.taken
-                    rclpy.spin_once(node, timeout_sec=0.0)
+                    self.executor.spin_once(timeout_sec=0.0)
                     if self.taken == taken:   # none was queued: 50 empty turns a look cost a fifth of a core
                         break
                 code = self.check()
@@ -405,7 +408,7 @@ class Supervisor:
         left = threading.Event()
 
         def leave() -> None:
-            shutdown_rclpy(self.node)
+            shutdown_rclpy(self.node, self.executor)
             left.set()
         threading.Thread(target=leave, name='leave-dds', daemon=True).start()
         if not left.wait(LEAVE_TIMEOUT):

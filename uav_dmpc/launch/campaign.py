@@ -90,8 +90,10 @@ def open_client(workers: int, scheduler: str | None) -> Client:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         with dask.config.set(QUIET_CLUSTER):
+            # the workers' own log is Dask's, not the runs' (a run's error comes back as its outcome): at
+            # ERROR, a Ctrl-C that closed the scheduler during a worker's heartbeat printed its traceback
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   silence_logs=logging.ERROR)
+                                   silence_logs=logging.CRITICAL)
     finally:
         signal.signal(signal.SIGINT, previous)
     return Client(cluster)

@@ -102,7 +102,7 @@ class Supervisor:
     def on_signal(self, signum: int, _frame: FrameType | None) -> None:
         self.stop_signal = signum
 
-    def refuse_beside_another_run(self, node: Any) -> None:
+    def refuse_beside_another_run(self) -> None:
         """InputError if a run is live in this domain and namespace: the two would take each other's plans.
 
         Each bringup says it is starting on /swarm/status (``claim``) before it looks: of two started in
@@ -112,7 +112,7 @@ class Supervisor:
         from ..ros import interface
         end = time.monotonic() + DISCOVERY_WINDOW
         while time.monotonic() < end:
-            if node.count_publishers(interface.CONFIG.name):
+            if self.node.count_publishers(interface.CONFIG.name):
                 self.refuse()
             self.executor.spin_once(timeout_sec=0.02)
             self.refuse_if_second()
@@ -375,7 +375,7 @@ class Supervisor:
         code = None
         try:
             if self.plan.only is None:   # with --only the other hosts' nodes of this run are expected there
-                self.refuse_beside_another_run(node)
+                self.refuse_beside_another_run()
             self.children.start()
             while code is None:
                 self.executor.spin_once(timeout_sec=0.05)

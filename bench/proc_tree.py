@@ -33,8 +33,9 @@ def sample(root):
             continue
         cpu = (int(stats[pid][11]) + int(stats[pid][12])) / TICKS_PER_S    # utime + stime
         m = re.search(r'__node:=(\S+)', cmd) or re.search(r'agent_group --uavs (\S+)', cmd)
+        group = re.search(r'node_group --nodes (\S+)', cmd)   # bringup --compose-nodes
         name = (m.group(1) if '__node' in m.group(0) else f'agents {m.group(1)}') if m else \
-            ('bringup' if 'uav_dmpc.bringup' in cmd else f'pid {pid}')
+            group.group(1).replace(',', '+') if group else ('bringup' if 'uav_dmpc.bringup' in cmd else f'pid {pid}')
         out[pid] = (name, int(rss.group(1)) / 1024, cpu)
     return out
 

@@ -2,13 +2,15 @@
 
 Each round flies config/paper.yaml with bringup at --rate max (no bag) and then in the in-process
 simulator, the same ticks; with --vs PATH each round also flies bringup from the checkout at PATH
-(its own uav_dmpc, the same Python), alternated with this one, for a before/after of a change.
+(its own uav_dmpc, the same Python), alternated with this one, for a before/after of a change;
+with --vs-args ARGS, this checkout again with bringup's ARGS added (e.g. --compose-nodes).
 Prints every run's ms per tick (bringup's span of the ticks, start-up excluded), the medians, and
 the ratios: to the simulator of the same rounds, and this checkout's to PATH's pair by pair; and
 the CPU of every run's processes (start-up and the writing of the results included), the whole
 tree's and bringup's own.
 
-    python bench/rate_max.py [--ticks 300] [--repeat 5] [--agents-per-process 5] [--vs PATH] [--domain-id 94]
+    python bench/rate_max.py [--ticks 300] [--repeat 5] [--agents-per-process 5] [--vs PATH | --vs-args ARGS]
+                             [--domain-id 94]
 """
 import argparse
 import os
@@ -29,14 +31,15 @@ from uav_dmpc.core.simulator import Simulator  # noqa: E402
 from uav_dmpc.storage.records import read_timing  # noqa: E402
 
 
-def bringup_run(repo: Path, ticks: int, per_process: int, domain: int) -> tuple[float, float, float]:
+def bringup_run(repo: Path, ticks: int, per_process: int, domain: int,
+                extra: tuple[str, ...] = ()) -> tuple[float, float, float]:
     """One bringup run of ``repo``'s code: seconds per tick, CPU seconds of all its processes and of bringup."""
     out = Path(tempfile.mkdtemp(prefix='bench-rate-max-')) / 'run'
     env = {**os.environ, 'PYTHONPATH': str(repo)}
     code, _, stderr, peaks, _ = watch([sys.executable, '-m', 'uav_dmpc.bringup', str(repo / 'config' / 'paper.yaml'),
                                        '--rate', 'max', '--ticks', str(ticks), '--out', str(out), '--no-progress',
                                        '--no-record', '--no-report', '--domain-id', str(domain),
-                                       '--agents-per-process', str(per_process)], repo, env)
+                                       '--agents-per-process', str(per_process), *extra], repo, env)
     if code:
         raise SystemExit(f'bringup of {repo} failed ({code}): {stderr.strip().splitlines()[-1:]}')
     cpu = peaks.by_name(peaks.cpu)
@@ -56,18 +59,23 @@ def main() -> int:
     ap.add_argument('--repeat', type=int, default=5)
     ap.add_argument('--agents-per-process', type=int, default=5)
     ap.add_argument('--vs', type=Path, help='another checkout, flown in turn with this one')
+    ap.add_argument('--vs-args', help="bringup's arguments for the other runs, flown in turn with this checkout's")
     ap.add_argument('--domain-id', type=int, default=94)
     ns = ap.parse_args()
+    if ns.vs is not None and ns.vs_args is not None:
+        raise SystemExit('--vs and --vs-args: give one')
     if ns.vs is not None and not (ns.vs / 'uav_dmpc' / 'bringup.py').is_file():
         raise SystemExit(f'--vs {ns.vs}: not a uav_dmpc checkout')
     runs: dict[str, list[float]] = {'this checkout': [], 'simulator': []}
     cpu: dict[str, list[tuple[float, float]]] = {'this checkout': []}
-    checkouts = {'this checkout': REPO}
-    if ns.vs is not None:
-        runs[str(ns.vs)], cpu[str(ns.vs)], checkouts[str(ns.vs)] = [], [], ns.vs.resolve()
+    checkouts: dict[str, tuple[Path, tuple[str, ...]]] = {'this checkout': (REPO, ())}
+    other = None if ns.vs is None and ns.vs_args is None else str(ns.vs) if ns.vs is not None else ns.vs_args
+    if other is not None:
+        runs[other], cpu[other] = [], []
+        checkouts[other] = (ns.vs.resolve(), ()) if ns.vs is not None else (REPO, tuple(ns.vs_args.split()))
     for _ in range(ns.repeat):
-        for name, repo in checkouts.items():
-            per_tick, total, own = bringup_run(repo, ns.ticks, ns.agents_per_process, ns.domain_id)
+        for name, (repo, extra) in checkouts.items():
+            per_tick, total, own = bringup_run(repo, ns.ticks, ns.agents_per_process, ns.domain_id, extra)
             runs[name].append(per_tick)
             cpu[name].append((total, own))
         runs['simulator'].append(simulator_per_tick(ns.ticks))
@@ -83,9 +91,9 @@ def main() -> int:
         print(f'CPU of {name}\'s runs, s: all processes {", ".join(f"{t:.2f}" for t, _ in rounds)} (median '
               f'{statistics.median(t for t, _ in rounds):.2f}); bringup {", ".join(f"{b:.2f}" for _, b in rounds)} '
               f'(median {statistics.median(b for _, b in rounds):.2f})')
-    if ns.vs is not None:
-        pairs = [a / b for a, b in zip(runs['this checkout'], runs[str(ns.vs)], strict=True)]
-        print(f'this checkout / {ns.vs}, pair by pair: {", ".join(f"{r:.2f}" for r in pairs)} '
+    if other is not None:
+        pairs = [a / b for a, b in zip(runs['this checkout'], runs[other], strict=True)]
+        print(f'this checkout / {other}, pair by pair: {", ".join(f"{r:.2f}" for r in pairs)} '
               f'(median {statistics.median(pairs):.2f})')
     return 0
 

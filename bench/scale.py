@@ -9,6 +9,7 @@ from the run folder's nodes.csv), peak RSS (the sum over the processes of each o
 in-process simulator's time per tick on the same ticks.
 
     python bench/scale.py [--ticks 100] [--sizes 10,25,50,100] [--agents-per-process 25] [--realtime-max 50]
+                          [--compose-nodes]
 """
 import argparse
 import sys
@@ -35,11 +36,11 @@ def config_for(count, folder):
     return path
 
 
-def bringup(cfg_path, count, ticks, rate, per_process, domain):
+def bringup(cfg_path, count, ticks, rate, per_process, domain, compose=False):
     out = Path(tempfile.mkdtemp(prefix=f'bench-scale-{count}-{rate}-'))
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(cfg_path), '--rate', rate, '--ticks', str(ticks),
            '--out', str(out), '--no-progress', '--no-record', '--domain-id', str(domain),
-           '--agents-per-process', str(per_process)]
+           '--agents-per-process', str(per_process), *(['--compose-nodes'] if compose else [])]
     code, stdout, stderr, peaks, wall = watch(cmd, REPO)
     if code not in (0, 3):
         raise SystemExit(f'bringup of {count} UAVs ({rate}) failed ({code}):\n{stderr[-3000:]}')
@@ -64,11 +65,13 @@ def main():
     ap.add_argument('--sizes', default='10,25,50,100')
     ap.add_argument('--agents-per-process', type=int, default=25)
     ap.add_argument('--realtime-max', type=int, default=50, help='real-time runs up to this many UAVs')
+    ap.add_argument('--compose-nodes', action='store_true',
+                    help="bringup's: the metrics, world and leader in one process")
     ap.add_argument('--domain-id', type=int, default=91)
     ns = ap.parse_args()
     folder = tempfile.mkdtemp(prefix='bench-scale-')
     print(f'{ns.ticks} ticks per run, dt 0.2 s, V formation, chain, relay scheme, '
-          f'--agents-per-process {ns.agents_per_process}')
+          f'--agents-per-process {ns.agents_per_process}{" --compose-nodes" if ns.compose_nodes else ""}')
     print(f'{"UAVs":>5} {"rate":>9} {"procs":>5} {"wall s":>7} {"start s":>7} {"ms/tick":>8} {"sim ms/tick":>11} '
           f'{"ratio":>6} {"late":>5} {"coasted":>7} {"peak RSS MiB":>12}')
     progress = Progress()
@@ -80,7 +83,8 @@ def main():
             if rate == 'realtime' and count > ns.realtime_max:
                 continue
             progress.update(f'{count} UAVs: bringup --rate {rate} ...')
-            r = bringup(path, count, ns.ticks, rate, min(ns.agents_per_process, count), ns.domain_id)
+            r = bringup(path, count, ns.ticks, rate, min(ns.agents_per_process, count), ns.domain_id,
+                        ns.compose_nodes)
             progress.end()
             per_tick = r['ticking'] / ns.ticks
             print(f'{count:>5} {rate:>9} {r["processes"]:>5} {r["wall"]:>7.2f} {r["startup"]:>7.2f} '

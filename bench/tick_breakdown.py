@@ -2,8 +2,9 @@
 
 Runs of config/paper.yaml (10 UAVs) at --rate max, no bag, with rclpy's SingleThreadedExecutor
 (UAV_DMPC_EXECUTOR=single) or its EventsExecutor (the default), one agent per process or
-several. For each: the wall time per tick and the start-up, from bringup's report; the CPU
-per tick of each kind of process, as the difference between a run of T and of 3T ticks (so the
+several, and 5 per process with the metrics, world and leader in one process (--compose-nodes).
+For each: the wall time per tick and the start-up, from bringup's report; the CPU per tick of
+each kind of process, as the difference between a run of T and of 3T ticks (so the
 start-up's imports and solver builds drop out), sampled from /proc; inside the agents' CPU, the
 solves (their solve_time) and the message conversions (each plan, odometry and command
 encoded and decoded as often as a tick does, timed here in-process), the rest being the
@@ -153,11 +154,11 @@ def one_hop(plan, domain, rounds=300):
         rclpy.shutdown()
 
 
-def run(ticks, executor, per_process, domain):
+def run(ticks, executor, per_process, domain, compose=False):
     out = Path(tempfile.mkdtemp(prefix=f'bench-tick-{executor}-'))
     cmd = [sys.executable, '-m', 'uav_dmpc.bringup', str(REPO / 'config' / 'paper.yaml'), '--rate', 'max',
            '--ticks', str(ticks), '--out', str(out), '--no-progress', '--no-record', '--domain-id', str(domain),
-           '--agents-per-process', str(per_process)]
+           '--agents-per-process', str(per_process), *(['--compose-nodes'] if compose else [])]
     env = {**os.environ, 'UAV_DMPC_EXECUTOR': executor}
     code, stdout, stderr, peaks, _ = watch(cmd, REPO, env, interval=0.05)
     if code != 0:
@@ -247,14 +248,17 @@ def main():
           f'({a / b:.1f}x less)')
     print(f'transport: one hop of a plan between two processes {hop * 1e3:.3f} ms (half the median round trip)')
     progress = Progress()
-    for executor, per_process in (('single', 1), ('events', 1), ('events', 5), ('events', 10)):
-        progress.update(f'executor {executor}, {per_process} agent(s) per process: {t} and {3 * t} ticks ...')
-        short, long = run(t, executor, per_process, ns.domain_id), run(3 * t, executor, per_process, ns.domain_id)
+    for executor, per_process, compose in (('single', 1, False), ('events', 1, False), ('events', 5, False),
+                                           ('events', 10, False), ('events', 5, True)):
+        what = f'executor {executor}, {per_process} agent(s) per process{", --compose-nodes" if compose else ""}'
+        progress.update(f'{what}: {t} and {3 * t} ticks ...')
+        short, long = (run(t, executor, per_process, ns.domain_id, compose),
+                       run(3 * t, executor, per_process, ns.domain_id, compose))
         progress.end()
         per_tick = long['ticking'] / (3 * t)
         cpu = {k: (long['cpu'][k] - short['cpu'].get(k, 0.0)) / (2 * t) for k in long['cpu']}
         solve = (long['solves'] - short['solves']) / (2 * t)
-        print(f'\nexecutor {executor}, {per_process} agent(s) per process ({long["processes"]} processes): '
+        print(f'\n{what} ({long["processes"]} processes): '
               f'{per_tick * 1e3:.1f} ms per tick, {per_tick / sim_tick:.1f}x the simulator; start-up '
               f'{long["startup"]:.2f} s')
         print(f'  CPU per tick {sum(cpu.values()) * 1e3:.1f} ms on 2 cores: ' +

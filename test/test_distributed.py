@@ -79,6 +79,24 @@ def test_a_fork_server_killed_mid_run_is_said_and_the_run_stopped(repo, tmp_path
                 != 'Z']
 
 
+def test_the_composed_nodes_killed_mid_run_are_said_and_the_run_stopped(repo, tmp_path, domain_factory):
+    """--compose-nodes: the metrics, world and leader share one process, and so its fate; the bag keeps the run."""
+    tag = str(tmp_path / 'run')
+    proc = bringup(repo, tmp_path / 'run', domain_factory(), '--ticks', '200', '--agents-per-process', '5',
+                   '--compose-nodes', wait=False)
+    wait_for_tick0(tag, proc, log='metrics-world-leader.log')
+    group = [p for p in live_children(tag) if '--nodes' in Path(f'/proc/{p}/cmdline').read_text().split('\0')]
+    assert len(group) == 1 and len(live_children(tag)) == 5   # bringup, the recorder, two agent groups, the nodes
+    time.sleep(1.0)                                              # some ticks flown
+    os.kill(group[0], signal.SIGKILL)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 1
+    assert re.search(r'metrics-world-leader \(pid \d+\) died with exit code -9; log \S+metrics-world-leader\.log',
+                     stderr), stderr
+    assert 'Traceback' not in stderr and not live_children(tag)
+    assert_bag_opens(tmp_path / 'run-bag', min_ticks=3)
+
+
 def test_delayed_agent_does_not_make_others_use_stale_plans(repo, tmp_path, sim60, domain_factory):
     # UAV 3 takes 60 ms longer per solve: with the tick barrier the others wait, the result is unchanged
     code, _, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',

@@ -68,19 +68,26 @@ def test_the_relay_scheme_keeps_the_papers_scenario_1_safe(repo):
     assert results['relay'].velocity_consistency >= results['paper'].velocity_consistency
 
 
-def test_relay_and_agent_groups_at_max_rate_equal_the_simulator(repo, tmp_path, domain_factory):
+@pytest.mark.parametrize('compose', [False, True])
+def test_relay_and_agent_groups_at_max_rate_equal_the_simulator(repo, tmp_path, domain_factory, compose):
     # the leader estimate travels on the plans: had the messages lost it, the UAVs with b_i = 0 would
     # fly the no-estimate damping instead and the two runs would differ
     config = tmp_path / 'relay.yaml'
     config.write_text(f'include: {repo / "config" / "paper.yaml"}\nmpc: {{scheme: relay}}\n')
     simulate(repo, tmp_path / 'sim', 60, config=config)
     code, stdout, stderr = bringup(repo, tmp_path / 'run', domain_factory(), '--rate', 'max', '--ticks', '60',
-                                   '--agents-per-process', '4', config=str(config))
+                                   '--agents-per-process', '4', *(['--compose-nodes'] if compose else []),
+                                   config=str(config))
     assert code == 0, stderr
-    assert '7 processes' in stdout          # 10 agents in 3 (4 + 4 + 2), leader, metrics, world, recorder
     logs = sorted(p.name for p in (tmp_path / 'run' / 'logs').iterdir())
-    assert logs == ['agents1-4.log', 'agents5-8.log', 'agents9-10.log', 'leader.log', 'metrics.log',
-                    'recorder.log', 'world.log'], logs
+    if compose:   # 10 agents in 3 (4 + 4 + 2), the metrics, world and leader in one, the recorder
+        assert '5 processes' in stdout
+        assert logs == ['agents1-4.log', 'agents5-8.log', 'agents9-10.log', 'metrics-world-leader.log',
+                        'recorder.log'], logs
+    else:
+        assert '7 processes' in stdout
+        assert logs == ['agents1-4.log', 'agents5-8.log', 'agents9-10.log', 'leader.log', 'metrics.log',
+                        'recorder.log', 'world.log'], logs
     assert_same_run(tmp_path / 'sim', tmp_path / 'run')
 
 
@@ -149,3 +156,20 @@ def test_the_relayed_leader_estimate_comes_from_the_plan_a_tick_is_solved_from()
     assert predicted[0, 0] == pytest.approx(2 * 0.2 * 3.0) and predicted[5, 0] == pytest.approx(7 * 0.2 * 3.0)
     assert LeaderEstimate().fresher(held) is held and held.fresher(LeaderEstimate(2, leader)) is held
     assert held.fresher(LeaderEstimate(4, leader)).tick == 4
+
+
+def test_a_node_group_refuses_what_it_cannot_run_in_one_line(capsys):
+    from uav_dmpc.ros import node_group
+    for argv, words in ((['--ros-args'], 'node_group needs --nodes NAME,... before --ros-args'),
+                        (['--nodes', 'leader,planner'], "--nodes takes distinct names among metrics, world, leader, "
+                         "got 'leader,planner'"),
+                        (['--nodes', 'world,world'], 'distinct names')):
+        assert node_group.main(argv) == 2
+        err = capsys.readouterr().err
+        assert words in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_bringup_groups_the_nodes_node_group_runs(repo):
+    from uav_dmpc.launch.plan import NODE_GROUP
+    from uav_dmpc.ros.node_group import NODES
+    assert NODE_GROUP == tuple(NODES)

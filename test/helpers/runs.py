@@ -106,9 +106,12 @@ def live_children(tag):
     return [int(p) for p in out.stdout.split()]
 
 
-def wait_for_tick0(out, proc, poll=0.1, timeout=60):
-    """Wait until the run in ``out`` has begun tick 0 (its leader's log says so); fail if it ends first."""
-    log = Path(out) / 'logs' / 'leader.log'
+def wait_for_tick0(out, proc, poll=0.1, timeout=60, log='leader.log'):
+    """Wait until the run in ``out`` has begun tick 0 (its leader's log says so); fail if it ends first.
+
+    ``log``: the leader's process's log (metrics-world-leader.log with --compose-nodes).
+    """
+    log = Path(out) / 'logs' / log
     deadline = time.monotonic() + timeout
     while not (log.exists() and 'tick 0' in log.read_text()):
         assert time.monotonic() < deadline and proc.poll() is None, 'the run did not start'

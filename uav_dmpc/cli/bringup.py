@@ -59,6 +59,10 @@ def build(ap: argparse.ArgumentParser) -> None:
     ap.add_argument('--agents-per-process', type=int, default=1, metavar='N',
                     help='run N agent nodes on one executor per process (ROS 2 composition; default 1, one process '
                          'per UAV): the same topics and results in less memory and start-up')
+    ap.add_argument('--compose-nodes', action='store_true',
+                    help='run the metrics, world and leader nodes on one executor in one process (ROS 2 '
+                         'composition, as --agents-per-process for the agents): the same topics and results, '
+                         'fewer messages between processes')
     ap.add_argument('--start-method', choices=('spawn', 'fork'), default='spawn',
                     help='spawn (default): each node process is a new interpreter, python -m MODULE; fork: they are '
                          'forked from one process that imported rclpy and CasADi once, a start about 2x faster but '

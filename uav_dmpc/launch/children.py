@@ -14,7 +14,7 @@ from typing import Any, Protocol
 from ..ros.environment import STACKS_SIGNAL
 from .folder import RunFolder
 from .forkserver import ForkServer, ForkServerGone, proc_stat
-from .plan import AGENT_MODULE, GROUP_MODULE, RunPlan
+from .plan import AGENT_MODULE, GROUP_MODULE, NODE_GROUP_MODULE, RunPlan
 
 # the run's nodes other than the agents, in the order they start (the leader last), and their modules
 NODE_MODULES = {n: f'uav_dmpc.ros.{n}_node' for n in ('recorder', 'foxglove', 'metrics', 'world', 'leader')}
@@ -39,6 +39,15 @@ class ChildExit:
         return self.child.name
 
 
+@dataclass(frozen=True)
+class Group:
+    """Several of a run's nodes in one process: their names, the module's own arguments, their params file."""
+
+    nodes: tuple[str, ...]
+    args: tuple[str, ...]   # before --ros-args: --uavs 1,2,3 (ros.agent_group), --nodes a,b (ros.node_group)
+    params_file: Path       # a section per node (RunFolder.write_group_parameters)
+
+
 class Process(Protocol):
     """What bringup needs of a child's process: a ``subprocess.Popen``, or a fork server's child."""
 
@@ -61,28 +70,38 @@ def spawn(cmd: list[str], env: dict[str, str], log_path: Path) -> Process:
                                 start_new_session=True)
 
 
+def param_text(value: Any) -> str:
+    """A parameter's value as ``-p name:=VALUE`` takes it (YAML): booleans lower-case, lists in brackets."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple)):
+        return f'[{", ".join(param_text(v) for v in value)}]'
+    return str(value)
+
+
 class Child:
     """One node's process (or an agent group's), its output going to LOG_DIR/<name>.log."""
 
     def __init__(self, name: str, module: str, params_file: Path, params: dict[str, Any], env: dict[str, str],
                  log_dir: Path, namespace: str = '/', log_name: str = '',
-                 group: tuple[tuple[int, ...], Path] | None = None, start: Starter = spawn) -> None:
-        """``group``: an agent group's UAVs and its params file of per-node sections (ros.agent_group).
+                 group: Group | None = None, start: Starter = spawn) -> None:
+        """``group``: the nodes of a group's process (ros.agent_group, ros.node_group), in place of ``name``'s.
 
         ``start`` starts its process: ``spawn``, or a fork server's.
         """
         self.name = name
         self.module = module
-        self.nodes = (name,) if group is None else tuple(f'uav{i}' for i in group[0])   # its ROS nodes
+        self.nodes = (name,) if group is None else group.nodes   # its ROS nodes
         self.log_path = log_dir / (log_name or f'{name}.log')
         if group is None:
             cmd = [sys.executable, '-m', module, '--ros-args', '-r', f'__node:={name}', '-r', f'__ns:={namespace}',
                    '--params-file', str(params_file)]
         else:
-            cmd = [sys.executable, '-m', module, '--uavs', ','.join(map(str, group[0])), '--ros-args',
-                   '-r', f'__ns:={namespace}', '--params-file', str(params_file), '--params-file', str(group[1])]
+            cmd = [sys.executable, '-m', module, *group.args, '--ros-args',
+                   '-r', f'__ns:={namespace}', '--params-file', str(params_file), '--params-file',
+                   str(group.params_file)]
         for key, value in params.items():
-            cmd += ['-p', f'{key}:={value}']
+            cmd += ['-p', f'{key}:={param_text(value)}']
         self.proc = start(cmd, env, self.log_path)
         self.state = ChildState.RUNNING
         self._reported = False
@@ -169,7 +188,8 @@ class Children:
         plan = self.plan
         names = [n for n in NODE_MODULES if plan.runs(n) and (n != 'recorder' or self.folder.bag is not None)]
         groups = plan.agent_groups()
-        return ([NODE_MODULES[n] for n in names]
+        grouped = self.plan.node_group()
+        return ([NODE_MODULES[n] for n in names if n not in grouped] + ([NODE_GROUP_MODULE] if grouped else [])
                 + ([AGENT_MODULE] if any(len(g) == 1 for g in groups) or plan.respawns else [])
                 + ([GROUP_MODULE] if any(len(g) > 1 for g in groups) else []))
 
@@ -212,18 +232,32 @@ class Children:
         if folder.bag is not None:
             add('recorder', NODE_MODULES['recorder'], {'bag': str(folder.bag.resolve())})
         add('foxglove', NODE_MODULES['foxglove'], {'port': plan.ns.foxglove, 'host': plan.ns.foxglove_host})
-        add('metrics', NODE_MODULES['metrics'], {'out_dir': str(folder.out.resolve()),
-                                                     'ground_truth': 'true' if 'world' in plan.nodes else 'false'})
-        add('world', NODE_MODULES['world'], {})
+        expected = [n for n in plan.nodes if n != 'leader' and not n.startswith('uav')]
+        own: dict[str, dict[str, Any]] = {
+            'metrics': {'out_dir': str(folder.out.resolve()), 'ground_truth': 'world' in plan.nodes},
+            'world': {}, 'leader': {'expected_nodes': expected}}
+        grouped = self.plan.node_group()
+        if grouped:
+            label = '-'.join(grouped)
+            nodes = {n: {**common, **own[n]} for n in grouped}
+            group = Group(grouped, ('--nodes', ','.join(grouped)), folder.write_group_parameters(plan, label, nodes))
+            self.all.append(Child(label, NODE_GROUP_MODULE, params_file, {}, plan.env, folder.log_dir,
+                                  plan.namespace, group=group, start=self._start))
+        for name in ('metrics', 'world'):
+            if name not in grouped:
+                add(name, NODE_MODULES[name], own[name])
         for uavs in plan.agent_groups():
             if len(uavs) == 1:
                 add(f'uav{uavs[0]}', AGENT_MODULE, plan.agent_parameters(uavs[0]))
             else:
-                group = (uavs, folder.write_group_parameters(plan, uavs))
-                self.all.append(Child(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, params_file, {}, plan.env,
+                label = f'agents{uavs[0]}-{uavs[-1]}'
+                nodes = {f'uav{u}': {**common, **plan.agent_parameters(u)} for u in uavs}
+                group = Group(tuple(nodes), ('--uavs', ','.join(map(str, uavs))),
+                              folder.write_group_parameters(plan, label, nodes))
+                self.all.append(Child(label, GROUP_MODULE, params_file, {}, plan.env,
                                       folder.log_dir, plan.namespace, group=group, start=self._start))
-        expected = [n for n in plan.nodes if n != 'leader' and not n.startswith('uav')]
-        add('leader', NODE_MODULES['leader'], {'expected_nodes': f'[{", ".join(expected)}]'})
+        if 'leader' not in grouped:
+            add('leader', NODE_MODULES['leader'], own['leader'])
 
     def respawn(self, dead: Child, resume_tick: int, resume_plan: list[float], count: int) -> Child:
         """Start agent ``dead`` again from its last published plan (its injected crash is not repeated)."""

@@ -38,16 +38,15 @@ class RunFolder:
         path.write_text(f'# ROS 2 parameters of the run of {plan.cfg.source}\n{text}')
         return path
 
-    def write_group_parameters(self, plan: RunPlan, uavs: tuple[int, ...]) -> Path:
-        """An agent group's params file: one section per node (its uav_id and options), as ROS params files go."""
-        path = self.out / f'params-agents{uavs[0]}-{uavs[-1]}.yaml'
+    def write_group_parameters(self, plan: RunPlan, label: str, nodes: dict[str, dict[str, Any]]) -> Path:
+        """A group's params file (params-LABEL.yaml): one section per node, its name to its own parameters."""
+        path = self.out / f'params-{label}.yaml'
         prefix = '' if plan.namespace == '/' else plan.namespace
 
         def typed(value: Any) -> Any:   # the -p form writes booleans as text
             return {'true': True, 'false': False}.get(value, value) if isinstance(value, str) else value
-        sections = {f'{prefix}/uav{u}': {'ros__parameters': {
-            k: typed(v) for k, v in {**plan.common_parameters(), **plan.agent_parameters(u)}.items()}}
-            for u in uavs}
+        sections = {f'{prefix}/{name}': {'ros__parameters': {k: typed(v) for k, v in params.items()}}
+                    for name, params in nodes.items()}
         text = yaml.safe_dump(sections, sort_keys=False, default_flow_style=None, width=10 ** 6)
-        path.write_text(f'# ROS 2 parameters of the agents of UAVs {", ".join(map(str, uavs))} (one process)\n{text}')
+        path.write_text(f'# ROS 2 parameters of the nodes {", ".join(nodes)} (one process)\n{text}')
         return path

@@ -24,6 +24,8 @@ from .selection import parse_selection, run_node_names
 MAX_DOMAIN_ID = 232   # the largest ROS_DOMAIN_ID Fast DDS maps to valid UDP ports on Linux
 AGENT_MODULE = 'uav_dmpc.ros.agent_node'
 GROUP_MODULE = 'uav_dmpc.ros.agent_group'
+NODE_GROUP_MODULE = 'uav_dmpc.ros.node_group'
+NODE_GROUP = ('metrics', 'world', 'leader')   # what --compose-nodes runs in one process (ros.node_group.NODES)
 
 
 @dataclass(frozen=True)
@@ -49,10 +51,16 @@ class RunPlan:
         ids, n = [i for i in self.cfg.ids if self.runs(f'uav{i}')], self.ns.agents_per_process
         return [tuple(ids[i:i + n]) for i in range(0, len(ids), n)]
 
+    def node_group(self) -> tuple[str, ...]:
+        """What --compose-nodes runs in one process: the nodes of NODE_GROUP this host starts, if two or more."""
+        names = tuple(n for n in NODE_GROUP if self.runs(n)) if self.ns.compose_nodes else ()
+        return names if len(names) > 1 else ()
+
     @property
     def process_count(self) -> int:
-        others = [n for n in self.nodes if not n.startswith('uav') and self.runs(n)]
-        return len(self.agent_groups()) + len(others)
+        grouped = self.node_group()
+        others = [n for n in self.nodes if not n.startswith('uav') and self.runs(n) and n not in grouped]
+        return len(self.agent_groups()) + len(others) + (1 if grouped else 0)
 
     @property
     def respawns(self) -> bool:

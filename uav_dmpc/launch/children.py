@@ -16,7 +16,8 @@ from .folder import RunFolder
 from .forkserver import ForkServer, ForkServerGone, proc_stat
 from .plan import AGENT_MODULE, GROUP_MODULE, NODE_GROUP_MODULE, RunPlan
 
-# the run's nodes other than the agents, in the order they start (the leader last), and their modules
+# the run's nodes other than the agents, in the order they start (the leader last, or with the metrics
+# in their group with --compose-nodes: the READY handshake waits on the graph either way), and their modules
 NODE_MODULES = {n: f'uav_dmpc.ros.{n}_node' for n in ('recorder', 'foxglove', 'metrics', 'world', 'leader')}
 STOP_GRACE = 3.0   # s between SIGTERM and SIGKILL; with the shm clean-up the whole stop stays under 5 s
 

@@ -3,14 +3,15 @@
 Each round flies config/paper.yaml with bringup at --rate max (no bag) and then in the in-process
 simulator, the same ticks; with --vs PATH each round also flies bringup from the checkout at PATH
 (its own uav_dmpc, the same Python), alternated with this one, for a before/after of a change;
-with --vs-args ARGS, this checkout again with bringup's ARGS added (e.g. --compose-nodes).
+with --vs-args ARGS, this checkout again with bringup's ARGS added (e.g. --compose-nodes);
+--bringup-args ARGS adds ARGS to every bringup run.
 Prints every run's ms per tick (bringup's span of the ticks, start-up excluded), the medians, and
 the ratios: to the simulator of the same rounds, and this checkout's to PATH's pair by pair; and
 the CPU of every run's processes (start-up and the writing of the results included), the whole
 tree's and bringup's own.
 
     python bench/rate_max.py [--ticks 300] [--repeat 5] [--agents-per-process 5] [--vs PATH | --vs-args ARGS]
-                             [--domain-id 94]
+                             [--bringup-args ARGS] [--domain-id 94]
 """
 import argparse
 import os
@@ -60,6 +61,7 @@ def main() -> int:
     ap.add_argument('--agents-per-process', type=int, default=5)
     ap.add_argument('--vs', type=Path, help='another checkout, flown in turn with this one')
     ap.add_argument('--vs-args', help="bringup's arguments for the other runs, flown in turn with this checkout's")
+    ap.add_argument('--bringup-args', default='', help="bringup's arguments for every run")
     ap.add_argument('--domain-id', type=int, default=94)
     ns = ap.parse_args()
     if ns.vs is not None and ns.vs_args is not None:
@@ -75,13 +77,14 @@ def main() -> int:
         checkouts[other] = (ns.vs.resolve(), ()) if ns.vs is not None else (REPO, tuple(ns.vs_args.split()))
     for _ in range(ns.repeat):
         for name, (repo, extra) in checkouts.items():
-            per_tick, total, own = bringup_run(repo, ns.ticks, ns.agents_per_process, ns.domain_id, extra)
+            per_tick, total, own = bringup_run(repo, ns.ticks, ns.agents_per_process, ns.domain_id,
+                                               (*ns.bringup_args.split(), *extra))
             runs[name].append(per_tick)
             cpu[name].append((total, own))
         runs['simulator'].append(simulator_per_tick(ns.ticks))
     base = statistics.median(runs['simulator'])
     print(f'config/paper.yaml, --rate max, {ns.ticks} ticks, {ns.agents_per_process} agents per process, '
-          f'{ns.repeat} rounds')
+          f'{ns.repeat} rounds{", bringup " + ns.bringup_args if ns.bringup_args else ""}')
     print('| run | ms per tick, each round | median | x the simulator |')
     print('|---|---|---|---|')
     for name, times in runs.items():

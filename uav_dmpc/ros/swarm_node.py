@@ -24,6 +24,7 @@ from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
+from rclpy.task import Future
 
 from uav_dmpc_msgs.msg import AgentStatus, DropCount
 
@@ -119,6 +120,7 @@ class SwarmNode(Node):
         self.finished = False
         self._unflushed: list[Publisher] = []   # what finish() published last, flushed after spinning
         self.exit_code: int | None = None       # set by crash(): the process ends with it, now
+        self.ended: Callable[[], None] = lambda: None   # after finish() or crash(): run_nodes looks whether to stop
         self.drops = Drops()
         self.odometry = OdometryBuffer(self.cfg.odometry_max_age)   # its vehicle's reports, if it flies one
 
@@ -392,6 +394,7 @@ class SwarmNode(Node):
         self.publish_status(AgentStatus.STATE_DONE, report, counts or RunCounts())
         self._unflushed = [*publishers, self._status_pub]
         self.finished = True
+        self.ended()
 
     def crash(self, code: int, message: str, published: Sequence[Publisher] = ()) -> None:
         """End this node's process at once with exit code ``code``, publishing nothing more (testing).
@@ -406,6 +409,7 @@ class SwarmNode(Node):
         self._unflushed = list(published)
         self.exit_code = code
         self.finished = True
+        self.ended()
 
     def flush_finished(self) -> None:
         """Wait until every subscriber has what ``finish`` published last (called after spinning)."""
@@ -509,8 +513,9 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
         # collection scanned all of it, 17-70 ms in each process of a 100-UAV run, most of them at
         # about the same tick in real time; what the ticks make is still collected
         gc.freeze()
-        while rclpy.ok() and not all(n.finished for n in nodes) and all(n.exit_code is None for n in nodes):
-            executor.spin_once(timeout_sec=0.05)
+        ending = _Ending(nodes)
+        while rclpy.ok() and not ending.over():
+            ending.spin(executor)
         code = next((n.exit_code for n in nodes if n.exit_code is not None), 0)
     except UavDmpcError as exc:
         print(f'uav_dmpc {label}: error: {exc}', file=sys.stderr)
@@ -532,6 +537,35 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
             node.on_exit()
         shutdown_rclpy(nodes, executor)
     return code
+
+
+class _Ending:
+    """run_nodes' spin: the executor dispatches (in C++ for the EventsExecutor) until its nodes are done.
+
+    One spin_once per callback came back to Python for every message, about a sixth of a busy
+    process's CPU. Each turn waits on a future of its own, which a node's finish() or crash()
+    completes once they are all done or one crashed: the executor adds a done callback to the
+    future of every turn, and one future for the whole run would pile them up.
+    """
+
+    TURN = 0.05   # s: rclpy.ok() looked at as often as before (a stop also wakes the executor itself)
+
+    def __init__(self, nodes: Sequence[SwarmNode]) -> None:
+        self.nodes = nodes
+        self.turn: Future = Future()
+        for node in nodes:
+            node.ended = self
+
+    def over(self) -> bool:
+        return all(n.finished for n in self.nodes) or any(n.exit_code is not None for n in self.nodes)
+
+    def __call__(self) -> None:
+        if self.over() and not self.turn.done():
+            self.turn.set_result(None)
+
+    def spin(self, executor: Executor) -> None:
+        self.turn = Future()
+        executor.spin_until_future_complete(self.turn, timeout_sec=self.TURN)
 
 
 def _names(text: str) -> tuple[str, ...]:

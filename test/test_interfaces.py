@@ -337,3 +337,32 @@ def test_a_plan_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes_a
             read_trajectory(raw[:cut], 64)
     with pytest.raises(CdrError, match='at most 5'):
         read_trajectory(raw, 5)
+def test_a_node_writes_its_lines_as_rclpy_does_and_throttles_them_per_call_site(tmp_path):
+    """ros.logs: the same line through the same rcutils call, the caller read from its frame; ``every`` per line."""
+    import os
+    import subprocess
+    import sys
+    import textwrap
+    script = textwrap.dedent('''
+        import rclpy
+        from uav_dmpc.ros.logs import NodeLog
+        rclpy.init()
+        node = rclpy.create_node('probe')
+        log = NodeLog(node.get_logger())
+        node.get_logger().warning('by rclpy')
+        log.warning('by NodeLog')
+        for i in range(5):
+            log.warning(f'throttled {i}', every=60.0)   # one line a minute from this line: the first
+        for i in range(2):
+            log.info(f'twice {i}')
+        log.error('an error')
+        rclpy.shutdown()
+    ''')
+    env = {**os.environ, 'RCUTILS_CONSOLE_OUTPUT_FORMAT': '[{severity}] [{name}] [{function_name}:{line_number}]: '
+           '{message}', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, timeout=60, env=env)
+    assert out.returncode == 0, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert lines == ['[WARN] [probe] [<module>:7]: by rclpy', '[WARN] [probe] [<module>:8]: by NodeLog',
+                     '[WARN] [probe] [<module>:10]: throttled 0', '[INFO] [probe] [<module>:12]: twice 0',
+                     '[INFO] [probe] [<module>:12]: twice 1', '[ERROR] [probe] [<module>:13]: an error'], lines

@@ -116,11 +116,11 @@ class AgentNode(SwarmNode):
         self.leader_window = (tick + 1, self.cfg.ticks)   # the leader may be far on: take its first plan, any tick
         # its topics are new to the others: what it publishes before they match them is lost (volatile)
         self.matching_until = time.monotonic() + RESPAWN_MATCHING
-        self.get_logger().warning(f'respawned: going on from its plan of tick {tick}, at x*(1|{tick})')
+        self.log.warning(f'respawned: going on from its plan of tick {tick}, at x*(1|{tick})')
 
     def on_exit(self) -> None:
         if self.finished and self.get_parameter('debug_hang_on_exit').value:
-            self.get_logger().warning('debug_hang_on_exit: hanging after the last tick as asked')
+            self.log.warning('debug_hang_on_exit: hanging after the last tick as asked')
             time.sleep(3600)
 
     @property
@@ -181,7 +181,7 @@ class AgentNode(SwarmNode):
             plan = msg_to_plan(msg)
             self.book.follow(j, plan.tick, plan.states, plan.leader_estimate)
             self.rejoining.add(j)
-            self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} is back (tick {msg.tick}): '
+            self.log.warning(f'tick {self.next_tick}: neighbour uav{j} is back (tick {msg.tick}): '
                                       f'flown with again from tick {max(self.next_tick, int(msg.tick) + 1)}')
         else:
             plan = msg_to_plan(msg)
@@ -194,7 +194,7 @@ class AgentNode(SwarmNode):
             if self.book.serves(j, k):
                 self.rejoining.discard(j)
                 self.agent.add_neighbour(j)
-                self.get_logger().warning(f'tick {k}: re-planning with {list(self.agent.neighbour_ids)}')
+                self.log.warning(f'tick {k}: re-planning with {list(self.agent.neighbour_ids)}')
 
     def missing_plans(self, k: int) -> list[int]:
         """The neighbours whose tick k-1 plan, needed to solve tick k, has not arrived."""
@@ -207,7 +207,7 @@ class AgentNode(SwarmNode):
         for j in silent:
             self.agent.drop_neighbour(j)
             self.book.forget(j)
-            self.get_logger().warning(f'tick {self.next_tick}: neighbour uav{j} {self.neighbours.why(j)}: lost, '
+            self.log.warning(f'tick {self.next_tick}: neighbour uav{j} {self.neighbours.why(j)}: lost, '
                                       f're-planning with {list(self.agent.neighbour_ids)}')
         if silent or self.ticks.waiting_since is not None:
             self.try_solve()
@@ -275,7 +275,7 @@ class AgentNode(SwarmNode):
         self.last_tick = current - 1
         # behind at the last tick there is nothing left to fly before it
         flown = 'no tick' if current <= k else f'tick {k}' if current == k + 1 else f'ticks {k}..{current - 1}'
-        self.get_logger().warning(f'tick {k}: {why}: flew {flown} on the previous plan, solving tick {current}')
+        self.log.warning(f'tick {k}: {why}: flew {flown} on the previous plan, solving tick {current}')
 
     def on_deadline(self) -> None:
         self.destroy_timer(self.deadline_timer)
@@ -298,12 +298,12 @@ class AgentNode(SwarmNode):
                 late.append(j)
         if late:
             self.late_count += len(late)
-            self.get_logger().warning(f'tick {k}: plans of {late} late, extrapolated with eq. (8)')
+            self.log.warning(f'tick {k}: plans of {late} late, extrapolated with eq. (8)')
         if source == 'stale':
             self.stale_count += 1
-            self.get_logger().warning(f'tick {k}: no odometry within {self.cfg.odometry_max_age:g} s of the tick: '
+            self.log.warning(f'tick {k}: no odometry within {self.cfg.odometry_max_age:g} s of the tick: '
                                       f'flying its own prediction x*(1|k-1) ({self.stale_count} stale so far)',
-                                      throttle_duration_sec=2.0)
+                                      every=2.0)
         else:
             if source == 'estimated' and self.vehicles == 'world':
                 # the lockstep world's odometry of this tick never came: an older report flown on is a fallback
@@ -311,9 +311,9 @@ class AgentNode(SwarmNode):
                 # real time gives up at the tick's deadline, --rate max after the silence limit (core.ticks)
                 waited = (f'by its deadline ({self.cfg.deadline:g} dt into the tick)' if self.rate == 'realtime'
                           else f'after {self.neighbours.timeout:g} s')
-                self.get_logger().warning(f'tick {k}: no odometry of this tick from the world {waited}: flying its '
+                self.log.warning(f'tick {k}: no odometry of this tick from the world {waited}: flying its '
                                           f'last report to the tick ({self.stale_count} stale so far)',
-                                          throttle_duration_sec=2.0)
+                                          every=2.0)
             self.agent.observe(state)
         if self.delay:
             time.sleep(self.delay)
@@ -325,7 +325,7 @@ class AgentNode(SwarmNode):
         plan = self.agent.plan(k, leader_states, assumed, late, self.late_count, heard, budget)
         if plan.solver_status.startswith(BUDGET_STATUS):
             flown = 'its iterate' if plan.status == OK else 'the shifted previous plan'
-            self.get_logger().warning(f'tick {k}: {plan.solver_status}: flew {flown}', throttle_duration_sec=2.0)
+            self.log.warning(f'tick {k}: {plan.solver_status}: flew {flown}', every=2.0)
         self.cmd_pub.publish(command_to_cdr(plan.applied_input, stamp))   # before the plan: the world needs it
         # the tick's time, as the leader stamped it; the bytes written directly (ros.cdr.trajectory_cdr)
         self.pub.publish(plan_to_cdr(plan, self.cfg.dt, run_id=self.run_id, stamp=stamp))

@@ -37,7 +37,7 @@ class LeaderNode(SwarmNode):
         cfg = self.cfg
         external = self.vehicles == 'external'
         if external and cfg.commands:
-            self.get_logger().warning('the tracked UAV 0 flies itself (--vehicles external): the scripted commands '
+            self.log.warning('the tracked UAV 0 flies itself (--vehicles external): the scripted commands '
                                       'are ignored')
         self.leader = cfg.leader(external)
         self.subscribe(interface.PATH, self.on_path)
@@ -112,7 +112,7 @@ class LeaderNode(SwarmNode):
         self.sequence += 1
         self.commands_pub.publish(command_to_swarm_msg(command, self.sequence, self.run_id,
                                                        self.get_clock().now().to_msg()))
-        self.get_logger().info(f'{command.describe()}: from tick {command.tick}')
+        self.log.info(f'{command.describe()}: from tick {command.tick}')
 
     def refuse(self, sender: str, kind: str, why: str) -> None:
         """A command that may not be applied: dropped and counted, and recorded with why (events.csv)."""
@@ -142,9 +142,9 @@ class LeaderNode(SwarmNode):
             self.leader.state = guess[0]
             return
         self.stale_count += 1
-        self.get_logger().warning(f'tick {k}: no odometry of uav0 within {self.cfg.odometry_max_age:g} s: '
+        self.log.warning(f'tick {k}: no odometry of uav0 within {self.cfg.odometry_max_age:g} s: '
                                   f'predicting it at constant velocity ({self.stale_count} stale so far)',
-                                  throttle_duration_sec=2.0)
+                                  every=2.0)
 
     def on_status(self, msg: Any) -> None:
         if not self.of_this_run(msg, self.topic_name(interface.STATUS.name)):
@@ -160,7 +160,7 @@ class LeaderNode(SwarmNode):
         # back only with a plan of the current tick: the old ticks a respawned agent coasts through
         # and publishes first must not make the barrier wait for ticks it will never solve
         if msg.tick >= self.next_tick - 1 and self.agents.rejoin(uav_id, int(msg.tick)):
-            self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick})')
+            self.log.warning(f'uav{uav_id} is back (tick {msg.tick})')
         if self.rate == 'max' and self.clock is not None:
             self.maybe_publish()
         self.maybe_finish()
@@ -174,7 +174,7 @@ class LeaderNode(SwarmNode):
         if newest < 0:
             return
         for i in self.barrier.lose_behind(time.monotonic(), newest):   # who has not sent the newest tick's plan
-            self.get_logger().warning(f'tick {self.next_tick - 1}: uav{i} {self.agents.why(i)}: lost, '
+            self.log.warning(f'tick {self.next_tick - 1}: uav{i} {self.agents.why(i)}: lost, '
                                       f'the ticks go on without it')
 
     def on_timer(self) -> None:
@@ -182,7 +182,7 @@ class LeaderNode(SwarmNode):
             if self.ready() and self.expected_nodes <= self.ready_nodes:
                 self.clock = TickClock(self.cfg.dt, self.now_ns())   # the node's clock: ROS time with use_sim_time
                 self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
-                self.get_logger().info(f'all {len(self.expected_nodes)} nodes ready after '
+                self.log.info(f'all {len(self.expected_nodes)} nodes ready after '
                                        f'{time.monotonic() - self.started_at:.2f} s: tick 0')
                 self.maybe_publish()
             return
@@ -205,7 +205,7 @@ class LeaderNode(SwarmNode):
         self.pub.publish(plan_to_cdr(plan, self.cfg.dt, self.clock.epoch_ns, self.run_id))   # ros.cdr's bytes
         self.last_publish = self.now_ns()
         if k == self.cfg.ticks:
-            self.get_logger().info(f'tick {k} published {self.span():.3f} s after tick 0')
+            self.log.info(f'tick {k} published {self.span():.3f} s after tick 0')
         self.last_tick = k
         self.leader.advance()
         self.next_tick = k + 1

@@ -87,11 +87,11 @@ class MetricsNode(SwarmNode):
             self.early.clear()
         self.uavs.heard(uav_id)           # a late plan is slow, not lost
         if self.uavs.rejoin(uav_id, int(msg.tick)):
-            self.get_logger().warning(f'uav{uav_id} is back (tick {msg.tick}): scored again')
+            self.log.warning(f'uav{uav_id} is back (tick {msg.tick}): scored again')
         if msg.tick <= self.scored:
             # its tick was already scored without it: keep its row, say that the metric misses it
             self.record.add_plan(msg_to_plan(msg), self.truth.get(int(msg.tick), {}).get(uav_id))
-            self.get_logger().warning(f'tick {msg.tick}: plan of UAV {msg.uav_id} came after the tick was scored')
+            self.log.warning(f'tick {msg.tick}: plan of UAV {msg.uav_id} came after the tick was scored')
             return
         self.running()
         self.pending.add(int(msg.tick), uav_id, (msg_to_plan(msg), msg.header))
@@ -142,7 +142,7 @@ class MetricsNode(SwarmNode):
             return
         # the tick to score next: who has not sent it is behind
         for i in self.pending.lose_behind(time.monotonic(), ticks[0]):
-            self.get_logger().warning(f'tick {self.scored + 1}: uav{i} {self.uavs.why(i)}: lost, '
+            self.log.warning(f'tick {self.scored + 1}: uav{i} {self.uavs.why(i)}: lost, '
                                       f'scoring the UAVs alive')
             self.score_ready()
 
@@ -167,7 +167,7 @@ class MetricsNode(SwarmNode):
         for uav, p in plans.items():
             self.record.add_plan(p, truth.get(uav))
         if 0 not in plans or not states:
-            self.get_logger().warning(f'tick {tick}: nothing to score ({sorted(plans)})')
+            self.log.warning(f'tick {tick}: nothing to score ({sorted(plans)})')
             self.scored = tick
             return
         scene = self.evaluator.scene
@@ -176,7 +176,7 @@ class MetricsNode(SwarmNode):
         flown = [c for c in self.cfg.commands if c.tick == tick]
         self.command_events.extend((tick, 0, f'command {c.kind}', c.describe()) for c in flown)
         if value.num_uavs < len(self.cfg.uavs):
-            self.get_logger().warning(f'tick {tick}: scored with {value.num_uavs}/{len(self.cfg.uavs)} UAVs')
+            self.log.warning(f'tick {tick}: scored with {value.num_uavs}/{len(self.cfg.uavs)} UAVs')
         msg = metrics_to_msg(tick, self.cfg.dt, value, len(self.cfg.uavs), run_id=self.run_id)
         msg.header.stamp = Time(sec=hdr.stamp.sec, nanosec=hdr.stamp.nanosec)
         self.pub.publish(msg)

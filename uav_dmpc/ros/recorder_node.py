@@ -174,7 +174,7 @@ class RecorderNode(SwarmNode):
     def on_exit(self) -> None:
         self.writer.close()
         counts = ', '.join(f'{t} {n}' for t, n in self.writer.counts.items())
-        self.get_logger().info(f'bag {self.writer.path} closed: {counts}')
+        self.log.info(f'bag {self.writer.path} closed: {counts}')
 
 
 def _ns(stamp: Any) -> int:

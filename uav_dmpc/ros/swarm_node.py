@@ -40,6 +40,7 @@ from . import interface
 from .cdr import CdrError, OdometryFields, TrajectoryFields, read_odometry, read_trajectory
 from .conversions import header, odometry_to_state, stamp_ns, swarm_msg_to_command
 from .environment import apply_dds_environment, dump_stacks_on_signal, exit_with_supervisor
+from .logs import NodeLog
 from .validation import TICK_WINDOW, DropKind, Drops, Problem, plan_bytes_problem, plan_problem, run_problem
 
 RATES = ('realtime', 'max')
@@ -71,6 +72,7 @@ class SwarmNode(Node):
 
     def __init__(self, name: str, uav_id: int = 0) -> None:
         super().__init__(name)   # renamed by -r __node:=..., or named uav{i} in an agent group
+        self.log = NodeLog(self.get_logger())   # the node's log lines, without rclpy's ~0.4 ms look for the caller
         self._topic_names: dict[str, str] = {}
         self._declare('config_file', '', 'a YAML configuration to read instead of the swarm parameters')
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')
@@ -270,15 +272,15 @@ class SwarmNode(Node):
             if not self.of_this_run(msg, topic) or msg.state != AgentStatus.STATE_ERROR:
                 return
             if liveness.died(int(msg.uav_id), msg.message):
-                self.get_logger().info(f'{msg.node_name}: {msg.message} (its supervisor)')
+                self.log.info(f'{msg.node_name}: {msg.message} (its supervisor)')
                 then()
 
         self.subscribe(interface.EXITS, on_exit_news)
 
     def drop(self, sender: str, problem: Problem) -> None:
         self.drops.add(sender, problem.kind)
-        self.get_logger().warning(f'dropped a message on {sender}: {problem.reason} ({self.drops.total} so far)',
-                                  throttle_duration_sec=2.0)
+        self.log.warning(f'dropped a message on {sender}: {problem.reason} ({self.drops.total} so far)',
+                                  every=2.0)
 
     def _declare(self, name: str, default: Any, description: str, read_only: bool = False) -> None:
         self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
@@ -390,7 +392,7 @@ class SwarmNode(Node):
         acknowledgement round-trip (~0.1 s), and 25 of them long enough to be taken for lost.
         """
         report = '; '.join(filter(None, (message, self.drops.summary())))
-        self.get_logger().info(f'done: {report}')    # the log holds the summary too, for a reader
+        self.log.info(f'done: {report}')    # the log holds the summary too, for a reader
         self.publish_status(AgentStatus.STATE_DONE, report, counts or RunCounts())
         self._unflushed = [*publishers, self._status_pub]
         self.finished = True
@@ -405,7 +407,7 @@ class SwarmNode(Node):
         Not an exception: an executor logs one raised in a callback as a fatal error with its
         traceback, which would bury ``message`` in the log bringup shows.
         """
-        self.get_logger().error(message)
+        self.log.error(message)
         self._unflushed = list(published)
         self.exit_code = code
         self.finished = True

@@ -123,7 +123,7 @@ class WorldNode(SwarmNode):
         if self.stepped < 0:
             return
         for i in self.commands.lose_behind(time.monotonic(), self.stepped):
-            self.get_logger().warning(f'tick {self.stepped}: uav{i} sent no command, {self.agents.why(i)}: '
+            self.log.warning(f'tick {self.stepped}: uav{i} sent no command, {self.agents.why(i)}: '
                                       f'it flies on at zero acceleration')
 
     def advance(self) -> None:

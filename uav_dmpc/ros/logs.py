@@ -1,12 +1,12 @@
 """A node's log lines as rclpy writes them, without rclpy's search for the line that called it.
 
 rclpy's logger looks for its caller with ``inspect.getframeinfo`` on every call, throttled or
-not, and that reads the caller's source file: ~0.35-0.45 ms a call here, more than a solve. A
+not, and that reads the caller's source file: ~0.2-0.45 ms a call here, about a solve. A
 node that fell behind says so on every tick of every agent (ticks flown on the previous plan,
 late plans), so a 100-UAV run that fell behind in real time spent a fifth of its agents' CPU on
 those lines and fell further behind. ``NodeLog`` writes the same line through the same rcutils
 call (the same output, /rosout included), with the caller read from the frame itself, and
-throttles before any of it: ~9 µs a line.
+throttles before any of it: ~5 µs a line, ~1.4 µs one held back (``python bench/log_cost.py``).
 """
 from __future__ import annotations
 

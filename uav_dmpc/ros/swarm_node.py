@@ -72,7 +72,7 @@ class SwarmNode(Node):
 
     def __init__(self, name: str, uav_id: int = 0) -> None:
         super().__init__(name)   # renamed by -r __node:=..., or named uav{i} in an agent group
-        self.log = NodeLog(self.get_logger())   # the node's log lines, without rclpy's ~0.4 ms look for the caller
+        self.log = NodeLog(self.get_logger())   # its log lines, without rclpy's ~0.2-0.4 ms look for the caller
         self._topic_names: dict[str, str] = {}
         self._declare('config_file', '', 'a YAML configuration to read instead of the swarm parameters')
         self._declare('uav_id', uav_id, 'this UAV (0 = the tracked UAV)')

@@ -173,3 +173,22 @@ def test_bringup_groups_the_nodes_node_group_runs(repo):
     from uav_dmpc.launch.plan import NODE_GROUP
     from uav_dmpc.ros.node_group import NODES
     assert NODE_GROUP == tuple(NODES)
+
+
+def test_compose_nodes_groups_what_this_host_starts_of_the_metrics_world_and_leader(repo):
+    import argparse
+
+    from uav_dmpc.cli.bringup import build
+    from uav_dmpc.launch.plan import plan_run
+
+    def plan(*args):
+        ap = argparse.ArgumentParser()
+        build(ap)
+        return plan_run(ap.parse_args([str(repo / 'config' / 'paper.yaml'), '--no-record', *args]))
+    whole = plan('--compose-nodes', '--agents-per-process', '5')
+    assert whole.node_group() == ('metrics', 'world', 'leader') and whole.process_count == 3
+    assert plan('--agents-per-process', '5').process_count == 5 and not plan().node_group()
+    part = plan('--compose-nodes', '--only', 'uav1-5,leader,metrics', '--run-id', '7')
+    assert part.node_group() == ('metrics', 'leader') and part.process_count == 6      # 5 agents, the two
+    alone = plan('--compose-nodes', '--only', 'uav1,leader', '--run-id', '7')
+    assert alone.node_group() == () and alone.process_count == 2                     # one node: no group

@@ -182,7 +182,7 @@ class AgentNode(SwarmNode):
             self.book.follow(j, plan.tick, plan.states, plan.leader_estimate)
             self.rejoining.add(j)
             self.log.warning(f'tick {self.next_tick}: neighbour uav{j} is back (tick {msg.tick}): '
-                                      f'flown with again from tick {max(self.next_tick, int(msg.tick) + 1)}')
+                             f'flown with again from tick {max(self.next_tick, int(msg.tick) + 1)}')
         else:
             plan = msg_to_plan(msg)
             self.book.receive(j, plan.tick, plan.states, plan.leader_estimate)
@@ -208,7 +208,7 @@ class AgentNode(SwarmNode):
             self.agent.drop_neighbour(j)
             self.book.forget(j)
             self.log.warning(f'tick {self.next_tick}: neighbour uav{j} {self.neighbours.why(j)}: lost, '
-                                      f're-planning with {list(self.agent.neighbour_ids)}')
+                             f're-planning with {list(self.agent.neighbour_ids)}')
         if silent or self.ticks.waiting_since is not None:
             self.try_solve()
 
@@ -302,8 +302,8 @@ class AgentNode(SwarmNode):
         if source == 'stale':
             self.stale_count += 1
             self.log.warning(f'tick {k}: no odometry within {self.cfg.odometry_max_age:g} s of the tick: '
-                                      f'flying its own prediction x*(1|k-1) ({self.stale_count} stale so far)',
-                                      every=2.0)
+                             f'flying its own prediction x*(1|k-1) ({self.stale_count} stale so far)',
+                             every=2.0)
         else:
             if source == 'estimated' and self.vehicles == 'world':
                 # the lockstep world's odometry of this tick never came: an older report flown on is a fallback
@@ -312,8 +312,8 @@ class AgentNode(SwarmNode):
                 waited = (f'by its deadline ({self.cfg.deadline:g} dt into the tick)' if self.rate == 'realtime'
                           else f'after {self.neighbours.timeout:g} s')
                 self.log.warning(f'tick {k}: no odometry of this tick from the world {waited}: flying its '
-                                          f'last report to the tick ({self.stale_count} stale so far)',
-                                          every=2.0)
+                                 f'last report to the tick ({self.stale_count} stale so far)',
+                                 every=2.0)
             self.agent.observe(state)
         if self.delay:
             time.sleep(self.delay)

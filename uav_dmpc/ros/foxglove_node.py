@@ -33,7 +33,7 @@ class FoxgloveNode(SwarmNode):
                                    f'uav_dmpc run {self.run_id:#x}',        # every topic advertised at once
                                    [(self.resolve_topic_name(t.name), t.type_name) for t in topics])
         self.log.info(f'serving the run to Foxglove on ws://{self.get_parameter("host").value}:'
-                               f'{self.relay.port}')
+                      f'{self.relay.port}')
         self.metrics_topic = self.resolve_topic_name(interface.METRICS.name)
         self.plan_topics = {self.resolve_topic_name(interface.trajectory(i).name): i for i in (0, *self.cfg.ids)}
         self.status_topics = {self.resolve_topic_name(t.name) for t in (interface.STATUS, interface.EXITS)}

@@ -38,7 +38,7 @@ class LeaderNode(SwarmNode):
         external = self.vehicles == 'external'
         if external and cfg.commands:
             self.log.warning('the tracked UAV 0 flies itself (--vehicles external): the scripted commands '
-                                      'are ignored')
+                             'are ignored')
         self.leader = cfg.leader(external)
         self.subscribe(interface.PATH, self.on_path)
         self.subscribe(interface.FORMATION, self.on_formation)
@@ -143,8 +143,8 @@ class LeaderNode(SwarmNode):
             return
         self.stale_count += 1
         self.log.warning(f'tick {k}: no odometry of uav0 within {self.cfg.odometry_max_age:g} s: '
-                                  f'predicting it at constant velocity ({self.stale_count} stale so far)',
-                                  every=2.0)
+                         f'predicting it at constant velocity ({self.stale_count} stale so far)',
+                         every=2.0)
 
     def on_status(self, msg: Any) -> None:
         if not self.of_this_run(msg, self.topic_name(interface.STATUS.name)):
@@ -175,7 +175,7 @@ class LeaderNode(SwarmNode):
             return
         for i in self.barrier.lose_behind(time.monotonic(), newest):   # who has not sent the newest tick's plan
             self.log.warning(f'tick {self.next_tick - 1}: uav{i} {self.agents.why(i)}: lost, '
-                                      f'the ticks go on without it')
+                             f'the ticks go on without it')
 
     def on_timer(self) -> None:
         if self.clock is None:
@@ -183,7 +183,7 @@ class LeaderNode(SwarmNode):
                 self.clock = TickClock(self.cfg.dt, self.now_ns())   # the node's clock: ROS time with use_sim_time
                 self.publish_status(AgentStatus.STATE_RUNNING, 'tick 0')
                 self.log.info(f'all {len(self.expected_nodes)} nodes ready after '
-                                       f'{time.monotonic() - self.started_at:.2f} s: tick 0')
+                              f'{time.monotonic() - self.started_at:.2f} s: tick 0')
                 self.maybe_publish()
             return
         self.watch_agents()

@@ -143,7 +143,7 @@ class MetricsNode(SwarmNode):
         # the tick to score next: who has not sent it is behind
         for i in self.pending.lose_behind(time.monotonic(), ticks[0]):
             self.log.warning(f'tick {self.scored + 1}: uav{i} {self.uavs.why(i)}: lost, '
-                                      f'scoring the UAVs alive')
+                             f'scoring the UAVs alive')
             self.score_ready()
 
     def score_ready(self) -> None:

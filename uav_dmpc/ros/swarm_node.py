@@ -280,7 +280,7 @@ class SwarmNode(Node):
     def drop(self, sender: str, problem: Problem) -> None:
         self.drops.add(sender, problem.kind)
         self.log.warning(f'dropped a message on {sender}: {problem.reason} ({self.drops.total} so far)',
-                                  every=2.0)
+                         every=2.0)
 
     def _declare(self, name: str, default: Any, description: str, read_only: bool = False) -> None:
         self.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))

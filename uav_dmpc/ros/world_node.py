@@ -124,7 +124,7 @@ class WorldNode(SwarmNode):
             return
         for i in self.commands.lose_behind(time.monotonic(), self.stepped):
             self.log.warning(f'tick {self.stepped}: uav{i} sent no command, {self.agents.why(i)}: '
-                                      f'it flies on at zero acceleration')
+                             f'it flies on at zero acceleration')
 
     def advance(self) -> None:
         """Publish every tick that is due (``due``) and whose commands are in (or not waited for)."""

@@ -230,6 +230,11 @@ class Children:
                 self.all.append(Child(name, module, params_file, {**common, **extra}, plan.env, folder.log_dir,
                                       plan.namespace, start=self._start))
 
+        def add_group(label: str, module: str, args: tuple[str, ...], nodes: dict[str, dict[str, Any]]) -> None:
+            group = Group(tuple(nodes), args, folder.write_group_parameters(plan, label, nodes))
+            self.all.append(Child(label, module, params_file, {}, plan.env, folder.log_dir, plan.namespace,
+                                  group=group, start=self._start))
+
         if folder.bag is not None:
             add('recorder', NODE_MODULES['recorder'], {'bag': str(folder.bag.resolve())})
         add('foxglove', NODE_MODULES['foxglove'], {'port': plan.ns.foxglove, 'host': plan.ns.foxglove_host})
@@ -239,11 +244,8 @@ class Children:
             'world': {}, 'leader': {'expected_nodes': expected}}
         grouped = self.plan.node_group()
         if grouped:
-            label = '-'.join(grouped)
-            nodes = {n: {**common, **own[n]} for n in grouped}
-            group = Group(grouped, ('--nodes', ','.join(grouped)), folder.write_group_parameters(plan, label, nodes))
-            self.all.append(Child(label, NODE_GROUP_MODULE, params_file, {}, plan.env, folder.log_dir,
-                                  plan.namespace, group=group, start=self._start))
+            add_group('-'.join(grouped), NODE_GROUP_MODULE, ('--nodes', ','.join(grouped)),
+                      {n: {**common, **own[n]} for n in grouped})
         for name in ('metrics', 'world'):
             if name not in grouped:
                 add(name, NODE_MODULES[name], own[name])
@@ -251,12 +253,8 @@ class Children:
             if len(uavs) == 1:
                 add(f'uav{uavs[0]}', AGENT_MODULE, plan.agent_parameters(uavs[0]))
             else:
-                label = f'agents{uavs[0]}-{uavs[-1]}'
-                nodes = {f'uav{u}': {**common, **plan.agent_parameters(u)} for u in uavs}
-                group = Group(tuple(nodes), ('--uavs', ','.join(map(str, uavs))),
-                              folder.write_group_parameters(plan, label, nodes))
-                self.all.append(Child(label, GROUP_MODULE, params_file, {}, plan.env,
-                                      folder.log_dir, plan.namespace, group=group, start=self._start))
+                add_group(f'agents{uavs[0]}-{uavs[-1]}', GROUP_MODULE, ('--uavs', ','.join(map(str, uavs))),
+                          {f'uav{u}': {**common, **plan.agent_parameters(u)} for u in uavs})
         if 'leader' not in grouped:
             add('leader', NODE_MODULES['leader'], own['leader'])
 
@@ -265,7 +263,7 @@ class Children:
         assert self.params_file is not None
         uav = int(dead.name[3:])
         params = {**self.plan.common_parameters(), **self.plan.agent_parameters(uav), 'resume_tick': resume_tick,
-                  'resume_plan': '[' + ', '.join(repr(float(x)) for x in resume_plan) + ']'}
+                  'resume_plan': [float(x) for x in resume_plan]}   # written by param_text
         params.pop('debug_crash_tick', None)
         child = Child(dead.name, AGENT_MODULE, self.params_file, params, self.plan.env, self.folder.log_dir,
                       self.plan.namespace, log_name=f'{dead.name}.respawn{count}.log', start=self._start)

@@ -9,19 +9,16 @@ share one core and one fate (one that crashes ends the group: bringup then loses
 from __future__ import annotations
 
 import functools
-import sys
+from collections.abc import Callable
 
 from ..core.errors import InputError
 from .agent_node import AgentNode
-from .swarm_node import run_nodes
+from .swarm_node import SwarmNode, group_argument, run_group
 
 
 def group_ids(argv: list[str]) -> list[int]:
     """The UAV ids of ``--uavs 1,2,3`` (before --ros-args); InputError if absent or malformed."""
-    args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
-    if '--uavs' not in args or args.index('--uavs') + 1 >= len(args):
-        raise InputError('agent_group needs --uavs I,J,... before --ros-args')
-    text = args[args.index('--uavs') + 1]
+    text = group_argument(argv, '--uavs', 'agent_group', 'I,J,...')
     try:
         ids = [int(x) for x in text.split(',')]
     except ValueError:
@@ -31,15 +28,13 @@ def group_ids(argv: list[str]) -> list[int]:
     return ids
 
 
+def agents(argv: list[str]) -> tuple[list[Callable[[], SwarmNode]], str]:
+    ids = group_ids(argv)
+    return [functools.partial(AgentNode, f'uav{i}') for i in ids], ','.join(map(str, ids))
+
+
 def main(args: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if args is None else args)
-    try:
-        ids = group_ids(argv)
-    except InputError as exc:
-        print(f'uav_dmpc agent_group: error: {exc}', file=sys.stderr)
-        return exc.exit_code
-    factories = [functools.partial(AgentNode, f'uav{i}') for i in ids]
-    return run_nodes(factories, argv, f'agent_group {",".join(map(str, ids))}')
+    return run_group('agent_group', agents, args)
 
 
 if __name__ == '__main__':

@@ -3,20 +3,20 @@
 The composition of ROS 2 for the nodes that are not agents, as ros.agent_group is for the
 agents: each node is the same class as in its own process, with its own name and its
 params file's section, on the same topics, so a run's result does not depend on how they are
-grouped. What it saves is crossing processes: every agent's plan goes to the leader, the
-metrics and the world, and the leader's plan to the world and the metrics, each ~150 µs of
-CPU between two processes against ~9 µs within one (bench/plan_delivery.py). The price is one
-fate: one of them that crashes ends them all, which ends the run as any of them would alone.
+grouped. What it saves is crossing processes: every agent's plan goes to the leader and the
+metrics, its command to the world, and the leader's plan to the world and the metrics, each
+~150 µs of CPU between two processes against ~9 µs within one (bench/plan_delivery.py). The
+price is one fate: one of them that crashes ends them all, which ends the run as any of them
+would alone.
 """
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 
 from ..core.errors import InputError
 from .leader_node import LeaderNode
 from .metrics_node import MetricsNode
-from .swarm_node import SwarmNode, run_nodes
+from .swarm_node import SwarmNode, group_argument, run_group
 from .world_node import WorldNode
 
 NODES: dict[str, Callable[[], SwarmNode]] = {'metrics': MetricsNode, 'world': WorldNode, 'leader': LeaderNode}
@@ -24,24 +24,20 @@ NODES: dict[str, Callable[[], SwarmNode]] = {'metrics': MetricsNode, 'world': Wo
 
 def group_names(argv: list[str]) -> list[str]:
     """The node names of ``--nodes metrics,world,leader`` (before --ros-args); InputError if absent or malformed."""
-    args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
-    if '--nodes' not in args or args.index('--nodes') + 1 >= len(args):
-        raise InputError('node_group needs --nodes NAME,... before --ros-args')
-    text = args[args.index('--nodes') + 1]
+    text = group_argument(argv, '--nodes', 'node_group', 'NAME,...')
     names = [n.strip() for n in text.split(',')]
     if len(set(names)) != len(names) or any(n not in NODES for n in names):
         raise InputError(f'--nodes takes distinct names among {", ".join(NODES)}, got {text!r}')
     return names
 
 
+def nodes(argv: list[str]) -> tuple[list[Callable[[], SwarmNode]], str]:
+    names = group_names(argv)
+    return [NODES[n] for n in names], ','.join(names)
+
+
 def main(args: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if args is None else args)
-    try:
-        names = group_names(argv)
-    except InputError as exc:
-        print(f'uav_dmpc node_group: error: {exc}', file=sys.stderr)
-        return exc.exit_code
-    return run_nodes([NODES[n] for n in names], argv, f'node_group {",".join(names)}')
+    return run_group('node_group', nodes, args)
 
 
 if __name__ == '__main__':

@@ -29,7 +29,7 @@ from rclpy.task import Future
 from uav_dmpc_msgs.msg import AgentStatus, DropCount
 
 from ..core.config import load_config
-from ..core.errors import ConfigError, UavDmpcError
+from ..core.errors import ConfigError, InputError, UavDmpcError
 from ..core.liveness import Liveness
 from ..core.mission import Command
 from ..core.odometry import OdometryBuffer
@@ -539,6 +539,30 @@ def run_nodes(factories: Sequence[Callable[[], SwarmNode]], args: list[str] | No
             node.on_exit()
         shutdown_rclpy(nodes, executor)
     return code
+
+
+def group_argument(argv: Sequence[str], option: str, program: str, form: str) -> str:
+    """A group process's own argument: the text after ``option``, before --ros-args; InputError if absent."""
+    args = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    if option not in args or args.index(option) + 1 >= len(args):
+        raise InputError(f'{program} needs {option} {form} before --ros-args')
+    return args[args.index(option) + 1]
+
+
+def run_group(program: str, read: Callable[[list[str]], tuple[Sequence[Callable[[], SwarmNode]], str]],
+              args: list[str] | None = None) -> int:
+    """main() of a group process (ros.agent_group, ros.node_group): run_nodes on what ``read`` makes of the arguments.
+
+    ``read`` gives the nodes' factories and what they are (for the process's messages), or raises
+    InputError, said in one line as the tools say it.
+    """
+    argv = list(sys.argv[1:] if args is None else args)
+    try:
+        factories, what = read(argv)
+    except InputError as exc:
+        print(f'uav_dmpc {program}: error: {exc}', file=sys.stderr)
+        return exc.exit_code
+    return run_nodes(factories, argv, f'{program} {what}')
 
 
 class _Ending:

@@ -54,7 +54,7 @@ def timed(label: str, fn: Callable[..., Any]) -> Callable[..., Any]:
 
 
 class TimedFunction:
-    """A CasADi Function whose calls are one stage (``stats()`` passed through)."""
+    """A CasADi Function whose calls are one stage (``stats()`` and its other attributes passed through)."""
 
     def __init__(self, fn: Any, label: str) -> None:
         self.fn, self.label = fn, label
@@ -68,6 +68,10 @@ class TimedFunction:
 
     def stats(self) -> Any:
         return self.fn.stats()
+
+    def __getattr__(self, name: str) -> Any:
+        # the rest of the wrapped _Fast (dense, memory, ...) read through
+        return getattr(self.fn, name)
 
 
 def instrument() -> None:

@@ -2,7 +2,8 @@
 
 One in-process run (``Simulator``, jobs 1) with every stage of a tick timed: the NLP solver's calls
 (the solve: SQP or IPOPT and their argument conversion), the other CasADi functions of a solve (the
-slack start of the soft problem, the slack report, eq. (10) after a fallback), the parameter vector,
+start: parameter vector and warm start; the check of a solver's answer; eq. (10) after a fallback),
+the Python that writes the start's arguments in place,
 the Python around the solver in LocalMPC.solve, the scene (slots, obstacles along the horizon), the
 relay reference, the plan built (rollout, Plan), eq. (8) assumptions and the exchange (NeighbourBook),
 the metrics (SwarmEvaluator), the vehicles' step, the run record, and the simulator loop. Each stage's
@@ -82,11 +83,12 @@ def instrument() -> None:
         for name in ('_solver', '_rescue', '_budget_rescue'):
             if getattr(self, name) is not None:
                 setattr(self, name, TimedFunction(getattr(self, name), SOLVE))
-        for name in ('_start_slacks', '_slack_report', '_cost'):
-            setattr(self, name, TimedFunction(getattr(self, name), 'other CasADi functions (slacks, eq. 10)'))
+        for name in ('_start_slacks', '_slack_report', '_cost', '_prepare', '_report'):
+            setattr(self, name, TimedFunction(getattr(self, name), 'other CasADi functions (start, check, eq. 10)'))
     controller.LocalMPC.__init__ = timed_init     # type: ignore[method-assign]
     stages = (
-        (controller.LocalMPC, 'parameters', 'parameter vector'),
+        (controller.LocalMPC, 'parameters', 'parameter vector, warm start (Python)'),
+        (controller.LocalMPC, 'prepare', 'parameter vector, warm start (Python)'),
         (controller.LocalMPC, 'slack', 'slack report (Python)'),
         (controller.LocalMPC, 'solve', 'LocalMPC.solve around the solver'),
         (controller.LocalMPC, '_call', 'LocalMPC.solve around the solver'),

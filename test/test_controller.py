@@ -134,10 +134,10 @@ class _StopInside(ca.Callback):
         raise KeyboardInterrupt('SIGTERM')
 
 
-@pytest.mark.parametrize('evaluation', ['_start_slacks', '_slack_report', '_cost'])
+@pytest.mark.parametrize('evaluation', ['_prepare', '_report', '_cost'])
 def test_a_stop_signal_inside_any_casadi_call_of_a_solve_is_raised_as_the_interruption(cfg, evaluation):
     # CasADi reports the handler's exception as a RuntimeError: outside the solver call itself
-    # (the slack start, the slacks, eq. (10)) it once came out as a traceback instead of exit 143
+    # (the start, the check of the answer, eq. (10)) it once came out as a traceback instead of exit 143
     agent = TrackingAgent(replace(cfg, constraints=replace(cfg.constraints, mode='soft')), 3)
     leader, assumed = neighbour_inputs(cfg, agent)
     mpc = agent.mpc

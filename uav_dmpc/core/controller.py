@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import math
 import os
 import sys
 import threading
@@ -185,13 +186,6 @@ class _Deadline(ca.Callback):
         return 1
 
 
-def _within(inputs: np.ndarray, limits: Limits) -> np.ndarray:
-    """``inputs`` clipped to the box of (14e); the array itself when it is within (most are)."""
-    if limits.input_min <= inputs.min() and inputs.max() <= limits.input_max:
-        return inputs
-    return np.clip(inputs, limits.input_min, limits.input_max)
-
-
 def _largest(terms: list[ca.SX]) -> ca.SX:
     """max{terms..., 0}: a slack on its bound (0 with no terms)."""
     return ca.fmax(ca.SX(0), ca.mmax(ca.vertcat(*terms))) if terms else ca.SX(0)   # 0 first: +0, not -0
@@ -295,6 +289,10 @@ class _Fast:
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         for mine, given in zip(self._given, args, strict=True):
             mine[:] = given
+        return self.evaluate()
+
+    def evaluate(self) -> list[np.ndarray]:
+        """A call on the arguments as they stand in ``args`` (written in place by the caller)."""
         if not self.dense:
             out = self.fn.call([ca.DM(a) for a in self.args])
             return [np.asarray(ca.densify(r)).ravel(order='F') for r in out]
@@ -307,7 +305,7 @@ class _Fast:
 
 # a LocalMPC's own attributes; the rest is its shape's
 _OWN = frozenset({'problem', 'form', '_offsets_sum', '_solver', '_rescue', '_budget_rescue', '_cost',
-                  '_start_slacks', '_slack_report'})
+                  '_start_slacks', '_slack_report', '_prepare', '_report'})
 
 
 def _shape_key(problem: LocalProblem, form: str) -> tuple[object, ...]:
@@ -361,7 +359,8 @@ class LocalMPC:
             self._solver = _Fast(self._solvers[0], fixed)
             self._rescue = None if self._solvers[1] is None else _Fast(self._solvers[1], fixed)
             self._budget_rescue = None if self._solvers[2] is None else _Fast(self._solvers[2], fixed)
-        self._cost, self._start_slacks, self._slack_report = (_Fast(f) for f in self._functions)
+        self._cost, self._start_slacks, self._slack_report, self._prepare, self._report = \
+            (_Fast(f) for f in self._functions)
         if share is not None:
             share.kept += [f for f in (self._solver, self._rescue, self._budget_rescue) if f is not None]
 
@@ -396,7 +395,6 @@ class LocalMPC:
         epigraph = [h_literal[l][h] for l in range(1, n + 1) for h in range(n_obs)] if form == 'epigraph' else []
         start_fn = ca.Function('slack_start', [sym.inputs, sym.parameters],
                                [ca.vertcat(ca.SX(0, 1), *epigraph, sigma_bounds)])
-        self._functions = (cost_fn, start_fn, report_fn)     # eq. (10), the slacks on their bounds, the slacks used
         if soft:
             g, lbg, ubg, sigma, penalty = self._soft_constraints(violations, kinds)
         else:
@@ -414,7 +412,56 @@ class LocalMPC:
         self._nlp = {'x': ca.vertcat(w, sigma), 'p': sym.parameters, 'f': cost + penalty, 'g': ca.vertcat(*g)}
         n_w = INPUT_DIM * n + n_s + self._n_sigma
         self._deadline = _Deadline('local_deadline', n_w, len(g), sym.parameters.numel())
+        # eq. (10), the slacks on their bounds, the slacks used; a solve's start and its check, one call each
+        self._functions = (cost_fn, start_fn, report_fn, self._prepare_function(sym, start_fn),
+                           self._report_function(sym, report_fn, n_w, len(g)))
         self._solvers = self._build_solvers()
+
+    def _prepare_function(self, sym: _Symbols, start_fn: ca.Function) -> ca.Function:
+        """(what an agent holds at a tick) -> (the parameter vector, the warm start w0): LocalMPC.prepare.
+
+        Its arguments, each as numpy holds it (C order, read here column-major): x_i(k); x_r(0..Np|k)
+        and each neighbour's x^_j(0..Np|k), rows of 6; x_ir and sum_j x_jr along the horizon; the
+        obstacles already step-major, their radii, lambda, the vehicle's extra; the guess u(0..Np-1).
+        r(l) is built in the order of operations numpy used for it (b_i (x_r + x_ir) + N_i x_ir +
+        sum_j x^_j - sum_j x_jr, the neighbours added one by one), so it is the same number.
+        """
+        n, n_nb, prob, lim = self._n, self._n_nb, self.problem, self.problem.limits
+        leader = ca.SX.sym('leader', STATE_DIM, n + 1)
+        assumed = ca.SX.sym('assumed', STATE_DIM, n_nb * (n + 1))
+        slot = ca.SX.sym('slot', STATE_DIM, n + 1)
+        slots_sum = ca.SX.sym('slots_sum', STATE_DIM, n + 1)
+        guess = ca.SX.sym('guess', INPUT_DIM, n)
+        blocks = [assumed[:, j * (n + 1):(j + 1) * (n + 1)] for j in range(n_nb)]
+        ref = prob.leader_link * (leader + slot) + float(n_nb) * slot
+        if blocks:
+            total = blocks[0]
+            for block in blocks[1:]:
+                total = total + block
+            ref = ref + total
+        ref = ref - slots_sum
+        p = ca.vertcat(sym.x0, ca.vec(ref), *[ca.vec(b[0:3, 1:]) for b in blocks], ca.vec(sym.obstacles),
+                       sym.radii, sym.weight, sym.extra)
+        inputs = ca.fmin(ca.fmax(guess, lim.input_min), lim.input_max)     # the guess within (14e)
+        w0 = ca.vertcat(ca.vec(inputs), start_fn(inputs, p))
+        return ca.Function('prepare', [sym.x0, leader, assumed, slot, slots_sum, sym.obstacles, sym.radii,
+                                       sym.weight, sym.extra, guess], [ca.densify(p), ca.densify(w0)])
+
+    def _report_function(self, sym: _Symbols, report_fn: ca.Function, n_w: int, n_g: int) -> ca.Function:
+        """(w, g, p) of a solver call -> [sum of w, the worst violation of g, of (14e), the slacks used (4)].
+
+        The sum is finite exactly where every entry of w is (the values are far from overflowing); the
+        violations are what LocalMPC._run compares with FEASIBILITY_TOLERANCE, the slacks SLACK_KINDS'.
+        """
+        n, lim = self._n, self.problem.limits
+        w, g = ca.SX.sym('w', n_w), ca.SX.sym('g', n_g)
+        inputs = w[:INPUT_DIM * n]
+        worst_g = _largest([ca.fmax(lb - g[r], g[r] - ub)
+                            for r, (lb, ub) in enumerate(zip(self._lbg_phys, self._ubg_phys, strict=True))])
+        worst_u = _largest([lim.input_min - ca.mmin(inputs), ca.mmax(inputs) - lim.input_max]) if n else ca.SX(0)
+        slacks = report_fn(ca.reshape(inputs, INPUT_DIM, n), sym.parameters)
+        return ca.Function('report', [w, g, sym.parameters],
+                           [ca.densify(ca.vertcat(ca.sum1(w), worst_g, worst_u, slacks))])
 
     def _symbols(self) -> _Symbols:
         n, prob = self._n, self.problem
@@ -585,35 +632,53 @@ class LocalMPC:
     def parameters(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
                    weight: float, acceleration: np.ndarray | None = None,
                    disturbance: np.ndarray | None = None, surroundings: Surroundings | None = None) -> np.ndarray:
-        """The parameter vector of one solve (column-major, as ca.vec).
+        """The parameter vector of one solve (column-major, as ca.vec): see ``prepare``."""
+        return self.prepare(x0, leader, neighbours, obstacles, weight, None, acceleration, disturbance,
+                            surroundings)[0].copy()
+
+    def prepare(self, x0: np.ndarray, leader: np.ndarray, neighbours: np.ndarray, obstacles: np.ndarray,
+                weight: float, guess: np.ndarray | None = None, acceleration: np.ndarray | None = None,
+                disturbance: np.ndarray | None = None,
+                surroundings: Surroundings | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The parameter vector p of one solve and its warm start w0, in one CasADi call (own arrays: copy to keep).
 
         r(l) = b_i (x_r(l) + x_ir) + sum_j (x_ir + x^_j(l) - x_jr), so that z_i(l) = (b_i + N_i) x_i(l) - r(l)
         is eq. (7); only their positions p^_j(1..Np) enter (14f). Fewer numbers cross into CasADi.
         ``obstacles``: (No, 2) fixed centres, or (No, Np + 1, 2) along the horizon (moving ones);
         ``surroundings``: the slots and radii of a scene (core.scene), else the problem's offsets and radius 0.
+        ``guess``: u(0..Np-1) (Np, 3), clipped to (14e) for w0, whose slacks are on their bounds there
+        (None: zeros). No Python array per horizon point is made: the arguments are written in place.
         """
-        n, prob = self._n, self.problem
-        leader = np.asarray(leader, dtype=float).reshape(n + 1, STATE_DIM)
-        nb = np.asarray(neighbours, dtype=float).reshape(self._n_nb, n + 1, STATE_DIM)
+        n, prob, fn = self._n, self.problem, self._prepare
+        args = fn.args
+        args[0][:] = np.asarray(x0, dtype=float).ravel()
+        args[1][:] = np.asarray(leader, dtype=float).ravel()
+        args[2][:] = np.asarray(neighbours, dtype=float).ravel()
+        slot, slots_sum = args[3].reshape(n + 1, STATE_DIM), args[4].reshape(n + 1, STATE_DIM)
         if surroundings is None:
-            x_ir: np.ndarray = np.concatenate([prob.offset, np.zeros(3)])
-            offsets_sum: np.ndarray = self._offsets_sum
-            radii = np.zeros(self._n_obs)
+            slot[:, :3], slot[:, 3:] = prob.offset, 0.0
+            slots_sum[:] = self._offsets_sum
+            args[6][:] = 0.0
         else:
-            x_ir, offsets_sum, radii = surroundings.slot, surroundings.neighbour_slots_sum, surroundings.radii
-        ref = prob.leader_link * (leader + x_ir) + self._n_nb * x_ir + nb.sum(axis=0) - offsets_sum
+            slot[:] = surroundings.slot
+            slots_sum[:] = surroundings.neighbour_slots_sum
+            args[6][:] = np.asarray(surroundings.radii, dtype=float).ravel()
         obstacles = np.asarray(obstacles, dtype=float)
+        placed = args[5].reshape(n + 1, self._n_obs, 2)
         if obstacles.ndim == 3:      # (No, Np + 1, 2) -> step-major, as the symbols' columns
-            obstacles = obstacles.reshape(self._n_obs, n + 1, 2).transpose(1, 0, 2)
+            placed[:] = obstacles.reshape(self._n_obs, n + 1, 2).transpose(1, 0, 2)
         else:
-            obstacles = np.broadcast_to(obstacles.reshape(self._n_obs, 2), (n + 1, self._n_obs, 2))
-        extra = []
+            placed[:] = obstacles.reshape(self._n_obs, 2)
+        args[7][0] = weight
+        extra, at = args[8], 0
         if prob.lag > 0:       # the actuators' acceleration a(k) (0: not known yet)
-            extra.append(np.zeros(INPUT_DIM) if acceleration is None else np.asarray(acceleration, dtype=float))
+            extra[0:3] = 0.0 if acceleration is None else np.asarray(acceleration, dtype=float)
+            at = 3
         if prob.disturbance:   # d^ (0: no estimate yet)
-            extra.append(np.zeros(INPUT_DIM) if disturbance is None else np.asarray(disturbance, dtype=float))
-        return np.concatenate([np.asarray(x0, dtype=float).ravel(), ref.ravel(), nb[:, 1:, :3].ravel(),
-                               obstacles.ravel(), np.asarray(radii, dtype=float).ravel(), [float(weight)], *extra])
+            extra[at:at + 3] = 0.0 if disturbance is None else np.asarray(disturbance, dtype=float)
+        args[9][:] = 0.0 if guess is None else np.asarray(guess, dtype=float).ravel()
+        p, w0 = fn.evaluate()
+        return p, w0
 
     @_interruptible
     def cost(self, x0: np.ndarray, inputs: np.ndarray, leader: np.ndarray, neighbours: np.ndarray,
@@ -639,18 +704,14 @@ class LocalMPC:
         backend is not started once mpc.solver.rescue_start of the budget is gone.
         """
         n = self._n
-        p = self.parameters(x0, leader, neighbours, obstacles, weight, acceleration, disturbance, surroundings)
-        guess = _within(np.asarray(guess, dtype=float).reshape(n, INPUT_DIM), self.problem.limits)
+        p, w0 = self.prepare(x0, leader, neighbours, obstacles, weight, guess, acceleration, disturbance, surroundings)
         start = time.perf_counter()
         self._deadline.deadline = float('inf') if budget is None else start + budget
         self._deadline.hit = False
-        w0 = guess.ravel()      # row (l) major == ca.vec of the 3 x Np matrix
-        if self._n_s or self._n_sigma:
-            w0 = np.concatenate([w0, self._start_slacks(w0, p)[0]])
-        ok, inputs, status, iterations, cost = self._run(self._solver, w0, p)
+        ok, inputs, status, iterations, cost, slack = self._run(self._solver, w0, p)
         if not ok and budget is not None and self._budget_rescue is not None and not self._deadline.hit:
             first = status
-            ok, inputs, status, more, cost = self._run(self._budget_rescue, w0, p)
+            ok, inputs, status, more, cost, slack = self._run(self._budget_rescue, w0, p)
             iterations += more
             status = f'{first}; budget rescue {self.problem.solver.budget_rescue}: {status}'
         if not ok and self._rescue is not None and not self._deadline.hit:
@@ -661,7 +722,7 @@ class LocalMPC:
                 status = f'{status}; rescue {rescue} not started ({used * 1e3:.1f} ms of the time budget gone)'
             else:
                 first = status
-                ok, inputs, status, more, cost = self._run(self._rescue, w0, p)
+                ok, inputs, status, more, cost, slack = self._run(self._rescue, w0, p)
                 iterations += more
                 status = f'{first}; rescue {rescue}: {status}'
         elapsed = time.perf_counter() - start
@@ -669,7 +730,8 @@ class LocalMPC:
             status = f'{BUDGET_STATUS}: stopped after {elapsed * 1e3:.1f} ms; {status}'
         if not ok:   # the optimal value of a failed solve means nothing: evaluate eq. (10) itself
             cost = float(self._cost(inputs.ravel(), p)[0][0]) if np.all(np.isfinite(inputs)) else float('nan')
-        slack = self.slack(inputs if ok else guess, p)
+        if not ok or slack is None:     # the guess's (w0's inputs, within (14e)), or a clipped solution's
+            slack = self.slack(inputs if ok else w0[:INPUT_DIM * n], p)
         return Solution(ok=ok, inputs=inputs, cost=cost, status=status, iterations=iterations,
                         solve_time=elapsed, slack=slack)
 
@@ -725,11 +787,16 @@ class LocalMPC:
                           'return_status': f"{STEP_TOO_SMALL}; continued: {again.get('return_status', 'unknown')}"}, \
             objective
 
-    def _run(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float]:
+    def _run(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float,
+                                                                         tuple[float, float, float, float] | None]:
+        """One solver's answer: flyable, inputs, status, iterations, J_i(k), the slacks used (None: clipped)."""
         n = self._n
         w, g_all, stats, objective = self._call(solver, w0, p)
         if stats.get('return_status') == STEP_TOO_SMALL and solver.dense and not self._deadline.hit:
             w, g_all, stats, objective = self._continue(solver, w, p, stats)
+        total, worst_g, worst_u, *used = (float(v) for v in self._report(w, g_all, p)[0])
+        finite = math.isfinite(total)
+        slack: tuple[float, float, float, float] | None = (used[0], used[1], used[2], used[3])
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
         status = str(stats.get('return_status', 'unknown'))
         # soft, under a time budget: sqpmethod at times reports Solve_Succeeded with success unset
@@ -740,22 +807,21 @@ class LocalMPC:
             self._n_sigma > 0 and status.endswith('Solve_Succeeded') and self._deadline.deadline < float('inf'))
         # soft: an iterate stopped at the budget is an answer (every constraint but (14e) has a slack) if it
         # is better than the shifted previous plan it started from, in the soft problem's own objective
-        stopped = self._deadline.hit and self._n_sigma > 0 and bool(np.isfinite(w).all())
+        stopped = self._deadline.hit and self._n_sigma > 0 and finite
         if stopped and not self._merit(inputs, p) < self._merit(w0[:INPUT_DIM * n].reshape(n, INPUT_DIM), p):
             stopped, status = False, f'{status} (its iterate is no better than the shifted previous plan)'
-        ok = (converged or stopped) and bool(np.isfinite(w).all())
+        ok = (converged or stopped) and finite
         if ok:
-            g = g_all[:self._n_phys]          # (14c), (14d), (14f) (hard), or c(x) - sigma <= 0 (soft), at the solution
+            # worst_g: over (14c), (14d), (14f) (hard), or c(x) - sigma <= 0 (soft), at the solution
             lim = self.problem.limits
-            worst_g = float(np.maximum(self._lbg_phys - g, g - self._ubg_phys).max(initial=0.0))
-            worst_u = max(lim.input_min - float(inputs.min()), float(inputs.max()) - lim.input_max, 0.0)
             # soft: c(x) - sigma <= 0 off by round-off is no violation (the slack reported is the exact one)
             if worst_u > FEASIBILITY_TOLERANCE or (converged and not self._n_sigma and worst_g > FEASIBILITY_TOLERANCE):
                 ok, status = False, f'{status} (violates (14) by {max(worst_g, worst_u):.3g})'
             elif worst_u > 0:   # round-off beyond the box of (14e) (~1e-14) is clipped so the flown input is exact
                 inputs = np.clip(inputs, lim.input_min, lim.input_max)
+                slack = None
         if self._n_sigma:     # the objective less the slacks' penalty
             sigma, weights = w[-self._n_sigma:], self.problem.constraints
             objective -= weights.l1_weight * float(sigma.sum()) + weights.l2_weight * float(sigma @ sigma)
         # at the optimum s = max{g, 0}, so the solver's objective is J_i(k) of eq. (10)
-        return ok, inputs, status, int(stats.get('iter_count', 0)), objective
+        return ok, inputs, status, int(stats.get('iter_count', 0)), objective, slack

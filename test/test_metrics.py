@@ -20,6 +20,7 @@ class Cfg:
     def __init__(self, graph, offsets, obstacles=()):
         self.graph = graph
         self.uavs = [type('U', (), {'id': i, 'offset': np.array(o, dtype=float)}) for i, o in offsets.items()]
+        self.ids = tuple(offsets)
         self.obstacles = np.array(obstacles, dtype=float).reshape(-1, 2)
         self.safety, self.communication = SAFETY, COMM
 
@@ -116,3 +117,35 @@ def test_missing_uavs_are_left_out_not_invented():
     v = M.SwarmEvaluator(cfg).evaluate(leader, {1: states[1]})
     assert v.num_uavs == 1
     assert v.velocity_consistency == pytest.approx(1.0)   # UAV 1 alone matches the leader exactly
+
+
+def _arrays_only(cfg):
+    """An evaluator that scores with the array functions alone (no CasADi kernel)."""
+    evaluator = M.SwarmEvaluator(cfg)
+    evaluator._kernels = None
+    return evaluator
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.one_of(state, st.just(np.zeros(6))), min_size=4, max_size=4), state)
+def test_the_swarm_scored_in_one_call_is_the_array_functions_to_the_bit(xs, leader):
+    # UAV 4 has no neighbour (eqs. (19), (23), (24) take 1), zero velocities (the cosine's cases), and
+    # co-located UAVs (the SNR's floor) come up among the drawn states
+    graph = Graph((1, 2, 3, 4), ((1, 2), (2, 3), (1, 3)), (1, 4))
+    cfg = Cfg(graph, {1: [-8, 5, 0], 2: [-8, -5, 0], 3: [-12, 10, 0], 4: [-4, 0, 0]}, obstacles=[[5, 5], [0, -3]])
+    states = {i + 1: x for i, x in enumerate(xs)}
+    assert M.SwarmEvaluator(cfg)._kernels, 'the kernel was not built'
+    assert M.SwarmEvaluator(cfg).evaluate(leader, states) == _arrays_only(cfg).evaluate(leader, states)
+
+
+@pytest.mark.parametrize('name', ['paper.yaml', 'scenarios/mission.yaml', 'scenarios/engage.yaml',
+                                  'scenarios/scenario3.yaml'])
+def test_a_flown_run_scored_in_one_call_is_the_array_functions_to_the_bit(repo, name):
+    from uav_dmpc.core.config import load_config
+    from uav_dmpc.core.simulator import Simulator
+    cfg = load_config(repo / 'config' / name).with_overrides(ticks=60)
+    result = Simulator(cfg).run()      # its metrics: the kernel's (the whole swarm flies every tick)
+    arrays = _arrays_only(cfg)
+    for k, plans in result.plans.items():
+        states = {i: p.state for i, p in plans.items() if i != 0}
+        assert arrays.evaluate(plans[0].state, states, k, plans[0].states) == result.metrics[k], k

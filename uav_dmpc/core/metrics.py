@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -129,7 +130,8 @@ def equilibrium_rows(p: np.ndarray, links: Links, comm: Communication) -> float:
     gap = p[links.src] - p[links.dst]
     d = np.maximum(np.sqrt((gap ** 2).sum(axis=1)), _MIN_DISTANCE)
     # eq. (20): B_ij log2(1 + alpha_ij), alpha_ij = P h_ij^2 / sigma^2, h_ij^2 = rho / d^2, per link
-    caps = comm.bandwidth_hz * np.log2(1.0 + comm.snr_at_1m / (d * d))
+    # log2 as ln / ln 2, as the kernel takes it (CasADi has no log2): both the same number
+    caps = comm.bandwidth_hz * (np.log(1.0 + comm.snr_at_1m / (d * d)) / math.log(2.0))
     best = np.full(len(links.ids), -np.inf)
     np.maximum.at(best, links.src, caps)
     with np.errstate(invalid='ignore', divide='ignore'):
@@ -205,6 +207,8 @@ def position_matching_baseline(positions: States, graph: Graph, offsets: Mapping
     return baseline_matching_rows(_rows(positions, links.ids, 3), _slots(offsets, links.ids)[:, :3], links)
 
 
+_KERNEL_LINKS = 256   # links up to which a swarm's snapshot is one CasADi call: 3-4x the array functions' speed,
+                      # built in under 0.1 s; a 1000-UAV V (2000 links) took 1 s to build and scored no faster
 _BLOCK = 256   # rows of the pairwise distances at a time: memory O(M) per block, not O(M^2)
 
 
@@ -223,6 +227,130 @@ def min_pairwise_distance(points: ArrayLike) -> float:
     return math.sqrt(best)
 
 
+def _numpy_sum(terms: Sequence[ca.SX]) -> ca.SX:
+    """sum(terms) added in the order of numpy's pairwise summation of a contiguous float64 array.
+
+    So a mean taken in CasADi is numpy's ``mean`` to the bit: sequential below 8 terms, 8 partial
+    sums up to 128, halves (multiples of 8) beyond.
+    """
+    n = len(terms)
+    if n < 8:
+        total = terms[0] if n else ca.SX(0)
+        for t in terms[1:]:
+            total = total + t
+        return total
+    if n <= 128:
+        r = list(terms[:8])
+        i = 8
+        while i < n - n % 8:
+            r = [r[j] + terms[i + j] for j in range(8)]
+            i += 8
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for t in terms[i:]:
+            total = total + t
+        return total
+    half = n // 2
+    half -= half % 8
+    return _numpy_sum(terms[:half]) + _numpy_sum(terms[half:])
+
+
+def _norm(rows: ca.SX) -> ca.SX:
+    """Per column of a 2- or 3-row matrix: sqrt of its squares added in order (numpy's sum over a row)."""
+    total = rows[0, :] * rows[0, :]
+    for k in range(1, rows.size1()):
+        total = total + rows[k, :] * rows[k, :]
+    return ca.sqrt(total)
+
+
+class _Kernel:
+    """Every metric of a snapshot but the closest pair, for one set of present UAVs and obstacle count: one call.
+
+    The same operations as the array functions above (error_rows, equilibrium_rows, alignment_rows,
+    baseline_matching_rows, _worst_safety), in their order, built once as a CasADi Function; a
+    snapshot of the paper's swarm took about 50 numpy calls. Arguments: x (M, 6), x_0 (6), the slots
+    (M, 6), the obstacles' centres (No, 2) and radii (No); the result: E1,1, E1,2, E2, E3, eq. (23),
+    eq. (24) and the smallest obstacle distance.
+    """
+
+    def __init__(self, links: Links, n_obs: int, safety: Safety, comm: Communication) -> None:
+        m = len(links.ids)
+        x, leader, slots = ca.SX.sym('x', 6, m), ca.SX.sym('leader', 6), ca.SX.sym('slots', 6, m)
+        obstacles, radii = ca.SX.sym('obstacles', 2, n_obs), ca.SX.sym('radii', n_obs)
+        src, dst = [int(r) for r in links.src], [int(r) for r in links.dst]
+        p, v = x[0:3, :], x[3:6, :]
+        # eq. (7) as error_rows: b_i (x_i - x_0 - x_ir), then each link's term added in the links' order
+        z = [float(links.leader[r]) * ((x[:, r] - leader) - slots[:, r]) for r in range(m)]
+        for a, b in zip(src, dst, strict=True):
+            z[a] = z[a] + (((x[:, a] - slots[:, a]) - x[:, b]) + slots[:, b])
+        zm = ca.horzcat(*z) if m else ca.SX(6, 0)
+        matching_v = ca.exp(-_norm(zm[3:6, :]))
+        matching_p = ca.exp(-_norm(zm[0:3, :]))
+        rows: list[list[int]] = [[] for _ in range(m)]
+        for n, a in enumerate(src):
+            rows[a].append(n)
+
+        def per_row(per_link: ca.SX) -> list[ca.SX | None]:
+            """Links.mean: each row's links added in order (bincount) over its degree; None without one."""
+            out: list[ca.SX | None] = []
+            for r in range(m):
+                if not rows[r]:
+                    out.append(None)
+                    continue
+                total = per_link[rows[r][0]]
+                for n in rows[r][1:]:
+                    total = total + per_link[n]
+                out.append(total / float(len(rows[r])))
+            return out
+
+        def over_neighbourhoods(values: Sequence[ca.SX | None]) -> ca.SX:
+            """Links.mean_over_neighbourhoods: 1 for a UAV without a present neighbour."""
+            return _numpy_sum([ca.SX(1.0) if value is None else value for value in values]) / float(m)
+
+        # eqs. (19), (20)
+        d = ca.fmax(_norm(p[:, src] - p[:, dst]), _MIN_DISTANCE) if src else ca.SX(1, 0)
+        caps = comm.bandwidth_hz * (ca.log(1.0 + comm.snr_at_1m / (d * d)) / math.log(2.0))
+        means = per_row(caps)
+        equilibrium: list[ca.SX | None] = [
+            None if mean is None else mean / ca.mmax(ca.vertcat(*[caps[n] for n in rows[r]]))
+            for r, mean in enumerate(means)]
+        # eq. (23)
+        va, vb = v[:, src], v[:, dst]
+        na, nb = _norm(va), _norm(vb)
+        dot = (va[0, :] * vb[0, :] + va[1, :] * vb[1, :]) + va[2, :] * vb[2, :]
+        cos = ca.if_else((na > 0) * (nb > 0), dot / (na * nb), ca.if_else(na == nb, 1.0, 0.0)) if src else ca.SX(1, 0)
+        # eq. (24)
+        gap = ((p[:, src] - slots[0:3, src]) - p[:, dst]) + slots[0:3, dst]
+        baseline: list[ca.SX | None] = [None if mean is None else ca.exp(-mean)
+                                        for mean in per_row(_norm(gap) if src else ca.SX(1, 0))]
+        # eqs. (21), (22) at the distances to the obstacles' surfaces
+        if n_obs:
+            d_obs = ca.vertcat(*[_norm(p[0:2, :] - ca.repmat(obstacles[:, h], 1, m)) - radii[h] for h in range(n_obs)])
+            d_saf, d_det = safety.obstacle_distance, safety.detection_range
+            score = ca.if_else(d_obs <= d_saf, 0.0, ca.if_else(d_obs < 0.5 * (d_saf + d_det),
+                                                               2.0 * (d_obs - d_saf) / (d_det - d_saf), 1.0))
+            worst, closest = ca.mmin(score), ca.mmin(d_obs)
+        else:
+            worst, closest = ca.SX(1.0), ca.SX(math.inf)
+        values = [_numpy_sum([matching_v[r] for r in range(m)]) / float(m),
+                  _numpy_sum([matching_p[r] for r in range(m)]) / float(m),
+                  over_neighbourhoods(equilibrium), worst, over_neighbourhoods(per_row(cos)),
+                  over_neighbourhoods(baseline), closest]
+        fn = ca.Function('metrics', [x, leader, slots, obstacles, radii], [ca.densify(ca.vertcat(*values))])
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._out = np.zeros(fn.nnz_out(0))
+        self._buffer, self._eval = fn.buffer()
+        for i, arg in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(arg))     # type: ignore[call-arg,arg-type]
+        self._buffer.set_res(0, memoryview(self._out))     # type: ignore[call-arg,arg-type]
+
+    def __call__(self, x: np.ndarray, leader: np.ndarray, slots: np.ndarray, obstacles: np.ndarray,
+                 radii: np.ndarray) -> np.ndarray:
+        for arg, value in zip(self._args, (x, leader, slots, obstacles, radii), strict=True):
+            arg[:] = np.asarray(value, dtype=float).ravel()
+        self._eval()
+        return self._out
+
+
 class SwarmEvaluator:
     """All metrics of a snapshot for one swarm configuration."""
 
@@ -232,6 +360,22 @@ class SwarmEvaluator:
         self.safety = cfg.safety
         self.comm = cfg.communication
         self._links: Links | None = None
+        # the whole swarm's snapshots are scored by one CasADi call (_Kernel), built here, before any tick:
+        # a tick that misses a UAV (real time) or a swarm after a loss is scored by the array functions,
+        # the same numbers, rather than stall on a build (14 ms for the paper's swarm, 90 ms for 100 UAVs)
+        self._all = tuple(sorted(int(i) for i in cfg.ids))
+        everyone = Links.of(self.graph, self._all)
+        self._kernels: dict[int, _Kernel] | None = {} if 0 < len(everyone.src) <= _KERNEL_LINKS else None
+        self._kernel(everyone, len(self.scene.obstacles))
+
+    def _kernel(self, links: Links, n_obs: int) -> _Kernel | None:
+        """The whole swarm's kernel with this many obstacles (built the first time), or None."""
+        if self._kernels is None or links.ids != self._all:
+            return None
+        kernel = self._kernels.get(n_obs)
+        if kernel is None:      # a command that changes the obstacle count: once per count
+            kernel = self._kernels[n_obs] = _Kernel(links, n_obs, self.safety, self.comm)
+        return kernel
 
     def evaluate(self, leader_state: ArrayLike, states: States, tick: int = 0,
                  leader_states: ArrayLike | None = None) -> MetricsValue:
@@ -248,7 +392,6 @@ class SwarmEvaluator:
             self._links = Links.of(self.graph, ids)
         links = self._links
         x = _rows(states, ids, 6)
-        p, v = x[:, :3], x[:, 3:]
         scene = self.scene
         scene.at(tick)
         leader = np.asarray(leader_state, dtype=float)
@@ -256,15 +399,20 @@ class SwarmEvaluator:
         slots = scene.slots_now(ids, horizon)
         scene.settle(horizon[0])
         obstacles = scene.obstacle_positions(tick)[:, 0]
-        z = error_rows(leader, x, slots, links)
-        d_obs = _obstacle_rows(p, obstacles) - scene.radii
+        radii = scene.radii
+        kernel = self._kernel(links, len(obstacles))
+        if kernel is not None:
+            e11, e12, e2, e3, alignment, baseline, closest = (float(value) for value in kernel(
+                x, leader, slots, obstacles, radii))
+        else:
+            z = error_rows(leader, x, slots, links)
+            p, d_obs = x[:, :3], _obstacle_rows(x[:, :3], obstacles) - radii
+            e11, e12 = _matching(z[:, 3:]), _matching(z[:, :3])
+            e2, e3 = equilibrium_rows(p, links, self.comm), _worst_safety(d_obs, self.safety)
+            alignment, baseline = alignment_rows(x[:, 3:], links), baseline_matching_rows(p, slots[:, :3], links)
+            closest = float(d_obs.min()) if d_obs.size else math.inf
         return MetricsValue(
-            velocity_consistency=_matching(z[:, 3:]),
-            position_matching=_matching(z[:, :3]),
-            communication_equilibrium=equilibrium_rows(p, links, self.comm),
-            safety=_worst_safety(d_obs, self.safety),
-            velocity_alignment_baseline=alignment_rows(v, links),
-            position_matching_baseline=baseline_matching_rows(p, slots[:, :3], links),
-            min_inter_uav_distance=min_pairwise_distance(np.vstack([leader[:3], p])),
-            min_obstacle_distance=float(d_obs.min()) if d_obs.size else math.inf,
-            num_uavs=len(ids))
+            velocity_consistency=e11, position_matching=e12, communication_equilibrium=e2, safety=e3,
+            velocity_alignment_baseline=alignment, position_matching_baseline=baseline,
+            min_inter_uav_distance=min_pairwise_distance(np.vstack([leader[:3], x[:, :3]])),
+            min_obstacle_distance=closest, num_uavs=len(ids))

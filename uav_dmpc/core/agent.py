@@ -56,6 +56,9 @@ class TrackingAgent:
 
     def fly_with(self, neighbours: Iterable[int]) -> None:
         """Fly with these of the graph's N_i (in the graph's order); the solver is built again."""
+        neighbours = tuple(neighbours)
+        if neighbours == self.neighbour_ids:     # as flown (already in the graph's order): most ticks
+            return
         keep = set(neighbours)
         nbrs = tuple(n for n in self.cfg.graph.neighbours(self.uav_id) if n in keep)
         if nbrs != self.neighbour_ids:

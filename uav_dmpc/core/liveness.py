@@ -70,6 +70,8 @@ class Liveness:
             self.behind_since.clear()
             if not any(i in late for i in self.dead):
                 return []
+        if not late and not self.behind_since:      # every plan in: no clock to start or stop
+            return []
         for i in list(self.behind_since):
             if i not in late:
                 del self.behind_since[i]

@@ -14,6 +14,7 @@ from .model import assumed_trajectory, zero_input_prediction
 from .scheme import LeaderEstimate
 
 INITIAL = -1   # the 'plan' of tick -1: the zero-input prediction from x_j(0), used as is at k = 0
+_UNKNOWN = LeaderEstimate()   # frozen: one for every neighbour that has carried none (every scheme but relay)
 
 
 class NeighbourBook:
@@ -38,9 +39,11 @@ class NeighbourBook:
         From a plan older than ``tick`` only, like the assumed trajectory: a neighbour that is a tick
         ahead must not make tick k's solve depend on when its plan arrived.
         """
-        held = self._estimates.get(uav_id, {})
+        held = self._estimates.get(uav_id)
+        if not held:
+            return _UNKNOWN
         older = [t for t in held if t < tick]
-        return held[max(older)] if older else LeaderEstimate()
+        return held[max(older)] if older else _UNKNOWN
 
     def has(self, uav_id: int, tick: int) -> bool:
         return tick in self._plans[uav_id] or tick == INITIAL
@@ -68,9 +71,13 @@ class NeighbourBook:
         """Drop plans older than ``tick`` (keeps the newest one of each neighbour)."""
         held: list[dict[int, Any]] = [*self._plans.values(), *self._estimates.values()]
         for plans in held:
-            keep = max((t for t in plans if t < tick), default=None)
-            for t in [t for t in plans if t < tick and t != keep]:
-                del plans[t]
+            if len(plans) < 2:      # the newest is always kept: nothing to drop (most neighbours, most ticks)
+                continue
+            older = [t for t in plans if t < tick]
+            if len(older) > 1:
+                older.remove(max(older))
+                for t in older:
+                    del plans[t]
 
     def assumed(self, uav_id: int, tick: int) -> tuple[np.ndarray, bool]:
         """x^_j(0..Np|k) and whether it was extrapolated because the tick k-1 plan is missing."""

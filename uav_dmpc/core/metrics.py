@@ -209,6 +209,8 @@ def position_matching_baseline(positions: States, graph: Graph, offsets: Mapping
 
 _KERNEL_LINKS = 256   # links up to which a swarm's snapshot is one CasADi call: 3-4x the array functions' speed,
                       # built in under 0.1 s; a 1000-UAV V (2000 links) took 1 s to build and scored no faster
+_KERNEL_POINTS = 33   # the leader and up to 32 UAVs: their closest pair in the kernel too (528 pairs); beyond,
+                      # the blocked array function (the number is the same: a minimum)
 _BLOCK = 256   # rows of the pairwise distances at a time: memory O(M) per block, not O(M^2)
 
 
@@ -263,13 +265,13 @@ def _norm(rows: ca.SX) -> ca.SX:
 
 
 class _Kernel:
-    """Every metric of a snapshot but the closest pair, for one set of present UAVs and obstacle count: one call.
+    """Every metric of a snapshot, for one set of present UAVs and obstacle count: one call.
 
     The same operations as the array functions above (error_rows, equilibrium_rows, alignment_rows,
     baseline_matching_rows, _worst_safety), in their order, built once as a CasADi Function; a
     snapshot of the paper's swarm took about 50 numpy calls. Arguments: x (M, 6), x_0 (6), the slots
     (M, 6), the obstacles' centres (No, 2) and radii (No); the result: E1,1, E1,2, E2, E3, eq. (23),
-    eq. (24) and the smallest obstacle distance.
+    eq. (24), the smallest obstacle distance, and for a small swarm (_KERNEL_POINTS) the closest pair.
     """
 
     def __init__(self, links: Links, n_obs: int, safety: Safety, comm: Communication) -> None:
@@ -335,6 +337,11 @@ class _Kernel:
                   _numpy_sum([matching_p[r] for r in range(m)]) / float(m),
                   over_neighbourhoods(equilibrium), worst, over_neighbourhoods(per_row(cos)),
                   over_neighbourhoods(baseline), closest]
+        self.pairs = m + 1 <= _KERNEL_POINTS
+        if self.pairs:      # min_pairwise_distance over the leader and the UAVs: a minimum is exact in any order
+            points = ca.horzcat(leader[0:3], p)
+            gaps = [points[:, a] - points[:, b] for a in range(m + 1) for b in range(a + 1, m + 1)]
+            values.append(ca.sqrt(ca.mmin(_norm(ca.horzcat(*gaps)) ** 2)) if gaps else ca.SX(math.inf))
         fn = ca.Function('metrics', [x, leader, slots, obstacles, radii], [ca.densify(ca.vertcat(*values))])
         self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
         self._out = np.zeros(fn.nnz_out(0))
@@ -401,9 +408,11 @@ class SwarmEvaluator:
         obstacles = scene.obstacle_positions(tick)[:, 0]
         radii = scene.radii
         kernel = self._kernel(links, len(obstacles))
+        pair: float | None = None
         if kernel is not None:
-            e11, e12, e2, e3, alignment, baseline, closest = (float(value) for value in kernel(
-                x, leader, slots, obstacles, radii))
+            out = [float(value) for value in kernel(x, leader, slots, obstacles, radii)]
+            e11, e12, e2, e3, alignment, baseline, closest = out[:7]
+            pair = out[7] if kernel.pairs else None
         else:
             z = error_rows(leader, x, slots, links)
             p, d_obs = x[:, :3], _obstacle_rows(x[:, :3], obstacles) - radii
@@ -414,5 +423,6 @@ class SwarmEvaluator:
         return MetricsValue(
             velocity_consistency=e11, position_matching=e12, communication_equilibrium=e2, safety=e3,
             velocity_alignment_baseline=alignment, position_matching_baseline=baseline,
-            min_inter_uav_distance=min_pairwise_distance(np.vstack([leader[:3], x[:, :3]])),
+            min_inter_uav_distance=(min_pairwise_distance(np.vstack([leader[:3], x[:, :3]])) if pair is None
+                                    else pair),
             min_obstacle_distance=closest, num_uavs=len(ids))

@@ -53,7 +53,7 @@ def main() -> int:
     Simulator(load_config(ns.config)).run()
     controller.LocalMPC._run = run            # type: ignore[method-assign]
 
-    builds: dict[int, dict[str, controller._Fast]] = {}     # per shape (id of its NLP), the three builds
+    builds: dict[int, dict[str, controller.InPlaceFunction]] = {}     # per shape (id of its NLP), the three builds
     keep: list[Any] = []                                    # the callbacks, alive while their solvers are
     for mpc, _, _ in recorded:
         if id(mpc._nlp) in builds:
@@ -66,8 +66,9 @@ def main() -> int:
         variants = (('no callback', dict(options)),
                     ('callback via eval', dict(options, iteration_callback=through_eval)),
                     ('callback on buffers', dict(options, iteration_callback=on_buffers)))
-        builds[id(mpc._nlp)] = {name: controller._Fast(ca.nlpsol(name.replace(' ', '_'), plugin, mpc._nlp, opts), fixed)
-                                for name, opts in variants}
+        builds[id(mpc._nlp)] = {
+            name: controller.InPlaceFunction(ca.nlpsol(name.replace(' ', '_'), plugin, mpc._nlp, opts), fixed)
+            for name, opts in variants}
     times: dict[str, list[float]] = {name: [] for name in ('no callback', 'callback via eval', 'callback on buffers')}
     for mpc, w0, p in recorded:
         for name, fast in builds[id(mpc._nlp)].items():

@@ -75,7 +75,7 @@ def main() -> int:
             same &= v_one == v_many
         a, b = statistics.median(one), statistics.median(many)
         links = 'over 256: none' if kernel._kernels is None else f'{built * 1e3:.0f} ms'
-        print(f'| {Path(path).name} | {len(cfg.ids)} | {len(kernel._links.src) if kernel._links else "-"} | '
+        print(f'| {Path(path).name} | {len(cfg.ids)} | {len(kernel._links.src)} | '
               f'{len(shots)} | {links} | {a * 1e6:.1f} | {b * 1e6:.1f} | {b / a:.2f}x | '
               f'{"yes, to the bit" if same else "NO"} |')
     return 0

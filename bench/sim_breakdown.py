@@ -71,7 +71,7 @@ class TimedFunction:
         return self.fn.stats()
 
     def __getattr__(self, name: str) -> Any:
-        # the rest of the wrapped _Fast (dense, memory, ...) read through
+        # the rest of the wrapped InPlaceFunction (dense, memory, ...) read through
         return getattr(self.fn, name)
 
 

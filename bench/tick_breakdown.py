@@ -180,7 +180,7 @@ def solve_split(ticks):
 
     def timed_call(self, solver, w0, p):
         t = time.perf_counter()
-        out = solver(w0, p)       # core.controller._Fast: the bounds are set in it once
+        out = solver(w0, p)       # core.controller.InPlaceFunction: the bounds are set in it once
         calls[-1] += time.perf_counter() - t
         return call(self, _Replay(out, solver), w0, p)
 

@@ -141,7 +141,8 @@ def test_a_stop_signal_inside_any_casadi_call_of_a_solve_is_raised_as_the_interr
     agent = TrackingAgent(replace(cfg, constraints=replace(cfg.constraints, mode='soft')), 3)
     leader, assumed = neighbour_inputs(cfg, agent)
     mpc = agent.mpc
-    setattr(mpc, evaluation, controller._Fast(_StopInside(getattr(mpc, evaluation).fn)))   # as a solve calls it
+    # as a solve calls it
+    setattr(mpc, evaluation, controller.InPlaceFunction(_StopInside(getattr(mpc, evaluation).fn)))
     with pytest.raises(KeyboardInterrupt):
         if evaluation == '_cost':     # eq. (10) is evaluated on its own for a fallback's record
             mpc.cost(agent.state, np.zeros((cfg.horizon, 3)), agent.reference(0, leader, ()),

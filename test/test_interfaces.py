@@ -337,6 +337,8 @@ def test_a_plan_written_and_read_as_bytes_is_what_rclpy_serializes_and_decodes_a
             read_trajectory(raw[:cut], 64)
     with pytest.raises(CdrError, match='at most 5'):
         read_trajectory(raw, 5)
+
+
 def test_a_node_writes_its_lines_as_rclpy_does_and_throttles_them_per_call_site(tmp_path):
     """ros.logs: the same line through the same rcutils call, the caller read from its frame; ``every`` per line."""
     import os

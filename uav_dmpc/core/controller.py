@@ -255,7 +255,7 @@ class _Symbols:
                           self.radii, self.weight, self.extra)
 
 
-class _Fast:
+class InPlaceFunction:
     """A CasADi Function evaluated in place on numpy arrays (Function.buffer): no DM built or read per call.
 
     A call through Python converts every argument and result (about 35 us per Function); a buffer
@@ -332,7 +332,7 @@ class SolverShare:
 
     def __init__(self) -> None:
         self.built: dict[tuple[object, ...], dict[str, Any]] = {}
-        self.kept: list[_Fast] = []
+        self.kept: list[InPlaceFunction] = []
 
 
 class LocalMPC:
@@ -356,11 +356,11 @@ class LocalMPC:
             vars(self).update(built)
         fixed = {**self._bounds, 'lam_x0': np.zeros(len(self._lbx)), 'lam_g0': np.zeros(len(self._lbg))}
         with _quiet_stdout():     # a memory's set-up prints qpOASES' banner
-            self._solver = _Fast(self._solvers[0], fixed)
-            self._rescue = None if self._solvers[1] is None else _Fast(self._solvers[1], fixed)
-            self._budget_rescue = None if self._solvers[2] is None else _Fast(self._solvers[2], fixed)
+            self._solver = InPlaceFunction(self._solvers[0], fixed)
+            self._rescue = None if self._solvers[1] is None else InPlaceFunction(self._solvers[1], fixed)
+            self._budget_rescue = None if self._solvers[2] is None else InPlaceFunction(self._solvers[2], fixed)
         self._cost, self._start_slacks, self._slack_report, self._prepare, self._report = \
-            (_Fast(f) for f in self._functions)
+            (InPlaceFunction(f) for f in self._functions)
         if share is not None:
             share.kept += [f for f in (self._solver, self._rescue, self._budget_rescue) if f is not None]
 
@@ -757,8 +757,8 @@ class LocalMPC:
         """
         return self._start_slacks(inputs.ravel(), p)[0][self._n_s:].reshape(self._n, -1)
 
-    def _call(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any],
-                                                                          float]:
+    def _call(self, solver: InPlaceFunction, w0: np.ndarray,
+              p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float]:
         """One solver call: the solution w, the constraints g at it, the solver's stats, the objective."""
         x, f, g = solver(w0, p)[:3]       # nlpsol's results: x, f, g, lam_x, lam_g, lam_p
         try:
@@ -767,7 +767,7 @@ class LocalMPC:
             stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
         return x.copy(), g.copy(), stats, float(f[0])
 
-    def _continue(self, solver: _Fast, w: np.ndarray, p: np.ndarray,
+    def _continue(self, solver: InPlaceFunction, w: np.ndarray, p: np.ndarray,
                   stats: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float]:
         """SQP once more from where it stopped on a too small step, with the multipliers it had reached.
 
@@ -788,8 +788,8 @@ class LocalMPC:
                           'return_status': f"{STEP_TOO_SMALL}; continued: {again.get('return_status', 'unknown')}"}, \
             objective
 
-    def _run(self, solver: _Fast, w0: np.ndarray, p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float,
-                                                                         tuple[float, float, float, float] | None]:
+    def _run(self, solver: InPlaceFunction, w0: np.ndarray,
+             p: np.ndarray) -> tuple[bool, np.ndarray, str, int, float, tuple[float, float, float, float] | None]:
         """One solver's answer: flyable, inputs, status, iterations, J_i(k), the slacks used (None: clipped)."""
         n = self._n
         w, g_all, stats, objective = self._call(solver, w0, p)

@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .controller import InPlaceFunction
 from .graph import Graph
 
 if TYPE_CHECKING:   # config imports nothing of metrics; the import is for the annotations only
@@ -256,12 +257,16 @@ def _numpy_sum(terms: Sequence[ca.SX]) -> ca.SX:
     return _numpy_sum(terms[:half]) + _numpy_sum(terms[half:])
 
 
-def _norm(rows: ca.SX) -> ca.SX:
-    """Per column of a 2- or 3-row matrix: sqrt of its squares added in order (numpy's sum over a row)."""
+def _squares(rows: ca.SX) -> ca.SX:
+    """Per column of a 2- or 3-row matrix: its squares added in order (numpy's sum over a row)."""
     total = rows[0, :] * rows[0, :]
     for k in range(1, rows.size1()):
         total = total + rows[k, :] * rows[k, :]
-    return ca.sqrt(total)
+    return total
+
+
+def _norm(rows: ca.SX) -> ca.SX:
+    return ca.sqrt(_squares(rows))
 
 
 class _Kernel:
@@ -341,21 +346,13 @@ class _Kernel:
         if self.pairs:      # min_pairwise_distance over the leader and the UAVs: a minimum is exact in any order
             points = ca.horzcat(leader[0:3], p)
             gaps = [points[:, a] - points[:, b] for a in range(m + 1) for b in range(a + 1, m + 1)]
-            values.append(ca.sqrt(ca.mmin(_norm(ca.horzcat(*gaps)) ** 2)) if gaps else ca.SX(math.inf))
-        fn = ca.Function('metrics', [x, leader, slots, obstacles, radii], [ca.densify(ca.vertcat(*values))])
-        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
-        self._out = np.zeros(fn.nnz_out(0))
-        self._buffer, self._eval = fn.buffer()
-        for i, arg in enumerate(self._args):
-            self._buffer.set_arg(i, memoryview(arg))     # type: ignore[call-arg,arg-type]
-        self._buffer.set_res(0, memoryview(self._out))     # type: ignore[call-arg,arg-type]
+            values.append(ca.sqrt(ca.mmin(_squares(ca.horzcat(*gaps)))) if gaps else ca.SX(math.inf))
+        self._call = InPlaceFunction(ca.Function('metrics', [x, leader, slots, obstacles, radii],
+                                                 [ca.densify(ca.vertcat(*values))]))
 
     def __call__(self, x: np.ndarray, leader: np.ndarray, slots: np.ndarray, obstacles: np.ndarray,
                  radii: np.ndarray) -> np.ndarray:
-        for arg, value in zip(self._args, (x, leader, slots, obstacles, radii), strict=True):
-            arg[:] = np.asarray(value, dtype=float).ravel()
-        self._eval()
-        return self._out
+        return self._call(*(np.ravel(value) for value in (x, leader, slots, obstacles, radii)))[0]
 
 
 class SwarmEvaluator:
@@ -366,14 +363,13 @@ class SwarmEvaluator:
         self.scene = cfg.scene()       # the formation and the obstacles as the commands left them
         self.safety = cfg.safety
         self.comm = cfg.communication
-        self._links: Links | None = None
         # the whole swarm's snapshots are scored by one CasADi call (_Kernel), built here, before any tick:
         # a tick that misses a UAV (real time) or a swarm after a loss is scored by the array functions,
-        # the same numbers, rather than stall on a build (14 ms for the paper's swarm, 90 ms for 100 UAVs)
+        # the same numbers, rather than stall on a build (14-30 ms for the paper's swarm, 87 ms for 100 UAVs)
         self._all = tuple(sorted(int(i) for i in cfg.ids))
-        everyone = Links.of(self.graph, self._all)
-        self._kernels: dict[int, _Kernel] | None = {} if 0 < len(everyone.src) <= _KERNEL_LINKS else None
-        self._kernel(everyone, len(self.scene.obstacles))
+        self._links = Links.of(self.graph, self._all)     # the present UAVs' links, built again when they change
+        self._kernels: dict[int, _Kernel] | None = {} if 0 < len(self._links.src) <= _KERNEL_LINKS else None
+        self._kernel(self._links, len(self.scene.obstacles))
 
     def _kernel(self, links: Links, n_obs: int) -> _Kernel | None:
         """The whole swarm's kernel with this many obstacles (built the first time), or None."""
@@ -395,7 +391,7 @@ class SwarmEvaluator:
         if not states:
             raise ValueError('a snapshot needs at least one tracking UAV')
         ids = tuple(sorted(int(i) for i in states))
-        if self._links is None or self._links.ids != ids:   # the same UAVs tick after tick: built once
+        if self._links.ids != ids:   # the same UAVs tick after tick: built once
             self._links = Links.of(self.graph, ids)
         links = self._links
         x = _rows(states, ids, 6)

@@ -123,6 +123,8 @@ class Surroundings:
 
 
 NO_SLACK = (0.0, 0.0, 0.0, 0.0)
+SOLVE_SUCCEEDED = 'Solve_Succeeded'   # sqpmethod's return status, the only one it gives with success set
+_SOLVE_FAILED = 'nlpsol process failed'   # how a solver built with error_on_fail reports that it did not succeed
 BUDGET_STATUS = 'time budget'   # how a solve stopped at mpc.solver.time_budget begins its status
 STEP_TOO_SMALL = 'Search_Direction_Becomes_Too_Small'   # sqpmethod's stop on a primal step below min_step_size
 
@@ -150,6 +152,7 @@ class _Deadline(ca.Callback):
         self._sizes = {'x': n_x, 'lam_x': n_x, 'g': n_g, 'lam_g': n_g, 'lam_p': n_p, 'f': 1}
         self.deadline = float('inf')
         self.hit = False
+        self.calls = 0      # since the solve began: the solver calls it once before its first iteration and after each
         self.construct(name, {})
 
     def get_n_in(self) -> int:
@@ -180,6 +183,7 @@ class _Deadline(ca.Callback):
         return [self._stop()]
 
     def _stop(self) -> int:
+        self.calls += 1
         if time.perf_counter() < self.deadline:
             return 0
         self.hit = True
@@ -267,6 +271,7 @@ class InPlaceFunction:
     def __init__(self, fn: ca.Function, fixed: dict[str, np.ndarray] | None = None) -> None:
         """``fixed``: arguments by name set once here (a solver's bounds); a call gives the others, in order."""
         self.fn = fn
+        self.kind = fn.class_name()     # 'Sqpmethod', 'Ipopt', 'SXFunction', ...
         fixed = fixed or {}
         self.dense = all(fn.nnz_in(i) == fn.numel_in(i) for i in range(fn.n_in())) and \
             all(fn.nnz_out(i) == fn.numel_out(i) for i in range(fn.n_out()))
@@ -623,7 +628,10 @@ class LocalMPC:
             if not backend or (name and backend == solver_options.backend):    # a rescue by the failed solver: none
                 return None
             plugin, options = solver_plugin(replace(solver_options, backend=backend))
-            return ca.nlpsol(f'local{name}', plugin, self._nlp, dict(options, iteration_callback=self._deadline))
+            # SQP raises when it does not succeed, so a solve that returns succeeded: its stats() (a dictionary
+            # of ~30 entries brought into Python, ~10 % of a solve) are read only after a failure (LocalMPC._call)
+            return ca.nlpsol(f'local{name}', plugin, self._nlp,
+                             dict(options, iteration_callback=self._deadline, error_on_fail=plugin == 'sqpmethod'))
         with _quiet_stdout():
             solver = build('', solver_options.backend)
             assert solver is not None
@@ -760,11 +768,24 @@ class LocalMPC:
     def _call(self, solver: InPlaceFunction, w0: np.ndarray,
               p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float]:
         """One solver call: the solution w, the constraints g at it, the solver's stats, the objective."""
-        x, f, g = solver(w0, p)[:3]       # nlpsol's results: x, f, g, lam_x, lam_g, lam_p
+        deadline = self._deadline
+        deadline.calls = 0
         try:
-            stats = solver.stats()
-        except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves
-            stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
+            solver(w0, p)
+            raised = False
+        except RuntimeError as exc:     # error_on_fail (SQP): it did not succeed; its results are written all the same
+            if _SOLVE_FAILED not in str(exc) or _interruption(exc) is not None:
+                raise
+            raised = True
+        x, f, g = solver.res[:3]       # nlpsol's results: x, f, g, lam_x, lam_g, lam_p
+        if not raised and solver.kind == 'Sqpmethod':     # built with error_on_fail: it succeeded
+            stats: dict[str, Any] = {'success': True, 'return_status': SOLVE_SUCCEEDED,
+                                     'iter_count': deadline.calls - 1}
+        else:
+            try:
+                stats = solver.stats()
+            except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves
+                stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
         return x.copy(), g.copy(), stats, float(f[0])
 
     def _continue(self, solver: InPlaceFunction, w: np.ndarray, p: np.ndarray,

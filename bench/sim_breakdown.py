@@ -75,17 +75,25 @@ class TimedFunction:
         return getattr(self.fn, name)
 
 
-def instrument() -> None:
-    init = controller.LocalMPC.__init__
+_PLAIN_INIT = controller.LocalMPC.__init__
+
+
+def instrument(solve_only: bool = False) -> None:
+    """Time the stages of a tick; ``solve_only``: the solver calls alone (one timer per call, ~0.5 us)."""
+    init = _PLAIN_INIT
 
     def timed_init(self: controller.LocalMPC, *args: Any, **kwargs: Any) -> None:
         init(self, *args, **kwargs)
         for name in ('_solver', '_rescue', '_budget_rescue'):
             if getattr(self, name) is not None:
                 setattr(self, name, TimedFunction(getattr(self, name), SOLVE))
+        if solve_only:
+            return
         for name in ('_start_slacks', '_slack_report', '_cost', '_prepare', '_report'):
             setattr(self, name, TimedFunction(getattr(self, name), 'other CasADi functions (start, check, eq. 10)'))
     controller.LocalMPC.__init__ = timed_init     # type: ignore[method-assign]
+    if solve_only:
+        return
     stages = (
         (controller.LocalMPC, 'parameters', 'parameter vector, warm start (Python)'),
         (controller.LocalMPC, 'prepare', 'parameter vector, warm start (Python)'),
@@ -127,27 +135,39 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--config', default=str(REPO / 'config' / 'paper.yaml'))
     ap.add_argument('--ticks', type=int, default=150)
+    ap.add_argument('--repeat', type=int, default=3, help='runs with the solve alone timed (the median is given)')
     ns = ap.parse_args()
     cfg = load_config(ns.config).with_overrides(ticks=ns.ticks)
-    # the same run untimed first: the figures' total beside the instrumented one (the timers' own cost)
-    sim = simulator.Simulator(cfg)
+    agent_ticks = len(cfg.ids) * (ns.ticks + 1)
+    sim = simulator.Simulator(cfg)     # a first run: the imports, caches and allocator warmed
     sim.run()
-    plain = sim.wall_time or 0.0
+    # the ratio: runs with only the solver calls timed (a timer per call), everything else as it runs
+    instrument(solve_only=True)
+    rows = []
+    for _ in range(ns.repeat):
+        TOTALS.clear()
+        sim = simulator.Simulator(cfg)
+        sim.run()
+        wall, solve = sim.wall_time or 0.0, TOTALS[SOLVE]
+        rows.append(((wall - solve) / solve, wall, solve))
+    rows.sort()
+    ratio, wall, solve = rows[len(rows) // 2]
+    # the breakdown: every stage timed (the timers' own cost lands in the stages: small ones look larger)
+    TOTALS.clear()
     instrument()
     sim = simulator.Simulator(cfg)
     sim.run()
     timed_total = sim.wall_time or 0.0
-    agent_ticks = len(cfg.ids) * (ns.ticks + 1)
-    solve = TOTALS[SOLVE]
+    staged = TOTALS[SOLVE]
     print(f'{Path(ns.config).name}: {len(cfg.ids)} UAVs, ticks 0..{ns.ticks}, {agent_ticks} agent-ticks; '
-          f'run {plain:.2f} s untimed, {timed_total:.2f} s timed')
-    print('| stage | us per agent-tick | x the solve |')
+          f'run {wall:.2f} s with the solve alone timed (median of {ns.repeat}), {timed_total:.2f} s with every stage')
+    print('| stage (every stage timed) | us per agent-tick | x the solve |')
     print('|---|---|---|')
     for label, spent in sorted(TOTALS.items(), key=lambda kv: -kv[1]):
-        print(f'| {label} | {spent / agent_ticks * 1e6:.1f} | {spent / solve:.2f} |')
-    rest = plain - solve * plain / timed_total
-    print(f'| **everything but the solve** (untimed run, the solve scaled to it) | '
-          f'{rest / agent_ticks * 1e6:.1f} | **{rest / (solve * plain / timed_total):.2f}** |')
+        print(f'| {label} | {spent / agent_ticks * 1e6:.1f} | {spent / staged:.2f} |')
+    print(f'| **everything but the solve** (the runs with the solve alone timed: '
+          f'{", ".join(f"{r[0]:.2f}" for r in rows)}) | {(wall - solve) / agent_ticks * 1e6:.1f} '
+          f'(the solve {solve / agent_ticks * 1e6:.1f}) | **{ratio:.2f}** |')
     return 0
 
 

@@ -816,7 +816,7 @@ class LocalMPC:
         w, g_all, stats, objective = self._call(solver, w0, p)
         if stats.get('return_status') == STEP_TOO_SMALL and solver.dense and not self._deadline.hit:
             w, g_all, stats, objective = self._continue(solver, w, p, stats)
-        total, worst_g, worst_u, *used = (float(v) for v in self._report(w, g_all, p)[0])
+        total, worst_g, worst_u, *used = self._report(w, g_all, p)[0].tolist()
         finite = math.isfinite(total)
         slack: tuple[float, float, float, float] | None = (used[0], used[1], used[2], used[3])
         inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)

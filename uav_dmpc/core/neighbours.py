@@ -81,7 +81,11 @@ class NeighbourBook:
 
     def assumed(self, uav_id: int, tick: int) -> tuple[np.ndarray, bool]:
         """x^_j(0..Np|k) and whether it was extrapolated because the tick k-1 plan is missing."""
-        older = [t for t in self._plans[uav_id] if t < tick]
+        plans = self._plans[uav_id]
+        last = plans.get(tick - 1)
+        if last is not None:    # the tick k-1 plan (most ticks): it is the newest older than k
+            return assumed_trajectory(last, self.dt), False
+        older = [t for t in plans if t < tick]
         if not older:
             if uav_id not in self._initial:
                 raise ValueError(f'no plan of UAV {uav_id} older than tick {tick} to assume it from')

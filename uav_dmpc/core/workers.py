@@ -110,6 +110,8 @@ class Seat:
 
     def take_back(self, tick: int) -> None:
         """Fly again with the rejoined neighbours whose plans serve tick k."""
+        if not self.rejoining:      # most ticks
+            return
         for j in sorted(self.rejoining):
             if self.book.serves(j, tick):
                 self.rejoining.discard(j)
@@ -124,7 +126,7 @@ class Seat:
         agent.observe(odometry)
         agent.fly_with(nbrs)
         plan = agent.plan(tick, leader_states, {j: book.assumed(j, tick)[0] for j in nbrs},
-                          heard=[book.leader_estimate(j, tick) for j in nbrs])
+                          heard=[book.leader_estimate(j, tick) for j in nbrs] if agent.relay else ())
         agent.advance()     # its own x*(1|k): the vehicles' step does not enter it
         return plan
 

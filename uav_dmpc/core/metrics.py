@@ -390,10 +390,13 @@ class SwarmEvaluator:
         """
         if not states:
             raise ValueError('a snapshot needs at least one tracking UAV')
-        ids = tuple(sorted(int(i) for i in states))
-        if self._links.ids != ids:   # the same UAVs tick after tick: built once
-            self._links = Links.of(self.graph, ids)
         links = self._links
+        if tuple(states) == links.ids:      # the same UAVs tick after tick, in order: their links built once
+            ids = links.ids
+        else:
+            ids = tuple(sorted(int(i) for i in states))
+            if links.ids != ids:
+                links = self._links = Links.of(self.graph, ids)
         x = _rows(states, ids, 6)
         scene = self.scene
         scene.at(tick)
@@ -401,12 +404,12 @@ class SwarmEvaluator:
         horizon = np.asarray(leader if leader_states is None else leader_states, dtype=float).reshape(-1, 6)
         slots = scene.slots_now(ids, horizon)
         scene.settle(horizon[0])
-        obstacles = scene.obstacle_positions(tick)[:, 0]
+        obstacles = scene.centres_now(tick)
         radii = scene.radii
         kernel = self._kernel(links, len(obstacles))
         pair: float | None = None
         if kernel is not None:
-            out = [float(value) for value in kernel(x, leader, slots, obstacles, radii)]
+            out = kernel(x, leader, slots, obstacles, radii).tolist()
             e11, e12, e2, e3, alignment, baseline, closest = out[:7]
             pair = out[7] if kernel.pairs else None
         else:

@@ -205,6 +205,7 @@ class Scene:
         self._moving = any(o.moving for o in self.obstacles)
         self._parked: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray]] | None = None
         self._slot_sum: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray]] | None = None
+        self._now: dict[str, tuple[tuple[object, ...], np.ndarray]] = {}    # centres_now, slots_now
 
     def command(self, command: Command) -> None:
         """A formation or obstacles command (core.mission.Command), applied at its tick."""
@@ -240,6 +241,17 @@ class Scene:
                 continue
             steps = np.arange(tick - self.since, tick - self.since + horizon + 1, dtype=float)
             out[h] = p + steps[:, None] * self.dt * v
+        return out
+
+    def centres_now(self, tick: int) -> np.ndarray:
+        """(No, 2): each obstacle's centre at tick k, row 0 of obstacle_positions (read-only; fixed ones kept)."""
+        key = (self._version, tick if self._moving else None)
+        kept = self._now.get('centres')
+        if kept is not None and kept[0] == key:
+            return kept[1]
+        out = self.obstacle_positions(tick)[:, 0]
+        out.flags.writeable = False
+        self._now['centres'] = (key, out)
         return out
 
     def parked(self, tick: int, horizon: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
@@ -278,8 +290,20 @@ class Scene:
         return dict(zip(ids, self._slot_rows(ids, leader_states), strict=True))
 
     def slots_now(self, ids: Sequence[int], leader_states: np.ndarray) -> np.ndarray:
-        """(len(ids), 6): x_ir(0) of each UAV, row 0 of slots() (its turn rate needs UAV 0's step 1 alone)."""
-        return self._slot_rows(ids, np.asarray(leader_states, dtype=float).reshape(-1, 6)[:2])[:, 0]
+        """(len(ids), 6): x_ir(0) of each UAV, row 0 of slots() (its turn rate needs UAV 0's step 1 alone).
+
+        Read-only: the last answer is kept, keyed on all it depends on (the same at every tick of a leader
+        at constant velocity).
+        """
+        states = np.asarray(leader_states, dtype=float).reshape(-1, 6)[:2]
+        key = (self._version, tuple(ids), self.frame, self.heading, states[:, 3:5].tobytes())
+        kept = self._now.get('slots')
+        if kept is not None and kept[0] == key:
+            return kept[1]
+        out = self._slot_rows(ids, states)[:, 0]
+        out.flags.writeable = False
+        self._now['slots'] = (key, out)
+        return out
 
     def _slot_rows(self, ids: Sequence[int], leader_states: np.ndarray) -> np.ndarray:
         """(len(ids), len(leader_states), 6): slots() of ``ids`` as one array, in either frame."""

@@ -291,9 +291,22 @@ class InPlaceFunction:
         """The array of argument ``name`` that every call passes (a fixed one is changed in place)."""
         return self.args[self.fn.index_in(name)]
 
+    def share(self, index: int, array: np.ndarray) -> None:
+        """Argument ``index`` read from ``array`` itself (another Function's result): a call given it copies nothing.
+
+        A call given any other array copies that one into ``array``.
+        """
+        if not self.dense or array.dtype != np.float64 or not array.flags.c_contiguous or \
+                array.size != self.fn.nnz_in(index):
+            raise ValueError(f'argument {index} of {self.fn.name()} cannot be shared with that array')
+        old, self.args[index] = self.args[index], array
+        self._buffer.set_arg(index, memoryview(array))     # type: ignore[call-arg,arg-type]
+        self._given = [array if a is old else a for a in self._given]
+
     def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
         for mine, given in zip(self._given, args, strict=True):
-            mine[:] = given
+            if mine is not given:
+                mine[:] = given
         return self.evaluate()
 
     def evaluate(self) -> list[np.ndarray]:
@@ -366,6 +379,15 @@ class LocalMPC:
             self._budget_rescue = None if self._solvers[2] is None else InPlaceFunction(self._solvers[2], fixed)
         self._cost, self._start_slacks, self._slack_report, self._prepare, self._report = \
             (InPlaceFunction(f) for f in self._functions)
+        # the start's p and w0 are the solvers' p and x0, and p the other functions' too: a solve copies neither
+        p, w0 = self._prepare.res
+        for solver in (self._solver, self._rescue, self._budget_rescue):
+            if solver is not None:
+                solver.share(solver.fn.index_in('x0'), w0)
+                solver.share(solver.fn.index_in('p'), p)
+        for fn in (self._cost, self._start_slacks, self._slack_report):
+            fn.share(1, p)
+        self._report.share(2, p)
         if share is not None:
             share.kept += [f for f in (self._solver, self._rescue, self._budget_rescue) if f is not None]
 
@@ -767,7 +789,7 @@ class LocalMPC:
 
     def _call(self, solver: InPlaceFunction, w0: np.ndarray,
               p: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float]:
-        """One solver call: the solution w, the constraints g at it, the solver's stats, the objective."""
+        """One solver call: the solution w, the constraints g at it (the solver's arrays), its stats, the objective."""
         deadline = self._deadline
         deadline.calls = 0
         try:
@@ -786,7 +808,7 @@ class LocalMPC:
                 stats = solver.stats()
             except RuntimeError as exc:   # sqpmethod can fail to report on some failed solves
                 stats = {'success': False, 'return_status': f'no solver status ({str(exc).splitlines()[-1]})'}
-        return x.copy(), g.copy(), stats, float(f[0])
+        return x, g, stats, float(f[0])
 
     def _continue(self, solver: InPlaceFunction, w: np.ndarray, p: np.ndarray,
                   stats: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, dict[str, Any], float]:
@@ -797,13 +819,14 @@ class LocalMPC:
         ~5e-16 with a dual infeasibility of 3.6e3, and IPOPT then took ~4 ms to find the same inputs.
         Started again from its own iterate and multipliers it converges in one or two iterations.
         """
-        lam_x0, lam_g0 = solver.argument('lam_x0'), solver.argument('lam_g0')
-        start = lam_x0.copy(), lam_g0.copy()
+        # x0 is the start's w0 (LocalMPC.__init__), which a rescue starts from again: given back after
+        x0, lam_x0, lam_g0 = solver.argument('x0'), solver.argument('lam_x0'), solver.argument('lam_g0')
+        start = x0.copy(), lam_x0.copy(), lam_g0.copy()
         lam_x0[:], lam_g0[:] = solver.res[3], solver.res[4]     # lam_x, lam_g of the call that stopped
         try:
             w, g_all, again, objective = self._call(solver, w, p)
         finally:
-            lam_x0[:], lam_g0[:] = start
+            x0[:], lam_x0[:], lam_g0[:] = start
         iterations = int(stats.get('iter_count', 0)) + int(again.get('iter_count', 0))
         return w, g_all, {**again, 'iter_count': iterations,
                           'return_status': f"{STEP_TOO_SMALL}; continued: {again.get('return_status', 'unknown')}"}, \
@@ -819,7 +842,7 @@ class LocalMPC:
         total, worst_g, worst_u, *used = self._report(w, g_all, p)[0].tolist()
         finite = math.isfinite(total)
         slack: tuple[float, float, float, float] | None = (used[0], used[1], used[2], used[3])
-        inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM)
+        inputs = w[:INPUT_DIM * n].reshape(n, INPUT_DIM).copy()     # w is the solver's: the next solve writes it
         status = str(stats.get('return_status', 'unknown'))
         # soft, under a time budget: sqpmethod at times reports Solve_Succeeded with success unset
         # (SOLVER_RET_UNKNOWN); its tolerances were met and with only box bounds hard its iterate is flyable,
@@ -844,6 +867,8 @@ class LocalMPC:
                 slack = None
         if self._n_sigma:     # the objective less the slacks' penalty
             sigma, weights = w[-self._n_sigma:], self.problem.constraints
-            objective -= weights.l1_weight * float(sigma.sum()) + weights.l2_weight * float(sigma @ sigma)
+            # np.add.reduce is sigma.sum() without its Python wrapper, np.dot sigma @ sigma: the same numbers
+            objective -= weights.l1_weight * float(np.add.reduce(sigma)) + \
+                weights.l2_weight * float(np.dot(sigma, sigma))
         # at the optimum s = max{g, 0}, so the solver's objective is J_i(k) of eq. (10)
         return ok, inputs, status, int(stats.get('iter_count', 0)), objective, slack

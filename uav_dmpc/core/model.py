@@ -112,8 +112,9 @@ _A: dict[float, np.ndarray] = {}   # system_matrices' A by dT: eq. (8) runs for 
 def shifted_inputs(inputs: ArrayLike) -> np.ndarray:
     """The previous plan's inputs shifted by one tick, a zero input appended (warm start, fallback)."""
     inputs = np.asarray(inputs, dtype=float)
-    out = np.zeros_like(inputs)
+    out = np.empty_like(inputs)
     out[:-1] = inputs[1:]
+    out[-1] = 0.0
     return out
 
 

@@ -78,9 +78,9 @@ class Vehicle:
 
     def measure(self, state: np.ndarray) -> np.ndarray:
         """``state`` plus this vehicle's next draw of odometry noise."""
-        noise = self._sensing.standard_normal(STATE_DIM)
         if not (self.plant.position_std or self.plant.velocity_std):
-            return np.array(state, dtype=float)
+            return np.array(state, dtype=float)     # no draw: the stream serves the noise alone
+        noise = self._sensing.standard_normal(STATE_DIM)
         scale = np.repeat([self.plant.position_std, self.plant.velocity_std], 3)
         return state + scale * noise
 

@@ -179,10 +179,8 @@ def solve_split(ticks):
     call, solve = LocalMPC._call, LocalMPC.solve
 
     def timed_call(self, solver, w0, p):
-        t = time.perf_counter()
-        out = solver(w0, p)       # core.controller.InPlaceFunction: the bounds are set in it once
-        calls[-1] += time.perf_counter() - t
-        return call(self, _Replay(out, solver), w0, p)
+        # a continued SQP (LocalMPC._continue) calls again with the solver already wrapped
+        return call(self, solver if isinstance(solver, _Timed) else _Timed(solver, calls), w0, p)
 
     def timed_solve(self, *args, **kwargs):
         calls.append(0.0)
@@ -199,17 +197,21 @@ def solve_split(ticks):
             statistics.median(s - c for s, c in zip(solves, calls, strict=True)))
 
 
-class _Replay:
-    """A solver that returns what the timed call already got: _call's own work (stats, arrays) stays outside."""
+class _Timed:
+    """A solver whose calls add their time to ``calls[-1]``; the rest of it (res, kind, stats) read through."""
 
-    def __init__(self, out, solver):
-        self.out, self.solver = out, solver
+    def __init__(self, solver, calls):
+        self.solver, self.calls = solver, calls
 
-    def __call__(self, *_):
-        return self.out
+    def __call__(self, *args):
+        t = time.perf_counter()
+        try:
+            return self.solver(*args)      # core.controller.InPlaceFunction: the bounds are set in it once
+        finally:
+            self.calls[-1] += time.perf_counter() - t
 
-    def stats(self):
-        return self.solver.stats()
+    def __getattr__(self, name):
+        return getattr(self.solver, name)
 
 
 def print_solve_split(ticks):

@@ -149,3 +149,36 @@ def test_a_stop_signal_inside_any_casadi_call_of_a_solve_is_raised_as_the_interr
                      np.array([assumed[j] for j in agent.neighbour_ids]), cfg.obstacles, agent.weight)
         else:
             agent.plan(0, leader, assumed)
+
+
+def test_a_solve_that_returns_reports_the_solvers_own_status_and_iterations(cfg, monkeypatch):
+    # SQP raises when it fails (error_on_fail), so a call that returns is read without stats(): the status
+    # and iteration count it is given must be the ones stats() holds, or every plan's record would lie
+    seen = []
+    call = LocalMPC._call
+
+    def checked(self, solver, w0, p):
+        w, g, stats, objective = call(self, solver, w0, p)
+        seen.append((dict(stats), {k: solver.stats().get(k) for k in ('success', 'return_status', 'iter_count')}))
+        return w, g, stats, objective
+    monkeypatch.setattr(LocalMPC, '_call', checked)
+    scenario = replace(cfg, constraints=replace(cfg.constraints, mode='hard'))   # fails, continues and rescues too
+    Simulator(scenario.with_overrides(ticks=40)).run()
+    succeeded = [(mine, theirs) for mine, theirs in seen if mine.get('success')]
+    assert len(succeeded) > 300 and len(seen) > len(succeeded)
+    for mine, theirs in seen:
+        assert {k: mine.get(k) for k in theirs} == theirs
+
+
+def test_an_argument_shared_with_another_array_reads_it_and_takes_any_other_array_given():
+    x, y = ca.SX.sym('x', 3), ca.SX.sym('y', 2)
+    fn = controller.InPlaceFunction(ca.Function('f', [x, y], [ca.vertcat(ca.sum1(x), y[0] * y[1])]))
+    source = np.array([1.0, 2.0, 3.0])
+    fn.share(0, source)
+    assert fn(source, np.array([2.0, 5.0]))[0].tolist() == [6.0, 10.0]
+    source[:] = 4.0                         # read where it lies: no copy taken
+    assert fn.evaluate()[0].tolist() == [12.0, 10.0]
+    assert fn(np.zeros(3), np.array([1.0, 1.0]))[0].tolist() == [0.0, 1.0]
+    assert source.tolist() == [0.0, 0.0, 0.0]    # another array given is written into the shared one
+    with pytest.raises(ValueError, match='cannot be shared'):
+        fn.share(1, np.zeros(3))

@@ -190,6 +190,11 @@ class _Deadline(ca.Callback):
         return 1
 
 
+def _read_only(value: object) -> np.ndarray | None:
+    """``value`` if it is a read-only array (its numbers cannot change while it is held), else None."""
+    return value if isinstance(value, np.ndarray) and not value.flags.writeable else None
+
+
 def _largest(terms: list[ca.SX]) -> ca.SX:
     """max{terms..., 0}: a slack on its bound (0 with no terms)."""
     return ca.fmax(ca.SX(0), ca.mmax(ca.vertcat(*terms))) if terms else ca.SX(0)   # 0 first: +0, not -0
@@ -323,7 +328,7 @@ class InPlaceFunction:
 
 # a LocalMPC's own attributes; the rest is its shape's
 _OWN = frozenset({'problem', 'form', '_offsets_sum', '_solver', '_rescue', '_budget_rescue', '_cost',
-                  '_start_slacks', '_slack_report', '_prepare', '_report'})
+                  '_start_slacks', '_slack_report', '_prepare', '_report', '_held'})
 
 
 def _shape_key(problem: LocalProblem, form: str) -> tuple[object, ...]:
@@ -379,6 +384,8 @@ class LocalMPC:
             self._budget_rescue = None if self._solvers[2] is None else InPlaceFunction(self._solvers[2], fixed)
         self._cost, self._start_slacks, self._slack_report, self._prepare, self._report = \
             (InPlaceFunction(f) for f in self._functions)
+        # the read-only slots, neighbours' slots, radii and obstacles in the start's arguments now (prepare)
+        self._held: list[np.ndarray | None] = [None, None, None, None]
         # the start's p and w0 are the solvers' p and x0, and p the other functions' too: a solve copies neither
         p, w0 = self._prepare.res
         for solver in (self._solver, self._rescue, self._budget_rescue):
@@ -685,21 +692,30 @@ class LocalMPC:
         args[0][:] = np.asarray(x0, dtype=float).ravel()
         args[1][:] = np.asarray(leader, dtype=float).ravel()
         args[2][:] = np.asarray(neighbours, dtype=float).ravel()
-        slot, slots_sum = args[3].reshape(n + 1, STATE_DIM), args[4].reshape(n + 1, STATE_DIM)
+        # the scene's slots, radii and obstacles are read-only arrays it hands out again while they hold
+        # (core.scene): the very arrays written last time are in place already
+        held = self._held
         if surroundings is None:
+            slot, slots_sum = args[3].reshape(n + 1, STATE_DIM), args[4].reshape(n + 1, STATE_DIM)
             slot[:, :3], slot[:, 3:] = prob.offset, 0.0
             slots_sum[:] = self._offsets_sum
             args[6][:] = 0.0
-        else:
-            slot[:] = surroundings.slot
-            slots_sum[:] = surroundings.neighbour_slots_sum
+            held[0:3] = None, None, None
+        elif not (surroundings.slot is held[0] and surroundings.neighbour_slots_sum is held[1] and
+                  surroundings.radii is held[2]):
+            args[3].reshape(n + 1, STATE_DIM)[:] = surroundings.slot
+            args[4].reshape(n + 1, STATE_DIM)[:] = surroundings.neighbour_slots_sum
             args[6][:] = np.asarray(surroundings.radii, dtype=float).ravel()
-        obstacles = np.asarray(obstacles, dtype=float)
-        placed = args[5].reshape(n + 1, self._n_obs, 2)
-        if obstacles.ndim == 3:      # (No, Np + 1, 2) -> step-major, as the symbols' columns
-            placed[:] = obstacles.reshape(self._n_obs, n + 1, 2).transpose(1, 0, 2)
-        else:
-            placed[:] = obstacles.reshape(self._n_obs, 2)
+            held[0:3] = (_read_only(surroundings.slot), _read_only(surroundings.neighbour_slots_sum),
+                         _read_only(surroundings.radii))
+        if obstacles is not held[3]:
+            obstacles = np.asarray(obstacles, dtype=float)
+            placed = args[5].reshape(n + 1, self._n_obs, 2)
+            if obstacles.ndim == 3:      # (No, Np + 1, 2) -> step-major, as the symbols' columns
+                placed[:] = obstacles.reshape(self._n_obs, n + 1, 2).transpose(1, 0, 2)
+            else:
+                placed[:] = obstacles.reshape(self._n_obs, 2)
+            held[3] = _read_only(obstacles)
         args[7][0] = weight
         extra, at = args[8], 0
         if prob.lag > 0:       # the actuators' acceleration a(k) (0: not known yet)

@@ -362,8 +362,11 @@ class Scene:
 
     def settle(self, leader_state: np.ndarray) -> None:
         """After a tick: remember UAV 0's heading, to hold while it hovers."""
-        if self.frame == 'heading' and math.hypot(leader_state[3], leader_state[4]) > 1e-6:
-            self.heading = math.atan2(leader_state[4], leader_state[3])
+        if self.frame != 'heading':
+            return
+        vx, vy = float(leader_state[3]), float(leader_state[4])     # Python floats: math on them is the cheaper
+        if math.hypot(vx, vy) > 1e-6:
+            self.heading = math.atan2(vy, vx)
 
 
 def _is_scene(command: Command) -> bool:

@@ -1,16 +1,17 @@
 """Where an agent-tick of the simulator goes, beside its solve (issue 20, item 1).
 
-One in-process run (``Simulator``, jobs 1) with every stage of a tick timed: the NLP solver's calls
-(the solve: SQP or IPOPT and their argument conversion), the other CasADi functions of a solve (the
-start: parameter vector and warm start; the check of a solver's answer; eq. (10) after a fallback),
-the Python that writes the start's arguments in place,
-the Python around the solver in LocalMPC.solve, the scene (slots, obstacles along the horizon), the
+The ratio: ``--repeat`` in-process runs (``Simulator``, jobs 1) with only the NLP solver's calls
+timed (one timer a call), and their median of everything else over the solve. The stages: one more
+run with every stage of a tick timed: the NLP solver's calls (the solve: SQP or IPOPT), the other
+CasADi functions of a solve (the start: parameter vector and warm start; the check of a solver's
+answer; eq. (10) after a fallback), the Python that writes the start's arguments in place, the
+Python around the solver in LocalMPC.solve, the scene (slots, obstacles along the horizon), the
 relay reference, the plan built (rollout, Plan), eq. (8) assumptions and the exchange (NeighbourBook),
 the metrics (SwarmEvaluator), the vehicles' step, the run record, and the simulator loop. Each stage's
-time is its own (exclusive of the stages it calls). The figures are per agent-tick, with the solve's
-beside them and their ratio to it.
+time is its own (exclusive of the stages it calls), per agent-tick, with its ratio to the solve of
+that run; the timers' own cost lands in the stages, so small ones look larger there than in the ratio.
 
-    python bench/sim_breakdown.py [--config config/paper.yaml] [--ticks 150] [--count M]
+    python bench/sim_breakdown.py [--config config/paper.yaml] [--ticks 150] [--repeat 3]
 """
 from __future__ import annotations
 

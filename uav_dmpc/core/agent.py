@@ -30,7 +30,6 @@ class TrackingAgent:
         self.previous: Plan | None = None
         self.fallback_count = 0
         self.scene = cfg.scene()    # the offsets and obstacles in force, changed by commands at their ticks
-        self._around: Surroundings | None = None    # the last tick's, handed out again while the scene's hold
         self.weight = cfg.obstacle_weight
         self.relay = cfg.scheme == 'relay'
         self.linked = cfg.graph.b(uav_id) > 0.0    # hears the leader itself (b_i = 1)
@@ -83,11 +82,7 @@ class TrackingAgent:
         obstacles, radii = self.scene.parked(tick, n, self.problem.n_obstacles)
         slot, total = self.scene.slot_and_neighbours(self.uav_id, self.neighbour_ids, reference)
         self.scene.settle(np.asarray(reference, dtype=float).reshape(-1, 6)[0])
-        around = self._around
-        if around is None or not (around.slot is slot and around.neighbour_slots_sum is total and
-                                  around.radii is radii):
-            around = self._around = Surroundings(slot, total, radii)    # the scene's arrays are read-only
-        return obstacles, around
+        return obstacles, Surroundings(slot, total, radii)
 
     def _guess(self) -> np.ndarray:
         """Warm start: the previous optimal inputs shifted by one tick (zero input at k = 0)."""

@@ -44,19 +44,11 @@ def prediction_matrices(dt: float, horizon: int) -> tuple[np.ndarray, np.ndarray
     return phi, gamma
 
 
-_PREDICTION: dict[tuple[float, int], tuple[np.ndarray, np.ndarray]] = {}   # prediction_matrices, by (dt, N)
-
-
 def rollout(x0: ArrayLike, inputs: ArrayLike, dt: float) -> np.ndarray:
     """The states x(0..N) under the inputs u(0..N-1), eq. (14b); shape (N+1, 6)."""
-    inputs = np.asarray(inputs, dtype=float)
-    x0 = np.asarray(x0, dtype=float)
-    key = (dt, inputs.size // INPUT_DIM)
-    matrices = _PREDICTION.get(key)     # a plain lookup: rollout runs for every plan and vehicle step
-    if matrices is None:
-        matrices = _PREDICTION[key] = prediction_matrices(float(dt), key[1])
-    phi, gamma = matrices
-    states = (phi @ x0 + gamma @ inputs.ravel()).reshape(-1, STATE_DIM)
+    inputs = np.asarray(inputs, dtype=float).reshape(-1, INPUT_DIM)
+    phi, gamma = prediction_matrices(float(dt), inputs.shape[0])
+    states = (phi @ np.asarray(x0, dtype=float) + gamma @ inputs.ravel()).reshape(-1, STATE_DIM)
     states[0] = x0   # exactly the given state, not a product with I
     return states
 
@@ -95,18 +87,13 @@ def assumed_trajectory(states: ArrayLike, dt: float, shifts: int = 1) -> np.ndar
     ``shifts`` > 1 applies eq. (8) again, for a plan that is that many ticks old.
     """
     out = np.asarray(states, dtype=float)
-    a = _A.get(dt)
-    if a is None:
-        a = _A[dt] = system_matrices(dt)[0]
+    a, _ = system_matrices(dt)
     for _ in range(shifts):
         shifted = np.empty_like(out)
         shifted[:-1] = out[1:]
         shifted[-1] = a @ out[-1]
         out = shifted
     return out
-
-
-_A: dict[float, np.ndarray] = {}   # system_matrices' A by dT: eq. (8) runs for every neighbour and tick
 
 
 def shifted_inputs(inputs: ArrayLike) -> np.ndarray:

@@ -18,9 +18,9 @@ simulator and every node share it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TypeVar
 
 import numpy as np
 
@@ -182,6 +182,15 @@ def turn_limit(offsets: Sequence[np.ndarray], speed: float, band: tuple[float, f
     return limit
 
 
+_T = TypeVar('_T')
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    """``array`` made read-only: an answer the scene keeps and hands out again cannot be changed by a caller."""
+    array.flags.writeable = False
+    return array
+
+
 # The turns computed lately, by UAV 0's horizon: a pure function's results, read-only arrays
 _TURNS: dict[tuple[float, float, bytes], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 _TURNS_KEPT = 16
@@ -203,9 +212,7 @@ class Scene:
         # fixed obstacles): the last answer of each is kept, keyed on all it depends on
         self._version = 0                  # counts the commands applied: offsets or obstacles changed
         self._moving = any(o.moving for o in self.obstacles)
-        self._parked: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray]] | None = None
-        self._slot_sum: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray]] | None = None
-        self._now: dict[str, tuple[tuple[object, ...], np.ndarray]] = {}    # centres_now, slots_now
+        self._kept: dict[str, tuple[tuple[object, ...], object]] = {}   # per answer: (its key, its read-only arrays)
 
     def command(self, command: Command) -> None:
         """A formation or obstacles command (core.mission.Command), applied at its tick."""
@@ -243,33 +250,36 @@ class Scene:
             out[h] = p + steps[:, None] * self.dt * v
         return out
 
+    def _keep(self, name: str, key: tuple[object, ...], make: Callable[[], _T]) -> _T:
+        """The last answer ``name`` gave if it was for ``key``, else ``make()``'s, kept for the next ask.
+
+        ``make`` returns read-only arrays, so an answer handed out again is the same numbers.
+        """
+        kept = self._kept.get(name)
+        if kept is not None and kept[0] == key:
+            return kept[1]      # type: ignore[return-value]  # stored by this name with this type below
+        value = make()
+        self._kept[name] = (key, value)
+        return value
+
     def centres_now(self, tick: int) -> np.ndarray:
         """(No, 2): each obstacle's centre at tick k, row 0 of obstacle_positions (read-only; fixed ones kept)."""
-        key = (self._version, tick if self._moving else None)
-        kept = self._now.get('centres')
-        if kept is not None and kept[0] == key:
-            return kept[1]
-        out = self.obstacle_positions(tick)[:, 0]
-        out.flags.writeable = False
-        self._now['centres'] = (key, out)
-        return out
+        return self._keep('centres', (self._version, tick if self._moving else None),
+                          lambda: _frozen(self.obstacle_positions(tick)[:, 0]))
 
     def parked(self, tick: int, horizon: int, slots: int) -> tuple[np.ndarray, np.ndarray]:
         """The obstacles as a local problem with ``slots`` obstacle slots takes them: (slots, Np + 1, 2), radii.
 
         Read-only arrays: fixed obstacles give the same ones at every tick.
         """
-        key = (self._version, tick if self._moving else None, horizon, slots)
-        if self._parked is not None and self._parked[0] == key:
-            return self._parked[1]
-        pos = np.full((slots, horizon + 1, 2), _PARKED)
-        radii = np.zeros(slots)
-        n = min(slots, len(self.obstacles))
-        pos[:n] = self.obstacle_positions(tick, horizon)[:n]
-        radii[:n] = self.radii[:n]
-        pos.flags.writeable = radii.flags.writeable = False
-        self._parked = (key, (pos, radii))
-        return pos, radii
+        def park() -> tuple[np.ndarray, np.ndarray]:
+            pos = np.full((slots, horizon + 1, 2), _PARKED)
+            radii = np.zeros(slots)
+            n = min(slots, len(self.obstacles))
+            pos[:n] = self.obstacle_positions(tick, horizon)[:n]
+            radii[:n] = self.radii[:n]
+            return _frozen(pos), _frozen(radii)
+        return self._keep('parked', (self._version, tick if self._moving else None, horizon, slots), park)
 
     def headings(self, leader_states: np.ndarray) -> np.ndarray:
         """psi(0..Np): UAV 0's heading along its predicted horizon (0 in the world frame)."""
@@ -296,14 +306,8 @@ class Scene:
         at constant velocity).
         """
         states = np.asarray(leader_states, dtype=float).reshape(-1, 6)[:2]
-        key = (self._version, tuple(ids), self.frame, self.heading, states[:, 3:5].tobytes())
-        kept = self._now.get('slots')
-        if kept is not None and kept[0] == key:
-            return kept[1]
-        out = self._slot_rows(ids, states)[:, 0]
-        out.flags.writeable = False
-        self._now['slots'] = (key, out)
-        return out
+        return self._keep('slots', (self._version, tuple(ids), self.frame, self.heading, states[:, 3:5].tobytes()),
+                          lambda: _frozen(self._slot_rows(ids, states)[:, 0]))
 
     def _slot_rows(self, ids: Sequence[int], leader_states: np.ndarray) -> np.ndarray:
         """(len(ids), len(leader_states), 6): slots() of ``ids`` as one array, in either frame."""
@@ -329,15 +333,13 @@ class Scene:
         ones at every tick: the last answer is kept.
         """
         states = np.asarray(leader_states, dtype=float).reshape(-1, 6)
-        key = (self._version, uav, tuple(neighbours), self.frame, self.heading, states[:, 3:5].tobytes())
-        if self._slot_sum is not None and self._slot_sum[0] == key:
-            return self._slot_sum[1]
-        out = self._slot_rows((uav, *neighbours), states)
-        total = out[1:].sum(axis=0)     # as np.sum over slots(), j in order (0 with no neighbour)
-        slot = out[0]
-        slot.flags.writeable = total.flags.writeable = False
-        self._slot_sum = (key, (slot, total))
-        return slot, total
+
+        def add_up() -> tuple[np.ndarray, np.ndarray]:
+            out = self._slot_rows((uav, *neighbours), states)
+            total = out[1:].sum(axis=0)     # as np.sum over slots(), j in order (0 with no neighbour)
+            return _frozen(out[0]), _frozen(total)
+        return self._keep('slot_sum', (self._version, uav, tuple(neighbours), self.frame, self.heading,
+                                       states[:, 3:5].tobytes()), add_up)
 
     def _turn(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The cosine and sine of psi and the turn rate omega along UAV 0's horizon (a heading frame)."""
@@ -354,9 +356,7 @@ class Scene:
         omega = np.where(speed2 > 1e-12, (v[:, 0] * acc[:, 1] - v[:, 1] * acc[:, 0]) / np.maximum(speed2, 1e-12), 0.0)
         if len(_TURNS) >= _TURNS_KEPT:
             _TURNS.clear()
-        turn = (np.cos(psi), np.sin(psi), omega)
-        for a in turn:
-            a.flags.writeable = False
+        turn = (_frozen(np.cos(psi)), _frozen(np.sin(psi)), _frozen(omega))
         _TURNS[key] = turn
         return turn
 

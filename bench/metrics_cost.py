@@ -63,8 +63,7 @@ def main() -> int:
         start = time.perf_counter()
         kernel = SwarmEvaluator(cfg)
         built = time.perf_counter() - start
-        arrays = SwarmEvaluator(cfg)
-        arrays._kernels = None       # the array functions alone
+        arrays = SwarmEvaluator(cfg, kernel=False)
         repeat = max(1, 2000 // len(shots))
         one, many, same = [], [], True
         for _ in range(ns.rounds):

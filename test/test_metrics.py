@@ -119,13 +119,6 @@ def test_missing_uavs_are_left_out_not_invented():
     assert v.velocity_consistency == pytest.approx(1.0)   # UAV 1 alone matches the leader exactly
 
 
-def _arrays_only(cfg):
-    """An evaluator that scores with the array functions alone (no CasADi kernel)."""
-    evaluator = M.SwarmEvaluator(cfg)
-    evaluator._kernels = None
-    return evaluator
-
-
 @settings(max_examples=80, deadline=None)
 @given(st.lists(st.one_of(state, st.just(np.zeros(6))), min_size=4, max_size=4), state)
 def test_the_swarm_scored_in_one_call_is_the_array_functions_to_the_bit(xs, leader):
@@ -135,7 +128,8 @@ def test_the_swarm_scored_in_one_call_is_the_array_functions_to_the_bit(xs, lead
     cfg = Cfg(graph, {1: [-8, 5, 0], 2: [-8, -5, 0], 3: [-12, 10, 0], 4: [-4, 0, 0]}, obstacles=[[5, 5], [0, -3]])
     states = {i + 1: x for i, x in enumerate(xs)}
     assert M.SwarmEvaluator(cfg)._kernels, 'the kernel was not built'
-    assert M.SwarmEvaluator(cfg).evaluate(leader, states) == _arrays_only(cfg).evaluate(leader, states)
+    arrays = M.SwarmEvaluator(cfg, kernel=False)
+    assert M.SwarmEvaluator(cfg).evaluate(leader, states) == arrays.evaluate(leader, states)
 
 
 @pytest.mark.parametrize('name', ['paper.yaml', 'scenarios/mission.yaml', 'scenarios/engage.yaml',
@@ -145,7 +139,7 @@ def test_a_flown_run_scored_in_one_call_is_the_array_functions_to_the_bit(repo, 
     from uav_dmpc.core.simulator import Simulator
     cfg = load_config(repo / 'config' / name).with_overrides(ticks=60)
     result = Simulator(cfg).run()      # its metrics: the kernel's (the whole swarm flies every tick)
-    arrays = _arrays_only(cfg)
+    arrays = M.SwarmEvaluator(cfg, kernel=False)
     for k, plans in result.plans.items():
         states = {i: p.state for i, p in plans.items() if i != 0}
         assert arrays.evaluate(plans[0].state, states, k, plans[0].states) == result.metrics[k], k

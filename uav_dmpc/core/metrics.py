@@ -358,7 +358,8 @@ class _Kernel:
 class SwarmEvaluator:
     """All metrics of a snapshot for one swarm configuration."""
 
-    def __init__(self, cfg: SwarmConfig) -> None:
+    def __init__(self, cfg: SwarmConfig, kernel: bool = True) -> None:
+        """``kernel``: the whole swarm in one CasADi call where it can be (False: the array functions alone)."""
         self.graph = cfg.graph
         self.scene = cfg.scene()       # the formation and the obstacles as the commands left them
         self.safety = cfg.safety
@@ -368,7 +369,8 @@ class SwarmEvaluator:
         # the same numbers, rather than stall on a build (14-30 ms for the paper's swarm, 87 ms for 100 UAVs)
         self._all = tuple(sorted(int(i) for i in cfg.ids))
         self._links = Links.of(self.graph, self._all)     # the present UAVs' links, built again when they change
-        self._kernels: dict[int, _Kernel] | None = {} if 0 < len(self._links.src) <= _KERNEL_LINKS else None
+        self._kernels: dict[int, _Kernel] | None = \
+            {} if kernel and 0 < len(self._links.src) <= _KERNEL_LINKS else None
         self._kernel(self._links, len(self.scene.obstacles))
 
     def _kernel(self, links: Links, n_obs: int) -> _Kernel | None:
